@@ -1,0 +1,9 @@
+# Small library of what both binaries truly share: strict config parsing,
+# atomic file writes, rate-limited logging, clocks.
+add_library(vvs_common
+  config_reader.cpp
+  atomic_file.cpp
+  process.cpp
+)
+target_include_directories(vvs_common PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(vvs_common PUBLIC yaml-cpp spdlog::spdlog PRIVATE vvs_warnings)

@@ -1,0 +1,21 @@
+#pragma once
+// Validation of one authenticated ServoCommand against the controller's limits,
+// before anything moves. A refused command changes nothing; the reason goes to
+// telemetry. Allocates only for the reason text: network thread, not the tick.
+
+#include <string>
+
+#include "controller/controller_config.hpp"
+#include "proto/vvs.pb.h"
+
+namespace vvs::controller {
+
+struct CommandCheck {
+  vvs::v1::FaultCode code = vvs::v1::FAULT_CODE_UNSPECIFIED;  // UNSPECIFIED: accepted
+  std::string reason;
+  bool ok() const { return code == vvs::v1::FAULT_CODE_UNSPECIFIED; }
+};
+
+CommandCheck check_command(const vvs::v1::ServoCommand& command, const CommandLimits& limits);
+
+}  // namespace vvs::controller

@@ -1,0 +1,12 @@
+# The vision server. Host-only dependencies are found here so that a
+# controller-only build (VVS_BUILD_HOST=OFF) never looks for them.
+find_package(OpenCVModules 4.6 REQUIRED COMPONENTS core imgproc calib3d imgcodecs videoio highgui)
+pkg_check_modules(EPOXY REQUIRED IMPORTED_TARGET epoxy)
+pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
+find_package(assimp REQUIRED)
+
+add_library(vvs_host host_config.cpp)
+target_link_libraries(vvs_host PUBLIC vvs_transport PRIVATE vvs_warnings)
+
+add_executable(vision-server vision_server_main.cpp)
+target_link_libraries(vision-server PRIVATE vvs_host CLI11::CLI11 spdlog::spdlog vvs_warnings)

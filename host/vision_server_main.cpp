@@ -1,0 +1,173 @@
+// vision-server: estimates the parts' poses from the stereo cameras and streams
+// servo commands to the controller. Until the camera pipeline exists, only
+// --test-stream is available: a scripted command stream over the real,
+// authenticated link, acknowledged through the controller's telemetry.
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include <cstdio>
+#include <random>
+
+#include "common/clock.hpp"
+#include "common/config_reader.hpp"
+#include "common/process.hpp"
+#include "host/cycle_average.hpp"
+#include "host/host_config.hpp"
+#include "proto/eigen_convert.hpp"
+#include "proto/link_config.hpp"
+#include "proto/link_summary.hpp"
+
+namespace {
+
+using vvs::host::HostConfig;
+using vvs::host::TestStreamConfig;
+
+struct ControllerView {
+  bool seen = false;
+  bool faulted = false;
+  vvs::v1::Telemetry latest;
+};
+
+// Receives telemetry until `until_ns` (monotonic); true if the stream must stop.
+bool drain_telemetry(vvs::proto::SecureEndpoint& endpoint, std::int64_t until_ns,
+                     ControllerView& view) {
+  vvs::proto::SecureEndpoint::Received in;
+  for (;;) {
+    const auto left_ms = (until_ns - vvs::monotonic_ns()) / 1'000'000;
+    if (!endpoint.receive(static_cast<int>(std::max<std::int64_t>(0, left_ms)), in)) break;
+    if (!in.envelope.has_telemetry()) continue;
+    const auto& t = in.envelope.telemetry();
+    if (view.seen && t.sequence() <= view.latest.sequence()) continue;  // reordered
+    for (const auto& f : t.faults()) {
+      spdlog::error("controller fault on command {}: {} ({})", f.command_sequence(), f.reason(),
+                    vvs::v1::FaultCode_Name(f.code()));
+      view.faulted = true;
+    }
+    if (t.state() == vvs::v1::SUPERVISOR_STATE_FAULT) view.faulted = true;
+    view.latest = t;
+    view.seen = true;
+    if (vvs::monotonic_ns() >= until_ns) break;
+  }
+  return view.faulted || vvs::stop_requested();
+}
+
+void make_command(const TestStreamConfig& s, std::uint64_t seq, bool last, double cycle_s,
+                  vvs::v1::Envelope& env) {
+  auto& c = *env.mutable_command();
+  const auto now = vvs::wall_time_ns();
+  c.set_sequence(seq);
+  c.set_send_time_ns(now);
+  c.set_capture_time_ns(now);
+  c.set_image_cycle_s(cycle_s);
+  c.mutable_quality()->set_tracking(true);
+  c.set_mode(last ? vvs::v1::COMMAND_MODE_HOLD : vvs::v1::COMMAND_MODE_SERVO);
+  const double scale = last ? 0.0 : 1.0;
+  auto* dp = c.mutable_delta_position_m();
+  dp->set_x(scale * s.step_m[0]);
+  dp->set_y(scale * s.step_m[1]);
+  dp->set_z(scale * s.step_m[2]);
+  auto* dr = c.mutable_delta_rotation_rad();
+  dr->set_x(scale * s.step_rad[0]);
+  dr->set_y(scale * s.step_rad[1]);
+  dr->set_z(scale * s.step_rad[2]);
+}
+
+int run_test_stream(const TestStreamConfig& s, const vvs::proto::Link& link) {
+  auto endpoint = link.open(vvs::proto::PeerRole::host, vvs::proto::PeerRole::controller);
+  const auto total = static_cast<std::uint64_t>(s.commands) + 1;  // + the final hold
+  std::printf("vision-server: sending %llu commands to %s every %.1f ms ±%.0f%%\n",
+              static_cast<unsigned long long>(total), link.peer.to_string().c_str(),
+              s.cycle_s * 1e3, s.jitter * 100);
+  std::fflush(stdout);
+
+  std::mt19937_64 rng(std::random_device{}());
+  std::uniform_real_distribution<double> jitter(-s.jitter, s.jitter);
+  vvs::host::CycleAverage cycle(10, s.cycle_s);
+  ControllerView view;
+  vvs::v1::Envelope env;
+  std::uint64_t sent = 0;
+  auto next_ns = vvs::monotonic_ns();
+  for (std::uint64_t seq = 1; seq <= total; ++seq) {
+    if (drain_telemetry(*endpoint, next_ns, view)) break;
+    cycle.tick(vvs::monotonic_ns());
+    env.Clear();
+    make_command(s, seq, seq == total, cycle.seconds(), env);
+    if (endpoint->send(env, link.peer)) ++sent;
+    next_ns += static_cast<std::int64_t>(s.cycle_s * (1.0 + jitter(rng)) * 1e9);
+  }
+
+  // Acknowledged once telemetry reports the final command applied.
+  const auto deadline = vvs::monotonic_ns() + static_cast<std::int64_t>(s.ack_timeout_s * 1e9);
+  while (!view.faulted && !vvs::stop_requested() &&
+         (!view.seen || view.latest.last_command_sequence() < total) &&
+         vvs::monotonic_ns() < deadline) {
+    drain_telemetry(*endpoint, std::min(deadline, vvs::monotonic_ns() + 50'000'000), view);
+  }
+  const bool acked = view.seen && view.latest.last_command_sequence() == total && !view.faulted;
+  const auto& t = view.latest;
+  const Eigen::Vector3d hand = vvs::proto::to_eigen(t.hand().position_m()) * 1e3;
+  const auto& r = t.rejected();
+  std::printf(
+      "vision-server: summary sent=%llu acknowledged=%s controller_accepted=%llu "
+      "controller_refused=%llu controller_last_sequence=%llu controller_rejected_bad_mac=%llu "
+      "controller_rejected_replayed=%llu hand_mm=[%.3f, %.3f, %.3f] expected_hand_mm=[%.3f, %.3f, "
+      "%.3f] %s\n",
+      static_cast<unsigned long long>(sent), acked ? "yes" : "no",
+      static_cast<unsigned long long>(t.commands_accepted()),
+      static_cast<unsigned long long>(t.commands_refused()),
+      static_cast<unsigned long long>(t.last_command_sequence()),
+      static_cast<unsigned long long>(r.bad_mac()), static_cast<unsigned long long>(r.replayed()),
+      hand.x(), hand.y(), hand.z(), s.commands * s.step_m[0] * 1e3, s.commands * s.step_m[1] * 1e3,
+      s.commands * s.step_m[2] * 1e3, vvs::proto::reject_summary(endpoint->receiver()).c_str());
+  return acked ? 0 : 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"vision-server: stereo pose estimation and PBVS for the visual-servoing cell."};
+  std::filesystem::path config_file;
+  bool check_only = false;
+  bool test_stream = false;
+  app.add_option("--config", config_file, "YAML configuration file")->required();
+  app.add_flag("--check-config", check_only, "validate the configuration and key file, then exit");
+  app.add_flag("--test-stream", test_stream,
+               "send the scripted command stream of test_stream: and wait for the controller's "
+               "acknowledgement");
+  CLI11_PARSE(app, argc, argv);
+
+  HostConfig cfg;
+  std::optional<vvs::proto::Link> link;
+  try {
+    cfg = vvs::host::load_host_config(config_file);
+    link = vvs::proto::Link::prepare(cfg.link);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "vision-server: %s\n", e.what());
+    return 2;
+  }
+  if (check_only) {
+    std::printf("vision-server: %s is valid (key id %08x, listen %s, controller at %s)\n",
+                config_file.c_str(), link->key.id(), link->bind.to_string().c_str(),
+                link->peer.to_string().c_str());
+    return 0;
+  }
+  if (!test_stream) {
+    std::fprintf(stderr,
+                 "vision-server: the camera pipeline is not in this build yet; run with "
+                 "--test-stream\n");
+    return 2;
+  }
+  if (!cfg.test_stream) {
+    std::fprintf(stderr, "vision-server: %s: --test-stream needs a test_stream: section\n",
+                 config_file.c_str());
+    return 2;
+  }
+  vvs::set_log_level(cfg.log_level);
+  vvs::install_stop_signals();
+  try {
+    return run_test_stream(*cfg.test_stream, *link);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "vision-server: %s\n", e.what());
+    return 1;
+  }
+}

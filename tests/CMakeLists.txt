@@ -1,0 +1,51 @@
+find_package(GTest REQUIRED)
+
+# vvs_add_gtest(<name> LABEL <module> SOURCES ... LIBS ...): one gtest binary,
+# its tests discovered into ctest under the module's label.
+include(GoogleTest)
+function(vvs_add_gtest name)
+  cmake_parse_arguments(arg "" "LABEL" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${arg_SOURCES})
+  target_link_libraries(${name} PRIVATE ${arg_LIBS} GTest::gtest GTest::gtest_main vvs_warnings)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE VVS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(${name} PROPERTIES LABELS ${arg_LABEL} DISCOVERY_TIMEOUT 30)
+endfunction()
+
+vvs_add_gtest(test_common LABEL common
+  SOURCES common/test_config_reader.cpp common/test_atomic_file.cpp common/test_rate_limiter.cpp
+  LIBS vvs_common)
+
+vvs_add_gtest(test_proto LABEL proto
+  SOURCES proto/test_datagram.cpp proto/test_secure_channel.cpp proto/test_shared_key.cpp
+          proto/test_endpoint.cpp proto/test_link_config.cpp
+  LIBS vvs_transport)
+
+if(VVS_BUILD_CONTROLLER)
+  vvs_add_gtest(test_controller LABEL controller
+    SOURCES controller/test_controller_config.cpp controller/test_command_check.cpp
+            controller/test_dry_run_hand.cpp
+    LIBS vvs_controller)
+  # The RT box has no OpenCV/OpenGL/assimp: the controller must never link them.
+  add_test(NAME controller_links_no_host_libraries
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/controller_links_test.sh
+                   $<TARGET_FILE:servo-controller>)
+  set_tests_properties(controller_links_no_host_libraries PROPERTIES LABELS controller)
+endif()
+
+if(VVS_BUILD_HOST)
+  vvs_add_gtest(test_vision LABEL vision
+    SOURCES vision/test_host_config.cpp vision/test_cycle_average.cpp
+    LIBS vvs_host)
+endif()
+
+if(VVS_BUILD_HOST AND VVS_BUILD_CONTROLLER)
+  # Both real binaries over loopback: commands flow, forged and replayed ones are refused.
+  add_test(NAME loopback_link
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/loopback_link_test.sh
+                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+  set_tests_properties(loopback_link PROPERTIES LABELS "bringup;proto" TIMEOUT 120)
+endif()
+
+add_subdirectory(tools)
+add_subdirectory(bench)

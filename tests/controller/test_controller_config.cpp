@@ -1,0 +1,60 @@
+#include "controller/controller_config.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "common/config_reader.hpp"
+#include "support/temp_dir.hpp"
+
+namespace {
+
+constexpr const char* kGood = R"(
+link: {bind_port: 47001, peer_port: 47002, key_file: link.key}
+control: {period_ms: 1.0, max_step_mm: 20, max_step_deg: 5}
+telemetry: {rate_hz: 50}
+)";
+
+std::string error_for(const std::string& yaml) {
+  vvs::test::TempDir dir;
+  try {
+    vvs::controller::load_controller_config(dir.write("servo.yaml", yaml));
+  } catch (const vvs::ConfigError& e) {
+    std::string s = e.what();
+    return s.substr(s.find("servo.yaml"));
+  }
+  return "";
+}
+
+TEST(ControllerConfig, LoadsInSIUnits) {
+  vvs::test::TempDir dir;
+  const auto c = vvs::controller::load_controller_config(dir.write("servo.yaml", kGood));
+  EXPECT_DOUBLE_EQ(c.period_s, 0.001);
+  EXPECT_DOUBLE_EQ(c.limits.max_step_m, 0.020);
+  EXPECT_NEAR(c.limits.max_step_rad, 5 * M_PI / 180, 1e-12);
+  EXPECT_DOUBLE_EQ(c.telemetry_rate_hz, 50);
+  EXPECT_EQ(c.link.key_file, dir.path() / "link.key");
+  EXPECT_EQ(c.log_level, "info");
+}
+
+TEST(ControllerConfig, ErrorsNameKeyAndRange) {
+  EXPECT_EQ(error_for(std::string(kGood) + "bogus: 1\n"), "servo.yaml: bogus: unknown key");
+  std::string bad = kGood;
+  bad.replace(bad.find("period_ms: 1.0"), 14, "period_ms: 50");
+  EXPECT_EQ(error_for(bad), "servo.yaml: control.period_ms: expected a number in [0.125, 10], got 50");
+  EXPECT_EQ(error_for(std::string(kGood) + "log_level: loud\n"),
+            "servo.yaml: log_level: expected one of {trace, debug, info, warn, error}, got 'loud'");
+  std::string inverted = kGood;
+  inverted.replace(inverted.find("max_step_deg: 5"), 15,
+                   "max_step_deg: 5, min_image_cycle_ms: 100, max_image_cycle_ms: 50");
+  EXPECT_EQ(error_for(inverted),
+            "servo.yaml: control.min_image_cycle_ms: must be below control.max_image_cycle_ms");
+}
+
+TEST(ControllerConfig, ShippedExampleIsValid) {
+  const auto c = vvs::controller::load_controller_config(VVS_SOURCE_DIR
+                                                         "/bringup/config/servo-controller.yaml");
+  EXPECT_GT(c.link.bind_port, 0);
+}
+
+}  // namespace

@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# Runs bringup/loopback-demo (the README's main job) and checks what it printed:
+# every genuine command applied and acknowledged, every replay and forgery
+# refused and counted under its reason, none applied.
+set -euo pipefail
+bin=${1:?usage: loopback_link_test.sh BIN_DIR}
+here=$(cd "$(dirname "$0")" && pwd)
+work=$(mktemp -d /tmp/vvs-link-test.XXXXXX)
+trap 'rm -rf "$work"' EXIT
+"$here/../../bringup/loopback-demo" "$bin" "$work" > "$work/demo.out" 2>&1 || {
+  cat "$work/demo.out"; echo "FAIL: loopback-demo exited non-zero"; exit 1; }
+
+fail=0
+expect() {  # expect FILE KEY VALUE
+  local got
+  got=$(grep -o "[ ]$2=[^ ]*" "$1" | head -n1 | cut -d= -f2)
+  if [ "$got" != "$3" ]; then echo "FAIL: $(basename "$1"): $2 is '$got', expected '$3'"; fail=1
+  else echo "ok: $(basename "$1"): $2=$3"; fi
+}
+ctl="$work/controller.out"
+for run in 1 2; do
+  expect "$work/vision-server-$run.out" acknowledged yes
+  expect "$work/vision-server-$run.out" controller_refused 0
+done
+# Each stream is 100 servo commands and a hold; the relay replays the first stream.
+expect "$work/attack.out" relayed 101
+expect "$ctl" accepted 202
+expect "$ctl" refused 0
+expect "$ctl" last_sequence 101
+expect "$ctl" replayed 101
+expect "$ctl" truncated 2
+expect "$ctl" oversized 1
+expect "$ctl" bad_magic 1
+expect "$ctl" bad_version 1
+expect "$ctl" bad_length 1
+expect "$ctl" unknown_key 1
+expect "$ctl" bad_mac 3
+expect "$ctl" stale_session 0
+expect "$ctl" rejected 111
+# Two streams of 100 x (0.1, -0.05, 0.02) mm: the hand moved exactly that, no more.
+grep -q 'hand_mm=\[20.000, -10.000, 4.000\]' "$ctl" || { echo "FAIL: hand moved wrongly: $(grep summary "$ctl")"; fail=1; }
+# The controller's telemetry reported the hand where the host expected it.
+grep -q 'hand_mm=\[10.000, -5.000, 2.000\]' "$work/vision-server-1.out" || { echo "FAIL: telemetry hand after stream 1: $(grep summary "$work/vision-server-1.out")"; fail=1; }
+grep -q 'hand_mm=\[20.000, -10.000, 4.000\]' "$work/vision-server-2.out" || { echo "FAIL: telemetry hand after stream 2"; fail=1; }
+grep -q "must not be accessible by group or others" "$work/loose/error.txt" ||
+  { echo "FAIL: loose key file not refused"; fail=1; }
+[ $fail -eq 0 ] || { echo "--- demo output"; cat "$work/demo.out"; exit 1; }
+echo "loopback link: all checks passed"

@@ -1,0 +1,78 @@
+#include "proto/shared_key.hpp"
+
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+
+#include "support/temp_dir.hpp"
+
+namespace {
+
+using vvs::proto::KeyError;
+using vvs::proto::SharedKey;
+
+std::string error_loading(const std::filesystem::path& p) {
+  try {
+    SharedKey::load(p);
+  } catch (const KeyError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(SharedKey, SaveAndLoadRoundTripWithMode0600) {
+  vvs::test::TempDir dir;
+  const auto file = dir.path() / "link.key";
+  const auto key = SharedKey::generate();
+  key.save(file);
+  struct stat st {};
+  ASSERT_EQ(::stat(file.c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0600u);
+  const auto loaded = SharedKey::load(file);
+  EXPECT_EQ(loaded.bytes(), key.bytes());
+  EXPECT_EQ(loaded.id(), key.id());
+}
+
+TEST(SharedKey, RefusesFilesOthersCanRead) {
+  vvs::test::TempDir dir;
+  const auto file = dir.path() / "link.key";
+  SharedKey::generate().save(file);
+  for (unsigned mode : {0640u, 0604u, 0644u, 0660u, 0602u, 0610u}) {
+    ASSERT_EQ(::chmod(file.c_str(), mode), 0);
+    const auto e = error_loading(file);
+    EXPECT_NE(e.find("must not be accessible by group or others"), std::string::npos) << e;
+    EXPECT_NE(e.find("chmod 600"), std::string::npos) << e;
+  }
+  ASSERT_EQ(::chmod(file.c_str(), 0400), 0);
+  EXPECT_EQ(error_loading(file), "");
+}
+
+TEST(SharedKey, RefusesMalformedFiles) {
+  vvs::test::TempDir dir;
+  auto write = [&](const std::string& name, const std::string& text) {
+    const auto p = dir.write(name, text);
+    ::chmod(p.c_str(), 0600);
+    return p;
+  };
+  EXPECT_NE(error_loading(write("short", "abcd\n")).find("expected 64 hexadecimal"),
+            std::string::npos);
+  EXPECT_NE(error_loading(write("nothex", std::string(64, 'z'))).find("expected 64 hexadecimal"),
+            std::string::npos);
+  EXPECT_NE(error_loading(write("long", std::string(66, 'a'))).find("expected 64 hexadecimal"),
+            std::string::npos);
+  EXPECT_EQ(error_loading(write("spaced", "  " + std::string(64, 'a') + "\n\n")), "");
+  EXPECT_NE(error_loading(dir.path() / "absent").find("cannot be read"), std::string::npos);
+  EXPECT_NE(error_loading(dir.path()).find("not a regular file"), std::string::npos);
+}
+
+TEST(SharedKey, IdsNameKeysWithoutRevealingThem) {
+  const auto a = SharedKey::generate();
+  const auto b = SharedKey::generate();
+  EXPECT_NE(a.id(), b.id());
+  EXPECT_EQ(a.id(), SharedKey(a.bytes()).id());
+  std::uint32_t first_bytes = (std::uint32_t{a.bytes()[0]} << 24) |
+                              (std::uint32_t{a.bytes()[1]} << 16) |
+                              (std::uint32_t{a.bytes()[2]} << 8) | a.bytes()[3];
+  EXPECT_NE(a.id(), first_bytes);
+}
+
+}  // namespace
