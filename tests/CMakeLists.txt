@@ -29,7 +29,8 @@ if(VVS_BUILD_CONTROLLER)
   # The RT box has no OpenCV/OpenGL/assimp: the controller must never link them.
   add_test(NAME controller_links_no_host_libraries
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/controller_links_test.sh
-                   $<TARGET_FILE:servo-controller>)
+                   $<TARGET_FILE:servo-controller> ${CMAKE_BINARY_DIR}/CMakeCache.txt
+                   ${VVS_BUILD_HOST})
   set_tests_properties(controller_links_no_host_libraries PROPERTIES LABELS controller)
 endif()
 
