@@ -4,9 +4,9 @@
 // both PCs are expected to be synchronised (PTP/NTP) for cross-machine latencies.
 // Monotonic time (CLOCK_MONOTONIC) measures intervals inside one process.
 
-#include <time.h>
-
 #include <cstdint>
+
+#include <time.h>
 
 namespace vvs {
 
@@ -15,7 +15,11 @@ inline std::int64_t clock_ns(clockid_t id) noexcept {
   ::clock_gettime(id, &ts);
   return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
-inline std::int64_t wall_time_ns() noexcept { return clock_ns(CLOCK_REALTIME); }
-inline std::int64_t monotonic_ns() noexcept { return clock_ns(CLOCK_MONOTONIC); }
+inline std::int64_t wall_time_ns() noexcept {
+  return clock_ns(CLOCK_REALTIME);
+}
+inline std::int64_t monotonic_ns() noexcept {
+  return clock_ns(CLOCK_MONOTONIC);
+}
 
 }  // namespace vvs

@@ -1,11 +1,11 @@
 #include "common/config_reader.hpp"
 
-#include <yaml-cpp/yaml.h>
-
 #include <cmath>
 #include <set>
 #include <sstream>
 #include <vector>
+
+#include <yaml-cpp/yaml.h>
 
 namespace vvs {
 
@@ -47,7 +47,8 @@ void reject_duplicate_keys(const YAML::Node& node, const std::string& path,
   for (const auto& kv : node) {
     const auto key = kv.first.as<std::string>();
     const auto full = path.empty() ? key : path + "." + key;
-    if (!seen.insert(key).second) throw ConfigError(file.string() + ": " + full + ": duplicate key");
+    if (!seen.insert(key).second)
+      throw ConfigError(file.string() + ": " + full + ": duplicate key");
     reject_duplicate_keys(kv.second, full, file);
   }
 }
@@ -88,9 +89,13 @@ ConfigFile ConfigFile::load(const std::filesystem::path& file) {
   }
 }
 
-ConfigSection ConfigFile::root() { return ConfigSection(state_, 0); }
+ConfigSection ConfigFile::root() {
+  return ConfigSection(state_, 0);
+}
 
-const std::filesystem::path& ConfigFile::path() const { return state_->file; }
+const std::filesystem::path& ConfigFile::path() const {
+  return state_->file;
+}
 
 void ConfigFile::finish() const {
   for (const auto& m : state_->mappings) {

@@ -10,29 +10,41 @@ bool finite(const vvs::v1::Vector3& v) {
   return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z());
 }
 
-double norm(const vvs::v1::Vector3& v) { return std::sqrt(v.x() * v.x() + v.y() * v.y() + v.z() * v.z()); }
+double norm(const vvs::v1::Vector3& v) {
+  return std::sqrt(v.x() * v.x() + v.y() * v.y() + v.z() * v.z());
+}
 
 CommandCheck refuse(vvs::v1::FaultCode code, const char* format, double value, double limit) {
-  char text[160];
+  char text[200];
   std::snprintf(text, sizeof text, format, value, limit);
   return {code, text};
 }
 
 }  // namespace
 
-CommandCheck check_command(const vvs::v1::ServoCommand& c, const CommandLimits& limits) {
+CommandCheck check_command(const vvs::v1::ServoCommand& c, const CommandLimits& limits,
+                           std::int64_t now_ns) {
   using vvs::v1::FAULT_CODE_INVALID_COMMAND;
   using vvs::v1::FAULT_CODE_STEP_LIMIT;
   if (c.mode() != vvs::v1::COMMAND_MODE_SERVO && c.mode() != vvs::v1::COMMAND_MODE_HOLD &&
       c.mode() != vvs::v1::COMMAND_MODE_STOP) {
-    return {FAULT_CODE_INVALID_COMMAND, "mode " + std::to_string(c.mode()) + " is not servo, hold or stop"};
+    return {FAULT_CODE_INVALID_COMMAND,
+            "mode " + std::to_string(c.mode()) + " is not servo, hold or stop"};
   }
   if (!finite(c.delta_position_m()) || !finite(c.delta_rotation_rad()) ||
       !std::isfinite(c.image_cycle_s())) {
     return {FAULT_CODE_INVALID_COMMAND, "displacement or image cycle is NaN or infinite"};
   }
+  if (const double age = static_cast<double>(now_ns - c.send_time_ns()) * 1e-9;
+      std::abs(age) > limits.max_command_age_s) {
+    return refuse(vvs::v1::FAULT_CODE_STALE_COMMAND,
+                  "command sent %.3f s from the controller's clock, limit %.3f s (replayed, or "
+                  "clocks not synchronised?)",
+                  age, limits.max_command_age_s);
+  }
   if (c.mode() != vvs::v1::COMMAND_MODE_SERVO) return {};
-  if (c.image_cycle_s() < limits.min_image_cycle_s || c.image_cycle_s() > limits.max_image_cycle_s) {
+  if (c.image_cycle_s() < limits.min_image_cycle_s ||
+      c.image_cycle_s() > limits.max_image_cycle_s) {
     char text[160];
     std::snprintf(text, sizeof text, "image cycle %.3f ms outside [%.3f, %.3f] ms",
                   c.image_cycle_s() * 1e3, limits.min_image_cycle_s * 1e3,

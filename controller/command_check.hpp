@@ -16,6 +16,8 @@ struct CommandCheck {
   bool ok() const { return code == vvs::v1::FAULT_CODE_UNSPECIFIED; }
 };
 
-CommandCheck check_command(const vvs::v1::ServoCommand& command, const CommandLimits& limits);
+// `now_ns`: the controller's wall clock (CLOCK_REALTIME), compared with send_time_ns.
+CommandCheck check_command(const vvs::v1::ServoCommand& command, const CommandLimits& limits,
+                           std::int64_t now_ns);
 
 }  // namespace vvs::controller

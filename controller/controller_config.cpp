@@ -18,6 +18,7 @@ ControllerConfig load_controller_config(const std::filesystem::path& file) {
   c.limits.max_step_rad = control.number("max_step_deg", 0.01, 30.0) * std::numbers::pi / 180.0;
   c.limits.min_image_cycle_s = control.number("min_image_cycle_ms", 0.1, 1000.0, 1.0) * 1e-3;
   c.limits.max_image_cycle_s = control.number("max_image_cycle_ms", 1.0, 5000.0, 200.0) * 1e-3;
+  c.limits.max_command_age_s = control.number("max_command_age_ms", 1.0, 60'000.0, 1000.0) * 1e-3;
   if (c.limits.min_image_cycle_s >= c.limits.max_image_cycle_s) {
     control.fail("min_image_cycle_ms", "must be below control.max_image_cycle_ms");
   }

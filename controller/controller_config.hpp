@@ -11,10 +11,13 @@
 namespace vvs::controller {
 
 struct CommandLimits {
-  double max_step_m = 0.020;          // largest displacement one packet may ask for
-  double max_step_rad = 0.087;        // largest rotation one packet may ask for
-  double min_image_cycle_s = 0.001;   // T outside [min, max] is refused
+  double max_step_m = 0.020;         // largest displacement one packet may ask for
+  double max_step_rad = 0.087;       // largest rotation one packet may ask for
+  double min_image_cycle_s = 0.001;  // T outside [min, max] is refused
   double max_image_cycle_s = 0.200;
+  // |controller wall clock - send time| above this refuses the command: bounds what
+  // a replay can do after a receiver restart, and catches unsynchronised clocks.
+  double max_command_age_s = 1.0;
 };
 
 struct ControllerConfig {

@@ -18,8 +18,8 @@ class DryRunHand {
   void apply(const vvs::v1::ServoCommand& c) noexcept {
     if (c.mode() != vvs::v1::COMMAND_MODE_SERVO) return;
     base_T_hand_.translation() += proto::to_eigen(c.delta_position_m());
-    base_T_hand_.linear() =
-        proto::rotation_from_vector(proto::to_eigen(c.delta_rotation_rad())) * base_T_hand_.linear();
+    base_T_hand_.linear() = proto::rotation_from_vector(proto::to_eigen(c.delta_rotation_rad())) *
+                            base_T_hand_.linear();
   }
 
   const Eigen::Isometry3d& base_T_hand() const { return base_T_hand_; }

@@ -2,11 +2,11 @@
 // server, checks them against the limits, applies them, and reports telemetry.
 // Until the drive backends and the 1 ms loop exist, only --dry-run is available:
 // commands move a virtual hand (controller/dry_run_hand.hpp).
-#include <CLI/CLI.hpp>
-#include <spdlog/spdlog.h>
-
 #include <cstdio>
 #include <string>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
 
 #include "common/clock.hpp"
 #include "common/config_reader.hpp"
@@ -63,10 +63,11 @@ int run_dry(const ControllerConfig& cfg, const vvs::proto::Link& link, double du
   vvs::proto::SecureEndpoint::Received in;
 
   while (!vvs::stop_requested() && (end_ns == 0 || vvs::monotonic_ns() < end_ns)) {
-    const auto wait_ms = std::max<std::int64_t>(0, (next_telemetry_ns - vvs::monotonic_ns()) / 1'000'000);
+    const auto wait_ms =
+        std::max<std::int64_t>(0, (next_telemetry_ns - vvs::monotonic_ns()) / 1'000'000);
     if (endpoint->receive(static_cast<int>(wait_ms), in) && in.envelope.has_command()) {
       const auto& c = in.envelope.command();
-      const auto check = vvs::controller::check_command(c, cfg.limits);
+      const auto check = vvs::controller::check_command(c, cfg.limits, vvs::wall_time_ns());
       if (!check.ok()) {
         ++stats.refused;
         spdlog::warn("refused command {}: {}", c.sequence(), check.reason);
@@ -93,17 +94,19 @@ int run_dry(const ControllerConfig& cfg, const vvs::proto::Link& link, double du
       endpoint->send(out, link.peer);
       out.Clear();
       next_telemetry_ns += period_ns;
-      if (next_telemetry_ns < vvs::monotonic_ns()) next_telemetry_ns = vvs::monotonic_ns() + period_ns;
+      if (next_telemetry_ns < vvs::monotonic_ns())
+        next_telemetry_ns = vvs::monotonic_ns() + period_ns;
     }
   }
 
   const Eigen::Vector3d p = hand.base_T_hand().translation() * 1e3;
-  std::printf("servo-controller: summary accepted=%llu refused=%llu last_sequence=%llu %s "
-              "hand_mm=[%.3f, %.3f, %.3f]\n",
-              static_cast<unsigned long long>(stats.accepted),
-              static_cast<unsigned long long>(stats.refused),
-              static_cast<unsigned long long>(stats.last_sequence),
-              vvs::proto::reject_summary(endpoint->receiver()).c_str(), p.x(), p.y(), p.z());
+  std::printf(
+      "servo-controller: summary accepted=%llu refused=%llu last_sequence=%llu %s "
+      "hand_mm=[%.3f, %.3f, %.3f]\n",
+      static_cast<unsigned long long>(stats.accepted),
+      static_cast<unsigned long long>(stats.refused),
+      static_cast<unsigned long long>(stats.last_sequence),
+      vvs::proto::reject_summary(endpoint->receiver()).c_str(), p.x(), p.y(), p.z());
   return 0;
 }
 

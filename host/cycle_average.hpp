@@ -12,7 +12,8 @@ namespace vvs::host {
 class CycleAverage {
  public:
   // `window` cycles are averaged; until the first interval is seen, `initial_s`.
-  CycleAverage(std::size_t window, double initial_s) : samples_(window, 0.0), initial_s_(initial_s) {}
+  CycleAverage(std::size_t window, double initial_s)
+      : samples_(window, 0.0), initial_s_(initial_s) {}
 
   // Call once per frame with its time stamp (monotonic ns).
   void tick(std::int64_t time_ns) {

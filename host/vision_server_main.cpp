@@ -2,11 +2,11 @@
 // servo commands to the controller. Until the camera pipeline exists, only
 // --test-stream is available: a scripted command stream over the real,
 // authenticated link, acknowledged through the controller's telemetry.
-#include <CLI/CLI.hpp>
-#include <spdlog/spdlog.h>
-
 #include <cstdio>
 #include <random>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
 
 #include "common/clock.hpp"
 #include "common/config_reader.hpp"

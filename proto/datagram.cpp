@@ -1,9 +1,9 @@
 #include "proto/datagram.hpp"
 
-#include <sodium.h>
-
 #include <array>
 #include <limits>
+
+#include <sodium.h>
 
 namespace vvs::proto {
 namespace {
@@ -35,9 +35,9 @@ std::string_view to_string(PeerRole role) {
 
 std::string_view to_string(Verdict v) {
   static constexpr std::array<std::string_view, kVerdictCount> names = {
-      "ok",         "truncated", "oversized",    "bad_magic",     "bad_version",
-      "bad_length", "unknown_key", "bad_mac",    "wrong_sender",  "replayed",
-      "stale_session", "bad_payload", "wrong_schema"};
+      "ok",          "truncated", "oversized",    "bad_magic", "bad_version",   "bad_length",
+      "unknown_key", "bad_mac",   "wrong_sender", "replayed",  "stale_session", "bad_payload",
+      "wrong_schema"};
   const auto i = static_cast<std::size_t>(v);
   return i < names.size() ? names[i] : "unknown";
 }

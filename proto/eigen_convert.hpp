@@ -7,7 +7,9 @@
 
 namespace vvs::proto {
 
-inline Eigen::Vector3d to_eigen(const vvs::v1::Vector3& v) { return {v.x(), v.y(), v.z()}; }
+inline Eigen::Vector3d to_eigen(const vvs::v1::Vector3& v) {
+  return {v.x(), v.y(), v.z()};
+}
 
 inline void to_proto(const Eigen::Vector3d& v, vvs::v1::Vector3& out) {
   out.set_x(v.x());

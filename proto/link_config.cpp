@@ -22,8 +22,8 @@ Link Link::prepare(const LinkConfig& c) {
 }
 
 std::unique_ptr<SecureEndpoint> Link::open(PeerRole self, PeerRole peer_role) const {
-  return std::make_unique<SecureEndpoint>(key, EndpointOptions{bind, self, peer_role,
-                                                               max_datagram_bytes});
+  return std::make_unique<SecureEndpoint>(
+      key, EndpointOptions{bind, self, peer_role, max_datagram_bytes});
 }
 
 }  // namespace vvs::proto

@@ -11,7 +11,9 @@
 
 namespace vvs::proto {
 
-inline std::uint64_t session_start_ms(std::uint64_t session_id) { return session_id >> 16; }
+inline std::uint64_t session_start_ms(std::uint64_t session_id) {
+  return session_id >> 16;
+}
 // A new session id for a sender starting at `wall_ms` with 16 random bits.
 inline std::uint64_t make_session_id(std::uint64_t wall_ms, std::uint16_t random) {
   return (wall_ms << 16) | random;

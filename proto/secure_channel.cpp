@@ -1,9 +1,9 @@
 #include "proto/secure_channel.hpp"
 
-#include <sodium.h>
-
 #include <stdexcept>
 #include <string>
+
+#include <sodium.h>
 
 #include "common/clock.hpp"
 #include "proto/sodium_init.hpp"

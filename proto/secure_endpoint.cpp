@@ -1,9 +1,9 @@
 #include "proto/secure_endpoint.hpp"
 
-#include <spdlog/spdlog.h>
-
 #include <chrono>
 #include <cstring>
+
+#include <spdlog/spdlog.h>
 
 #include "common/clock.hpp"
 

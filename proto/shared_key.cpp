@@ -1,12 +1,12 @@
 #include "proto/shared_key.hpp"
 
-#include <sodium.h>
-#include <sys/stat.h>
-
 #include <cctype>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
+
+#include <sodium.h>
+#include <sys/stat.h>
 
 #include "common/atomic_file.hpp"
 #include "proto/sodium_init.hpp"
@@ -33,7 +33,9 @@ SharedKey::SharedKey(const Bytes& bytes) : bytes_(bytes), id_(0) {
   id_ = derive_id(bytes_);
 }
 
-SharedKey::~SharedKey() { sodium_memzero(bytes_.data(), bytes_.size()); }
+SharedKey::~SharedKey() {
+  sodium_memzero(bytes_.data(), bytes_.size());
+}
 
 SharedKey SharedKey::generate() {
   ensure_sodium();
@@ -68,10 +70,10 @@ SharedKey SharedKey::load(const std::filesystem::path& file) {
   sodium_memzero(text.data(), text.size());
   Bytes b{};
   std::size_t decoded = 0;
-  const bool ok = hex.size() == 2 * kBytes &&
-                  sodium_hex2bin(b.data(), b.size(), hex.data(), hex.size(), nullptr, &decoded,
-                                 nullptr) == 0 &&
-                  decoded == kBytes;
+  const bool ok =
+      hex.size() == 2 * kBytes &&
+      sodium_hex2bin(b.data(), b.size(), hex.data(), hex.size(), nullptr, &decoded, nullptr) == 0 &&
+      decoded == kBytes;
   const auto got = hex.size();
   sodium_memzero(hex.data(), hex.size());
   if (!ok) {

@@ -2,9 +2,9 @@
 // libsodium must be initialised once before use; sodium_init is thread-safe and
 // idempotent. Throws if the library cannot start (no entropy source).
 
-#include <sodium.h>
-
 #include <stdexcept>
+
+#include <sodium.h>
 
 namespace vvs::proto {
 

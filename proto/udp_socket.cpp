@@ -1,13 +1,13 @@
 #include "proto/udp_socket.hpp"
 
+#include <cerrno>
+#include <cstring>
+
 #include <arpa/inet.h>
 #include <netdb.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <unistd.h>
-
-#include <cerrno>
-#include <cstring>
 
 namespace vvs::proto {
 
@@ -76,7 +76,7 @@ int UdpSocket::send_to(std::span<const std::uint8_t> datagram, const UdpAddress&
 }
 
 std::optional<std::size_t> UdpSocket::receive(std::span<std::uint8_t> buffer, int timeout_ms,
-                               UdpAddress* from) {
+                                              UdpAddress* from) {
   pollfd p{fd_, POLLIN, 0};
   const int ready = ::poll(&p, 1, timeout_ms);
   if (ready <= 0) {

@@ -3,13 +3,13 @@
 // Construction resolves and binds (not real-time safe); send/receive are plain
 // syscalls with no allocation.
 
-#include <sys/socket.h>
-
 #include <cstdint>
 #include <optional>
 #include <span>
 #include <stdexcept>
 #include <string>
+
+#include <sys/socket.h>
 
 namespace vvs::proto {
 
@@ -42,7 +42,8 @@ class UdpSocket {
   // Waits up to timeout_ms (-1: forever) for one datagram. Returns its real size,
   // which may exceed buffer.size() (then only the first buffer.size() bytes were
   // kept: an oversized datagram); nullopt on time-out or interruption by a signal.
-  std::optional<std::size_t> receive(std::span<std::uint8_t> buffer, int timeout_ms, UdpAddress* from);
+  std::optional<std::size_t> receive(std::span<std::uint8_t> buffer, int timeout_ms,
+                                     UdpAddress* from);
 
   UdpAddress local_address() const;
   int fd() const { return fd_; }

@@ -1,9 +1,9 @@
 // vvs-keygen: writes a new pre-shared key file (mode 0600, written atomically)
 // for the host <-> controller link, and prints its key id.
-#include <CLI/CLI.hpp>
-
 #include <cstdio>
 #include <filesystem>
+
+#include <CLI/CLI.hpp>
 
 #include "proto/shared_key.hpp"
 

@@ -41,6 +41,9 @@ if(VVS_BUILD_HOST)
 endif()
 
 if(VVS_BUILD_HOST AND VVS_BUILD_CONTROLLER)
+  add_test(NAME command_lines
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/cli_test.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+  set_tests_properties(command_lines PROPERTIES LABELS bringup)
   # Both real binaries over loopback: commands flow, forged and replayed ones are refused.
   add_test(NAME loopback_link
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/loopback_link_test.sh

@@ -13,6 +13,7 @@ control:
   max_step_deg: 5             # largest rotation per packet, [0.01, 30]
   min_image_cycle_ms: 1       # T outside [min, max] is refused; [0.1, 1000]
   max_image_cycle_ms: 200     # [1, 5000]
+  max_command_age_ms: 1000    # |own clock - send time| limit, [1, 60000]; needs synced clocks
 telemetry:
   rate_hz: 50                 # [1, 1000]
 log_level: info               # trace | debug | info | warn | error

@@ -1,9 +1,9 @@
 // Cost of the authenticated link per datagram: sealing, accepting, refusing
 // forgeries and junk, and a one-way trip over loopback UDP with real sockets.
 // Figures and the command that made them: docs/benchmarks.md.
-#include <benchmark/benchmark.h>
-
 #include <vector>
+
+#include <benchmark/benchmark.h>
 
 #include "proto/secure_endpoint.hpp"
 #include "support/link_fixtures.hpp"

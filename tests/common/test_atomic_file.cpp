@@ -1,12 +1,11 @@
-#include "common/atomic_file.hpp"
-
-#include <gtest/gtest.h>
-#include <sys/stat.h>
-
 #include <fstream>
 #include <sstream>
 #include <system_error>
 
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+
+#include "common/atomic_file.hpp"
 #include "support/temp_dir.hpp"
 
 namespace {

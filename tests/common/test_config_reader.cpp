@@ -1,7 +1,6 @@
-#include "common/config_reader.hpp"
-
 #include <gtest/gtest.h>
 
+#include "common/config_reader.hpp"
 #include "support/temp_dir.hpp"
 
 namespace {
@@ -39,7 +38,8 @@ TEST(ConfigReader, ReadsValuesAndDefaults) {
 }
 
 TEST(ConfigReader, UnknownKeyIsNamedWithItsPath) {
-  const auto e = error_of("a: {x: 1, typo: 2}\n", [](vvs::ConfigSection& r) { r.section("a").number("x", 0, 2); });
+  const auto e = error_of("a: {x: 1, typo: 2}\n",
+                          [](vvs::ConfigSection& r) { r.section("a").number("x", 0, 2); });
   EXPECT_EQ(e, "cell.yaml: a.typo: unknown key");
 }
 
@@ -50,27 +50,38 @@ TEST(ConfigReader, UnknownSectionIsAnError) {
 }
 
 TEST(ConfigReader, OutOfRangeNamesKeyAndRange) {
-  const auto e = error_of("net: {port: 70000}\n",
-                          [](vvs::ConfigSection& r) { r.section("net").integer("port", 1, 65535); });
+  const auto e = error_of("net: {port: 70000}\n", [](vvs::ConfigSection& r) {
+    r.section("net").integer("port", 1, 65535);
+  });
   EXPECT_EQ(e, "cell.yaml: net.port: expected an integer in [1, 65535], got 70000");
 }
 
 TEST(ConfigReader, WrongTypesAreErrors) {
-  EXPECT_NE(error_of("x: abc\n", [](vvs::ConfigSection& r) { r.number("x", 0, 1); }).find("expected a number"),
+  EXPECT_NE(error_of("x: abc\n", [](vvs::ConfigSection& r) { r.number("x", 0, 1); })
+                .find("expected a number"),
             std::string::npos);
-  EXPECT_NE(error_of("x: 1.5\n", [](vvs::ConfigSection& r) { r.integer("x", 0, 9); }).find("expected an integer"),
+  EXPECT_NE(error_of("x: 1.5\n", [](vvs::ConfigSection& r) { r.integer("x", 0, 9); })
+                .find("expected an integer"),
             std::string::npos);
-  EXPECT_NE(error_of("x: .nan\n", [](vvs::ConfigSection& r) { r.number("x", 0, 1); }).find("expected a number"),
+  EXPECT_NE(error_of("x: .nan\n", [](vvs::ConfigSection& r) { r.number("x", 0, 1); })
+                .find("expected a number"),
             std::string::npos);
-  EXPECT_NE(error_of("x: .inf\n", [](vvs::ConfigSection& r) { r.number("x", 0, 1e300); }).find("expected"),
+  EXPECT_NE(error_of("x: .inf\n", [](vvs::ConfigSection& r) { r.number("x", 0, 1e300); })
+                .find("expected"),
             std::string::npos);
-  EXPECT_NE(error_of("x: maybe\n", [](vvs::ConfigSection& r) { r.boolean("x"); }).find("true or false"),
+  EXPECT_NE(
+      error_of("x: maybe\n", [](vvs::ConfigSection& r) { r.boolean("x"); }).find("true or false"),
+      std::string::npos);
+  EXPECT_NE(error_of("x: [1, 2]\n", [](vvs::ConfigSection& r) { r.numbers<3>("x", 0, 9); })
+                .find("list of 3"),
             std::string::npos);
-  EXPECT_NE(error_of("x: [1, 2]\n", [](vvs::ConfigSection& r) { r.numbers<3>("x", 0, 9); }).find("list of 3"),
-            std::string::npos);
-  EXPECT_NE(error_of("x: 3\n", [](vvs::ConfigSection& r) { r.section("x"); }).find("expected a mapping"),
-            std::string::npos);
-  EXPECT_EQ(error_of("x: medium\n", [](vvs::ConfigSection& r) { r.choice("x", {"slow", "fast"}); }),
+  EXPECT_NE(
+      error_of("x: 3\n", [](vvs::ConfigSection& r) { r.section("x"); }).find("expected a mapping"),
+      std::string::npos);
+  EXPECT_EQ(error_of("x: medium\n",
+                     [](vvs::ConfigSection& r) {
+                       r.choice("x", {"slow", "fast"});
+                     }),
             "cell.yaml: x: expected one of {slow, fast}, got 'medium'");
 }
 
@@ -80,11 +91,13 @@ TEST(ConfigReader, MissingRequiredKey) {
 }
 
 TEST(ConfigReader, DuplicateKeysAreRefused) {
-  EXPECT_EQ(error_of("a: {x: 1, x: 2}\n", [](vvs::ConfigSection&) {}), "cell.yaml: a.x: duplicate key");
+  EXPECT_EQ(error_of("a: {x: 1, x: 2}\n", [](vvs::ConfigSection&) {}),
+            "cell.yaml: a.x: duplicate key");
 }
 
 TEST(ConfigReader, BrokenFilesAreRefused) {
-  EXPECT_NE(error_of("a: [1, 2\n", [](vvs::ConfigSection&) {}).find("not valid YAML"), std::string::npos);
+  EXPECT_NE(error_of("a: [1, 2\n", [](vvs::ConfigSection&) {}).find("not valid YAML"),
+            std::string::npos);
   EXPECT_NE(error_of("- 1\n- 2\n", [](vvs::ConfigSection&) {}).find("expected a YAML mapping"),
             std::string::npos);
   vvs::test::TempDir dir;

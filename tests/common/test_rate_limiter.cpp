@@ -1,6 +1,6 @@
-#include "common/rate_limiter.hpp"
-
 #include <gtest/gtest.h>
+
+#include "common/rate_limiter.hpp"
 
 namespace {
 

@@ -1,10 +1,9 @@
-#include "controller/controller_config.hpp"
+#include <cmath>
 
 #include <gtest/gtest.h>
 
-#include <cmath>
-
 #include "common/config_reader.hpp"
+#include "controller/controller_config.hpp"
 #include "support/temp_dir.hpp"
 
 namespace {
@@ -34,6 +33,7 @@ TEST(ControllerConfig, LoadsInSIUnits) {
   EXPECT_NEAR(c.limits.max_step_rad, 5 * M_PI / 180, 1e-12);
   EXPECT_DOUBLE_EQ(c.telemetry_rate_hz, 50);
   EXPECT_EQ(c.link.key_file, dir.path() / "link.key");
+  EXPECT_DOUBLE_EQ(c.limits.max_command_age_s, 1.0);
   EXPECT_EQ(c.log_level, "info");
 }
 
@@ -41,7 +41,8 @@ TEST(ControllerConfig, ErrorsNameKeyAndRange) {
   EXPECT_EQ(error_for(std::string(kGood) + "bogus: 1\n"), "servo.yaml: bogus: unknown key");
   std::string bad = kGood;
   bad.replace(bad.find("period_ms: 1.0"), 14, "period_ms: 50");
-  EXPECT_EQ(error_for(bad), "servo.yaml: control.period_ms: expected a number in [0.125, 10], got 50");
+  EXPECT_EQ(error_for(bad),
+            "servo.yaml: control.period_ms: expected a number in [0.125, 10], got 50");
   EXPECT_EQ(error_for(std::string(kGood) + "log_level: loud\n"),
             "servo.yaml: log_level: expected one of {trace, debug, info, warn, error}, got 'loud'");
   std::string inverted = kGood;

@@ -1,7 +1,6 @@
-#include "controller/dry_run_hand.hpp"
-
 #include <gtest/gtest.h>
 
+#include "controller/dry_run_hand.hpp"
 #include "support/link_fixtures.hpp"
 
 namespace {

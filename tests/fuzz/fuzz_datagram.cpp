@@ -31,8 +31,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     // Raw bytes can only be accepted if they carry a valid MAC, i.e. were made
     // with the key (the seeds); whatever is accepted must be a whole message.
     const auto r = fresh.accept(rest, out);
-    if (r.verdict == Verdict::ok && out.body_case() == vvs::v1::Envelope::BODY_NOT_SET) std::abort();
-    if (r.verdict != Verdict::ok && out.body_case() != vvs::v1::Envelope::BODY_NOT_SET) std::abort();
+    if (r.verdict == Verdict::ok && out.body_case() == vvs::v1::Envelope::BODY_NOT_SET)
+      std::abort();
+    if (r.verdict != Verdict::ok && out.body_case() != vvs::v1::Envelope::BODY_NOT_SET)
+      std::abort();
     persistent.accept(rest, out);
   } else {
     vvs::proto::DatagramHeader h;
@@ -44,7 +46,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     persistent.accept(sealed, out);
   }
   if (out.has_command()) {
-    const auto check = vvs::controller::check_command(out.command(), {});
+    const auto check =
+        vvs::controller::check_command(out.command(), {}, out.command().send_time_ns());
     if (check.ok() && !std::isfinite(out.command().delta_position_m().x())) std::abort();
   }
   return 0;

@@ -44,5 +44,9 @@ grep -q 'hand_mm=\[10.000, -5.000, 2.000\]' "$work/vision-server-1.out" || { ech
 grep -q 'hand_mm=\[20.000, -10.000, 4.000\]' "$work/vision-server-2.out" || { echo "FAIL: telemetry hand after stream 2"; fail=1; }
 grep -q "must not be accessible by group or others" "$work/loose/error.txt" ||
   { echo "FAIL: loose key file not refused"; fail=1; }
+# Rejections are logged at a limited rate: 101 replays in a burst are not 101 lines.
+lines=$(grep -c "rejected datagram.*: replayed" "$work/controller.log" || true)
+if [ "$lines" -lt 1 ] || [ "$lines" -gt 5 ]; then echo "FAIL: $lines log lines for 101 replays"; fail=1
+else echo "ok: 101 replays logged in $lines line(s)"; fi
 [ $fail -eq 0 ] || { echo "--- demo output"; cat "$work/demo.out"; exit 1; }
 echo "loopback link: all checks passed"

@@ -1,11 +1,10 @@
-#include "proto/datagram.hpp"
-
-#include <gtest/gtest.h>
-
 #include <random>
 #include <set>
 #include <vector>
 
+#include <gtest/gtest.h>
+
+#include "proto/datagram.hpp"
 #include "support/link_fixtures.hpp"
 
 namespace {

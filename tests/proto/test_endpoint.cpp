@@ -1,10 +1,9 @@
 // Two real endpoints on loopback UDP sockets.
-#include "proto/secure_endpoint.hpp"
+#include <vector>
 
 #include <gtest/gtest.h>
 
-#include <vector>
-
+#include "proto/secure_endpoint.hpp"
 #include "support/link_fixtures.hpp"
 
 namespace {
@@ -18,10 +17,10 @@ using vvs::proto::Verdict;
 
 struct Loopback : ::testing::Test {
   vvs::proto::SharedKey key = vvs::test::key_of(5);
-  SecureEndpoint controller{key, {UdpAddress::resolve("127.0.0.1", 0), PeerRole::controller,
-                                  PeerRole::host, 1400}};
-  SecureEndpoint host{key, {UdpAddress::resolve("127.0.0.1", 0), PeerRole::host,
-                            PeerRole::controller, 1400}};
+  SecureEndpoint controller{
+      key, {UdpAddress::resolve("127.0.0.1", 0), PeerRole::controller, PeerRole::host, 1400}};
+  SecureEndpoint host{
+      key, {UdpAddress::resolve("127.0.0.1", 0), PeerRole::host, PeerRole::controller, 1400}};
   SecureEndpoint::Received in;
 };
 
@@ -39,14 +38,16 @@ TEST_F(Loopback, CommandAndTelemetryFlowBothWays) {
   EXPECT_TRUE(in.envelope.has_telemetry());
 }
 
-TEST_F(Loopback, TimeOutWithNothingToRead) { EXPECT_FALSE(controller.receive(20, in)); }
+TEST_F(Loopback, TimeOutWithNothingToRead) {
+  EXPECT_FALSE(controller.receive(20, in));
+}
 
 TEST_F(Loopback, HostileDatagramsAreCountedAndSkipped) {
   UdpSocket raw(UdpAddress::resolve("127.0.0.1", 0));
   const auto to = controller.local_address();
-  raw.send_to({}, to);                                          // empty: truncated
-  raw.send_to(std::vector<std::uint8_t>(5000, 'V'), to);        // oversized
-  raw.send_to(std::vector<std::uint8_t>(100, 0), to);           // bad magic
+  raw.send_to({}, to);                                    // empty: truncated
+  raw.send_to(std::vector<std::uint8_t>(5000, 'V'), to);  // oversized
+  raw.send_to(std::vector<std::uint8_t>(100, 0), to);     // bad magic
   // A genuine datagram after the junk still gets through.
   auto cmd = vvs::test::full_command(1);
   ASSERT_TRUE(host.send(cmd, to));

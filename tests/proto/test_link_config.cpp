@@ -1,7 +1,6 @@
-#include "proto/link_config.hpp"
-
 #include <gtest/gtest.h>
 
+#include "proto/link_config.hpp"
 #include "support/temp_dir.hpp"
 
 namespace {

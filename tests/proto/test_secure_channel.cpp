@@ -1,11 +1,10 @@
-#include "proto/secure_channel.hpp"
+#include <random>
+#include <vector>
 
 #include <google/protobuf/util/message_differencer.h>
 #include <gtest/gtest.h>
 
-#include <random>
-#include <vector>
-
+#include "proto/secure_channel.hpp"
 #include "support/link_fixtures.hpp"
 
 namespace {
@@ -157,9 +156,8 @@ TEST_F(Link, WrongSchemaVersion) {
   h.session_id = session_at(1000);
   h.sequence = 1;
   Bytes d(vvs::proto::kOverheadBytes + payload.size());
-  ASSERT_GT(vvs::proto::seal(key, h,
-                             {reinterpret_cast<const std::uint8_t*>(payload.data()), payload.size()},
-                             d),
+  ASSERT_GT(vvs::proto::seal(
+                key, h, {reinterpret_cast<const std::uint8_t*>(payload.data()), payload.size()}, d),
             0u);
   EXPECT_EQ(accept(d), Verdict::wrong_schema);
 }

@@ -1,8 +1,7 @@
-#include "proto/shared_key.hpp"
-
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
+#include "proto/shared_key.hpp"
 #include "support/temp_dir.hpp"
 
 namespace {

@@ -1,13 +1,13 @@
 #pragma once
 // A fresh folder under the system temp dir, removed with everything in it.
 
-#include <unistd.h>
-
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
 #include <string_view>
+
+#include <unistd.h>
 
 namespace vvs::test {
 

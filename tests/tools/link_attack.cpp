@@ -4,10 +4,10 @@
 // battery of forgeries derived from them, one per rejection reason an outsider
 // can provoke. It prints what it sent, so a test can compare with the counts
 // the controller reports.
-#include <CLI/CLI.hpp>
-
 #include <cstdio>
 #include <vector>
+
+#include <CLI/CLI.hpp>
 
 #include "common/clock.hpp"
 #include "proto/datagram.hpp"
@@ -73,37 +73,38 @@ int main(int argc, char** argv) {
     // Forgeries, each derived from the last genuine datagram.
     const Bytes& g = captured.back();
     auto send = [&](const Bytes& d) { out.send_to(d, controller); };
-    send({});                                        // truncated
-    send(Bytes(g.begin(), g.begin() + 20));          // truncated
+    send({});                                // truncated
+    send(Bytes(g.begin(), g.begin() + 20));  // truncated
     Bytes big = g;
-    big.resize(20000, 0);                            // oversized
+    big.resize(20000, 0);  // oversized
     send(big);
     Bytes magic = g;
-    magic[0] = 'X';                                  // bad_magic
+    magic[0] = 'X';  // bad_magic
     send(magic);
     Bytes version = g;
-    version[2] = 99;                                 // bad_version
+    version[2] = 99;  // bad_version
     send(version);
     Bytes length = g;
-    length.push_back(0);                             // bad_length
+    length.push_back(0);  // bad_length
     send(length);
     Bytes key = g;
-    key[4] ^= 0xff;                                  // unknown_key
+    key[4] ^= 0xff;  // unknown_key
     send(key);
     Bytes payload = g;
-    payload[vvs::proto::kHeaderBytes] ^= 0x01;       // bad_mac: tampered payload
+    payload[vvs::proto::kHeaderBytes] ^= 0x01;  // bad_mac: tampered payload
     send(payload);
-    Bytes session = g;                               // bad_mac: a "restarted sender" forged
+    Bytes session = g;  // bad_mac: a "restarted sender" forged
     put_be(session, 8, vvs::proto::make_session_id(0xffffffffffULL, 1), 8);
     put_be(session, 16, 1, 8);
     send(session);
-    Bytes sequence = g;                              // bad_mac: sequence pushed ahead
+    Bytes sequence = g;  // bad_mac: sequence pushed ahead
     put_be(sequence, 16, 1'000'000, 8);
     send(sequence);
 
-    std::printf("link-attack: summary relayed=%zu replayed=%zu truncated=2 oversized=1 "
-                "bad_magic=1 bad_version=1 bad_length=1 unknown_key=1 bad_mac=3\n",
-                captured.size(), captured.size());
+    std::printf(
+        "link-attack: summary relayed=%zu replayed=%zu truncated=2 oversized=1 "
+        "bad_magic=1 bad_version=1 bad_length=1 unknown_key=1 bad_mac=3\n",
+        captured.size(), captured.size());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "link-attack: %s\n", e.what());
     return 1;

@@ -1,8 +1,8 @@
-#include "host/cycle_average.hpp"
+#include <random>
 
 #include <gtest/gtest.h>
 
-#include <random>
+#include "host/cycle_average.hpp"
 
 namespace {
 

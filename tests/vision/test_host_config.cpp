@@ -1,10 +1,9 @@
-#include "host/host_config.hpp"
+#include <cmath>
 
 #include <gtest/gtest.h>
 
-#include <cmath>
-
 #include "common/config_reader.hpp"
+#include "host/host_config.hpp"
 #include "support/temp_dir.hpp"
 
 namespace {

@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# The binaries' command lines: --help, --check-config on good and broken files
+# (the error names file and key, nothing starts), and vvs-keygen's refusal to
+# overwrite a key.
+set -uo pipefail
+bin=${1:?usage: cli_test.sh BIN_DIR}
+src=$(cd "$(dirname "$0")/../.." && pwd)
+work=$(mktemp -d /tmp/vvs-cli-test.XXXXXX)
+trap 'rm -rf "$work"' EXIT
+fail=0
+check() {  # check DESCRIPTION EXPECTED_RC PATTERN -- COMMAND...
+  local what=$1 want=$2 pattern=$3; shift 4
+  local out rc
+  out=$("$@" 2>&1); rc=$?
+  if [ "$rc" != "$want" ] || ! grep -q -- "$pattern" <<< "$out"; then
+    echo "FAIL: $what: rc $rc (expected $want), output:"; echo "$out"; fail=1
+  else echo "ok: $what"; fi
+}
+
+cp "$src/bringup/config/"*.yaml "$work/"
+check "keygen writes a key" 0 "key id" -- "$bin/vvs-keygen" "$work/link.key"
+check "keygen keeps an existing key" 1 "pass --force" -- "$bin/vvs-keygen" "$work/link.key"
+for exe in servo-controller vision-server; do
+  check "$exe --help" 0 "--check-config" -- "$bin/$exe" --help
+  check "$exe needs --config" 106 "config is required" -- "$bin/$exe"
+  check "$exe --check-config on the example" 0 "is valid" -- \
+    "$bin/$exe" --config "$work/$exe.yaml" --check-config
+  sed 's/^log_level: info/log_level: info\nlog_levle: debug/' "$work/$exe.yaml" > "$work/typo-$exe.yaml"
+  check "$exe refuses an unknown key" 2 "typo-$exe.yaml: log_levle: unknown key" -- \
+    "$bin/$exe" --config "$work/typo-$exe.yaml" --check-config
+  sed 's/peer_port: .*/peer_port: 70000/' "$work/$exe.yaml" > "$work/range-$exe.yaml"
+  check "$exe refuses an out-of-range port" 2 "link.peer_port: expected an integer in \[1, 65535\], got 70000" -- \
+    "$bin/$exe" --config "$work/range-$exe.yaml" --check-config
+  check "$exe refuses a missing file" 2 "no such config file" -- \
+    "$bin/$exe" --config "$work/absent.yaml" --check-config
+  printf 'link: [unclosed\n' > "$work/broken-$exe.yaml"
+  check "$exe refuses broken YAML" 2 "not valid YAML" -- \
+    "$bin/$exe" --config "$work/broken-$exe.yaml" --check-config
+done
+check "servo-controller without --dry-run has no drives yet" 2 "run with --dry-run" -- \
+  "$bin/servo-controller" --config "$work/servo-controller.yaml"
+exit $fail
