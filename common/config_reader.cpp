@@ -1,5 +1,6 @@
 #include "common/config_reader.hpp"
 
+#include <charconv>
 #include <cmath>
 #include <set>
 #include <sstream>
@@ -21,7 +22,13 @@ struct ConfigFile::State {
 
 namespace {
 
+// A quoted scalar ("20") is a string, never a number or a boolean.
+bool plain_scalar(const YAML::Node& node) {
+  return node.IsScalar() && node.Tag() != "!";
+}
+
 std::string describe(const YAML::Node& node) {
+  if (node.IsScalar() && !plain_scalar(node)) return "the quoted string \"" + node.Scalar() + "\"";
   if (node.IsScalar()) return "'" + node.Scalar() + "'";
   if (node.IsSequence()) return "a list";
   if (node.IsMap()) return "a mapping";
@@ -67,9 +74,19 @@ ConfigFile ConfigFile::from_document(const YAML::Node& doc, const std::filesyste
   return ConfigFile(std::move(state));
 }
 
+ConfigFile ConfigFile::from_documents(const std::vector<YAML::Node>& docs,
+                                      const std::filesystem::path& name) {
+  // A second document after "---" would otherwise be ignored without a word.
+  if (docs.size() != 1) {
+    throw ConfigError(name.string() + ": expected one YAML document, found " +
+                      std::to_string(docs.size()));
+  }
+  return from_document(docs.front(), name);
+}
+
 ConfigFile ConfigFile::parse(std::string_view yaml_text, const std::filesystem::path& name) {
   try {
-    return from_document(YAML::Load(std::string(yaml_text)), name);
+    return from_documents(YAML::LoadAll(std::string(yaml_text)), name);
   } catch (const YAML::Exception& e) {
     throw ConfigError(name.string() + ": not valid YAML: " + e.what());
   }
@@ -81,7 +98,7 @@ ConfigFile ConfigFile::load(const std::filesystem::path& file) {
     throw ConfigError(file.string() + ": no such config file");
   }
   try {
-    return from_document(YAML::LoadFile(file.string()), file);
+    return from_documents(YAML::LoadAllFromFile(file.string()), file);
   } catch (const YAML::BadFile&) {
     throw ConfigError(file.string() + ": cannot read config file");
   } catch (const YAML::Exception& e) {
@@ -139,6 +156,29 @@ ConfigSection ConfigSection::section(std::string_view key) {
   return ConfigSection(state_, state_->mappings.size() - 1);
 }
 
+std::vector<ConfigSection> ConfigSection::sections(std::string_view key, std::size_t min_items,
+                                                   std::size_t max_items) {
+  YAML::Node value = take(key);
+  const std::string count = min_items == max_items
+                                ? std::to_string(min_items)
+                                : std::to_string(min_items) + " to " + std::to_string(max_items);
+  if (!value.IsSequence() || value.size() < min_items || value.size() > max_items) {
+    fail(key, "expected a list of " + count + " mappings, got " +
+                  (value.IsSequence() ? std::to_string(value.size()) + " items" : describe(value)));
+  }
+  std::vector<ConfigSection> out;
+  for (std::size_t i = 0; i < value.size(); ++i) {
+    const std::string path = dotted(key) + "[" + std::to_string(i) + "]";
+    if (!value[i].IsMap()) {
+      throw ConfigError(state_->file.string() + ": " + path + ": expected a mapping, got " +
+                        describe(value[i]));
+    }
+    state_->mappings.push_back({path, value[i], {}});
+    out.push_back(ConfigSection(state_, state_->mappings.size() - 1));
+  }
+  return out;
+}
+
 std::optional<ConfigSection> ConfigSection::optional_section(std::string_view key) {
   if (!has(key)) return std::nullopt;
   return section(key);
@@ -148,7 +188,7 @@ double ConfigSection::number(std::string_view key, double min, double max) {
   const YAML::Node value = take(key);
   const std::string range = "[" + format_number(min) + ", " + format_number(max) + "]";
   double v = 0.0;
-  if (!value.IsScalar() || !YAML::convert<double>::decode(value, v) || !std::isfinite(v)) {
+  if (!plain_scalar(value) || !YAML::convert<double>::decode(value, v) || !std::isfinite(v)) {
     fail(key, "expected a number in " + range + ", got " + describe(value));
   }
   if (v < min || v > max) fail(key, "expected a number in " + range + ", got " + value.Scalar());
@@ -162,8 +202,12 @@ double ConfigSection::number(std::string_view key, double min, double max, doubl
 std::int64_t ConfigSection::integer(std::string_view key, std::int64_t min, std::int64_t max) {
   const YAML::Node value = take(key);
   const std::string range = "[" + std::to_string(min) + ", " + std::to_string(max) + "]";
+  // Base 10 only: yaml-cpp would read 0700 as octal and 0x10 as hex.
   std::int64_t v = 0;
-  if (!value.IsScalar() || !YAML::convert<std::int64_t>::decode(value, v)) {
+  const std::string& t = value.Scalar();
+  const char* first = t.data() + (t.size() > 1 && t[0] == '+' ? 1 : 0);
+  const auto [end, ec] = std::from_chars(first, t.data() + t.size(), v);
+  if (!plain_scalar(value) || t.empty() || ec != std::errc() || end != t.data() + t.size()) {
     fail(key, "expected an integer in " + range + ", got " + describe(value));
   }
   if (v < min || v > max) fail(key, "expected an integer in " + range + ", got " + value.Scalar());
@@ -183,8 +227,8 @@ void ConfigSection::read_numbers(std::string_view key, double min, double max, d
   if (!value.IsSequence() || value.size() != n) fail(key, what + ", got " + describe(value));
   for (std::size_t i = 0; i < n; ++i) {
     double v = 0.0;
-    if (!value[i].IsScalar() || !YAML::convert<double>::decode(value[i], v) || !std::isfinite(v) ||
-        v < min || v > max) {
+    if (!plain_scalar(value[i]) || !YAML::convert<double>::decode(value[i], v) ||
+        !std::isfinite(v) || v < min || v > max) {
       fail(key, what + ", element " + std::to_string(i) + " is " + describe(value[i]));
     }
     out[i] = v;
@@ -194,7 +238,7 @@ void ConfigSection::read_numbers(std::string_view key, double min, double max, d
 bool ConfigSection::boolean(std::string_view key) {
   const YAML::Node value = take(key);
   bool v = false;
-  if (!value.IsScalar() || !YAML::convert<bool>::decode(value, v)) {
+  if (!plain_scalar(value) || !YAML::convert<bool>::decode(value, v)) {
     fail(key, "expected true or false, got " + describe(value));
   }
   return v;

@@ -12,6 +12,7 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace YAML {
 class Node;
@@ -43,6 +44,8 @@ class ConfigFile {
  private:
   struct State;
   static ConfigFile from_document(const YAML::Node& doc, const std::filesystem::path& name);
+  static ConfigFile from_documents(const std::vector<YAML::Node>& docs,
+                                   const std::filesystem::path& name);
   explicit ConfigFile(std::shared_ptr<State> state) : state_(std::move(state)) {}
   std::shared_ptr<State> state_;
   friend class ConfigSection;
@@ -53,6 +56,9 @@ class ConfigSection {
  public:
   ConfigSection section(std::string_view key);  // required nested mapping
   std::optional<ConfigSection> optional_section(std::string_view key);
+  // A required list of mappings ("key[i]" in messages); `min_items`..`max_items` long.
+  std::vector<ConfigSection> sections(std::string_view key, std::size_t min_items,
+                                      std::size_t max_items);
   bool has(std::string_view key) const;
 
   double number(std::string_view key, double min, double max);

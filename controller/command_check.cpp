@@ -23,7 +23,7 @@ CommandCheck refuse(vvs::v1::FaultCode code, const char* format, double value, d
 }  // namespace
 
 CommandCheck check_command(const vvs::v1::ServoCommand& c, const CommandLimits& limits,
-                           std::int64_t now_ns) {
+                           std::int64_t now_ns, std::int64_t started_ns) {
   using vvs::v1::FAULT_CODE_INVALID_COMMAND;
   using vvs::v1::FAULT_CODE_STEP_LIMIT;
   if (c.mode() != vvs::v1::COMMAND_MODE_SERVO && c.mode() != vvs::v1::COMMAND_MODE_HOLD &&
@@ -35,7 +35,16 @@ CommandCheck check_command(const vvs::v1::ServoCommand& c, const CommandLimits& 
       !std::isfinite(c.image_cycle_s())) {
     return {FAULT_CODE_INVALID_COMMAND, "displacement or image cycle is NaN or infinite"};
   }
-  if (const double age = static_cast<double>(now_ns - c.send_time_ns()) * 1e-9;
+  if (c.send_time_ns() < started_ns) {
+    char text[160];
+    std::snprintf(text, sizeof text,
+                  "command sent %.3f s before this controller started (a replay?)",
+                  (static_cast<double>(started_ns) - static_cast<double>(c.send_time_ns())) * 1e-9);
+    return {vvs::v1::FAULT_CODE_STALE_COMMAND, text};
+  }
+  // In double: the difference of two arbitrary int64 values can overflow.
+  if (const double age =
+          (static_cast<double>(now_ns) - static_cast<double>(c.send_time_ns())) * 1e-9;
       std::abs(age) > limits.max_command_age_s) {
     return refuse(vvs::v1::FAULT_CODE_STALE_COMMAND,
                   "command sent %.3f s from the controller's clock, limit %.3f s (replayed, or "

@@ -17,7 +17,9 @@ struct CommandCheck {
 };
 
 // `now_ns`: the controller's wall clock (CLOCK_REALTIME), compared with send_time_ns.
+// `started_ns`: when this controller started; a command sent before that cannot be
+// meant for it (a replay recorded before a restart), whatever its age.
 CommandCheck check_command(const vvs::v1::ServoCommand& command, const CommandLimits& limits,
-                           std::int64_t now_ns);
+                           std::int64_t now_ns, std::int64_t started_ns);
 
 }  // namespace vvs::controller

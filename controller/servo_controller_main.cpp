@@ -52,6 +52,7 @@ int run_dry(const ControllerConfig& cfg, const vvs::proto::Link& link, double du
   std::printf("servo-controller: listening on %s\n", endpoint->local_address().to_string().c_str());
   std::fflush(stdout);
 
+  const std::int64_t started_wall_ns = vvs::wall_time_ns();
   Stats stats;
   vvs::controller::DryRunHand hand;
   vvs::v1::Envelope out;
@@ -67,7 +68,8 @@ int run_dry(const ControllerConfig& cfg, const vvs::proto::Link& link, double du
         std::max<std::int64_t>(0, (next_telemetry_ns - vvs::monotonic_ns()) / 1'000'000);
     if (endpoint->receive(static_cast<int>(wait_ms), in) && in.envelope.has_command()) {
       const auto& c = in.envelope.command();
-      const auto check = vvs::controller::check_command(c, cfg.limits, vvs::wall_time_ns());
+      const auto check =
+          vvs::controller::check_command(c, cfg.limits, vvs::wall_time_ns(), started_wall_ns);
       if (!check.ok()) {
         ++stats.refused;
         spdlog::warn("refused command {}: {}", c.sequence(), check.reason);

@@ -6,22 +6,6 @@
 #include <sodium.h>
 
 namespace vvs::proto {
-namespace {
-
-void put_be(std::uint8_t* p, std::uint64_t v, int bytes) noexcept {
-  for (int i = bytes - 1; i >= 0; --i) {
-    p[i] = static_cast<std::uint8_t>(v & 0xffu);
-    v >>= 8;
-  }
-}
-
-std::uint64_t get_be(const std::uint8_t* p, int bytes) noexcept {
-  std::uint64_t v = 0;
-  for (int i = 0; i < bytes; ++i) v = (v << 8) | p[i];
-  return v;
-}
-
-}  // namespace
 
 std::string_view to_string(PeerRole role) {
   switch (role) {
@@ -35,9 +19,9 @@ std::string_view to_string(PeerRole role) {
 
 std::string_view to_string(Verdict v) {
   static constexpr std::array<std::string_view, kVerdictCount> names = {
-      "ok",          "truncated", "oversized",    "bad_magic", "bad_version",   "bad_length",
-      "unknown_key", "bad_mac",   "wrong_sender", "replayed",  "stale_session", "bad_payload",
-      "wrong_schema"};
+      "ok",           "truncated",     "oversized",    "bad_magic", "bad_version",   "bad_length",
+      "unknown_key",  "bad_mac",       "wrong_sender", "replayed",  "stale_session", "bad_payload",
+      "wrong_schema", "future_session"};
   const auto i = static_cast<std::size_t>(v);
   return i < names.size() ? names[i] : "unknown";
 }
@@ -52,10 +36,10 @@ std::size_t seal(const SharedKey& key, const DatagramHeader& h,
   p[1] = kMagic1;
   p[2] = h.version;
   p[3] = static_cast<std::uint8_t>(h.sender);
-  put_be(p + 4, h.key_id, 4);
-  put_be(p + 8, h.session_id, 8);
-  put_be(p + 16, h.sequence, 8);
-  put_be(p + 24, payload.size(), 2);
+  store_be(p + 4, h.key_id, 4);
+  store_be(p + 8, h.session_id, 8);
+  store_be(p + 16, h.sequence, 8);
+  store_be(p + 24, payload.size(), 2);
   if (!payload.empty()) std::copy(payload.begin(), payload.end(), p + kHeaderBytes);
   crypto_auth_hmacsha256(p + kHeaderBytes + payload.size(), p, kHeaderBytes + payload.size(),
                          key.bytes().data());
@@ -77,10 +61,10 @@ Opened open(const SharedKey& key, std::span<const std::uint8_t> d,
   }
   r.header.version = p[2];
   r.header.sender = static_cast<PeerRole>(p[3]);
-  r.header.key_id = static_cast<std::uint32_t>(get_be(p + 4, 4));
-  r.header.session_id = get_be(p + 8, 8);
-  r.header.sequence = get_be(p + 16, 8);
-  r.header.payload_bytes = static_cast<std::uint16_t>(get_be(p + 24, 2));
+  r.header.key_id = static_cast<std::uint32_t>(load_be(p + 4, 4));
+  r.header.session_id = load_be(p + 8, 8);
+  r.header.sequence = load_be(p + 16, 8);
+  r.header.payload_bytes = static_cast<std::uint16_t>(load_be(p + 24, 2));
   if (r.header.version != kTransportVersion) {
     r.verdict = Verdict::bad_version;
     return r;

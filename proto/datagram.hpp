@@ -24,6 +24,16 @@ inline constexpr std::size_t kOverheadBytes = kHeaderBytes + kMacBytes;
 inline constexpr std::size_t kDefaultMaxDatagramBytes = 1400;
 inline constexpr std::size_t kLargestUdpPayload = 65507;
 
+// Big-endian field access for the header (and for tools that forge headers).
+inline void store_be(std::uint8_t* p, std::uint64_t v, int bytes) noexcept {
+  for (int i = bytes - 1; i >= 0; --i, v >>= 8) p[i] = static_cast<std::uint8_t>(v & 0xffu);
+}
+inline std::uint64_t load_be(const std::uint8_t* p, int bytes) noexcept {
+  std::uint64_t v = 0;
+  for (int i = 0; i < bytes; ++i) v = (v << 8) | p[i];
+  return v;
+}
+
 enum class PeerRole : std::uint8_t { host = 1, controller = 2 };
 std::string_view to_string(PeerRole role);
 
@@ -40,20 +50,21 @@ struct DatagramHeader {
 // unauthenticated first; nothing after bad_mac is reached without the key.
 enum class Verdict : std::uint8_t {
   ok = 0,
-  truncated,      // shorter than header + MAC
-  oversized,      // longer than the configured maximum
-  bad_magic,      // not ours
-  bad_version,    // transport version this build does not speak
-  bad_length,     // payload length field disagrees with the datagram size
-  unknown_key,    // key id is not the configured key's
-  bad_mac,        // forged or corrupted
-  wrong_sender,   // authentic, but from a peer role we do not accept (reflection)
-  replayed,       // sequence not above the last one of its session
-  stale_session,  // a session older than the current one from that sender
-  bad_payload,    // authentic but the protobuf does not parse
-  wrong_schema,   // authentic, parses, but schema version differs
+  truncated,       // shorter than header + MAC
+  oversized,       // longer than the configured maximum
+  bad_magic,       // not ours
+  bad_version,     // transport version this build does not speak
+  bad_length,      // payload length field disagrees with the datagram size
+  unknown_key,     // key id is not the configured key's
+  bad_mac,         // forged or corrupted
+  wrong_sender,    // authentic, but from a peer role we do not accept (reflection)
+  replayed,        // sequence not above the last one of its session
+  stale_session,   // a session older than the current one from that sender
+  bad_payload,     // authentic but the protobuf does not parse
+  wrong_schema,    // authentic, parses, but schema version differs
+  future_session,  // a session starting implausibly far ahead of our clock
 };
-inline constexpr std::size_t kVerdictCount = 13;
+inline constexpr std::size_t kVerdictCount = static_cast<std::size_t>(Verdict::future_session) + 1;
 std::string_view to_string(Verdict v);
 
 // Writes the sealed datagram into `out`; returns its size, or 0 if `out` is too

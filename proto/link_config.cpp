@@ -1,5 +1,7 @@
 #include "proto/link_config.hpp"
 
+#include <optional>
+
 namespace vvs::proto {
 
 LinkConfig read_link_config(ConfigSection s) {
@@ -13,6 +15,28 @@ LinkConfig read_link_config(ConfigSection s) {
       s.integer("max_datagram_bytes", static_cast<std::int64_t>(kOverheadBytes + 64),
                 static_cast<std::int64_t>(kLargestUdpPayload),
                 static_cast<std::int64_t>(kDefaultMaxDatagramBytes)));
+  // Validate everything now, in the one set-up step, so errors name the key.
+  std::optional<UdpAddress> bind;
+  std::optional<UdpAddress> peer;
+  try {
+    bind = UdpAddress::resolve(c.bind_address, c.bind_port);
+  } catch (const NetworkError& e) {
+    s.fail("bind_address", e.what());
+  }
+  try {
+    peer = UdpAddress::resolve(c.peer_address, c.peer_port);
+  } catch (const NetworkError& e) {
+    s.fail("peer_address", e.what());
+  }
+  if (bind->storage.ss_family != peer->storage.ss_family) {
+    s.fail("peer_address", "is " + peer->to_string() + ", another address family than " +
+                               s.dotted("bind_address") + " " + bind->to_string());
+  }
+  try {
+    SharedKey::load(c.key_file);
+  } catch (const KeyError& e) {
+    s.fail("key_file", e.what());
+  }
   return c;
 }
 

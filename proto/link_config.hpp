@@ -30,6 +30,8 @@ struct LinkConfig {
   std::size_t max_datagram_bytes = kDefaultMaxDatagramBytes;
 };
 
+// Reads the section and validates it whole: addresses resolve to one family and the
+// key file loads (permissions included). Throws ConfigError naming file and key.
 LinkConfig read_link_config(ConfigSection section);
 
 // Everything a side needs to talk: the loaded key, the resolved peer, and (once

@@ -21,12 +21,21 @@ inline std::uint64_t make_session_id(std::uint64_t wall_ms, std::uint16_t random
 
 class ReplayGuard {
  public:
+  // A session claiming to start further than this ahead of the receiver's clock is
+  // refused: accepting it would lock the genuine sender out (every later session
+  // would look older) until the receiver restarts.
+  static constexpr std::uint64_t kMaxFutureMs = 10'000;
+
   struct Result {
     Verdict verdict;
     bool new_session;  // the sender (re)started: the caller may want to log it
   };
 
-  Result check(std::uint64_t session_id, std::uint64_t sequence) noexcept {
+  // `now_ms`: the receiver's wall clock (ms since the Unix epoch).
+  Result check(std::uint64_t session_id, std::uint64_t sequence, std::uint64_t now_ms) noexcept {
+    if (session_id != session_ && session_start_ms(session_id) > now_ms + kMaxFutureMs) {
+      return {Verdict::future_session, false};
+    }
     if (!has_session_ || session_start_ms(session_id) > session_start_ms(session_)) {
       has_session_ = true;
       session_ = session_id;

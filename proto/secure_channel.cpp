@@ -71,7 +71,8 @@ SecureReceiver::Result SecureReceiver::accept(std::span<const std::uint8_t> data
     r.verdict = Verdict::wrong_sender;
     return finish(r);
   }
-  const auto replay = guard_.check(opened.header.session_id, opened.header.sequence);
+  const auto replay = guard_.check(opened.header.session_id, opened.header.sequence,
+                                   static_cast<std::uint64_t>(wall_time_ns() / 1'000'000));
   r.verdict = replay.verdict;
   r.new_session = replay.new_session;
   if (r.verdict != Verdict::ok) return finish(r);
@@ -105,6 +106,8 @@ void SecureReceiver::fill(vvs::v1::RejectCounts& out) const {
   out.set_stale_session(count(Verdict::stale_session));
   out.set_bad_payload(count(Verdict::bad_payload));
   out.set_wrong_schema(count(Verdict::wrong_schema));
+  out.set_future_session(count(Verdict::future_session));
+  static_assert(kVerdictCount == 14, "a new Verdict needs a RejectCounts field here");
 }
 
 }  // namespace vvs::proto

@@ -1,7 +1,8 @@
 #include "proto/secure_endpoint.hpp"
 
-#include <chrono>
+#include <algorithm>
 #include <cstring>
+#include <utility>
 
 #include <spdlog/spdlog.h>
 
@@ -69,6 +70,8 @@ bool SecureEndpoint::receive(int timeout_ms, Received& out) {
       return true;
     }
     log_reject(r, out.from);
+    // A flood of refused datagrams must not starve the caller's own schedule.
+    if (monotonic_ns() >= deadline) return false;
   }
 }
 

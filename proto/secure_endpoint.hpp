@@ -36,7 +36,8 @@ class SecureEndpoint {
     UdpAddress from;
   };
   // Waits up to timeout_ms for the next authentic datagram, dropping (and
-  // counting) rejected ones on the way. False on time-out.
+  // counting) rejected ones on the way. False on time-out, also while a flood of
+  // refused datagrams keeps arriving: the caller's schedule always comes first.
   bool receive(int timeout_ms, Received& out);
 
   const SecureReceiver& receiver() const { return receiver_; }

@@ -1,12 +1,14 @@
 #include "proto/shared_key.hpp"
 
 #include <cctype>
+#include <cerrno>
 #include <cstdio>
-#include <fstream>
-#include <sstream>
+#include <cstring>
 
+#include <fcntl.h>
 #include <sodium.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include "common/atomic_file.hpp"
 #include "proto/sodium_init.hpp"
@@ -48,9 +50,19 @@ SharedKey SharedKey::generate() {
 
 SharedKey SharedKey::load(const std::filesystem::path& file) {
   const std::string name = "key file " + file.string();
+  // One descriptor for every check and the read: no window for swapping the file,
+  // and no following a symbolic link to somewhere else.
+  const int fd = ::open(file.c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
+  if (fd < 0) {
+    if (errno == ELOOP) throw KeyError(name + ": is a symbolic link; name the file itself");
+    throw KeyError(name + ": cannot be read (" + std::strerror(errno) + ")");
+  }
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
   struct stat st {};
-  if (::stat(file.c_str(), &st) != 0) throw KeyError(name + ": cannot be read (does it exist?)");
-  if (!S_ISREG(st.st_mode)) throw KeyError(name + ": not a regular file");
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) throw KeyError(name + ": not a regular file");
   if ((st.st_mode & (S_IRWXG | S_IRWXO)) != 0) {
     char mode[8];
     std::snprintf(mode, sizeof mode, "%04o", static_cast<unsigned>(st.st_mode & 07777));
@@ -58,27 +70,46 @@ SharedKey SharedKey::load(const std::filesystem::path& file) {
                    ": it must not be accessible by group or others; run: chmod 600 " +
                    file.string());
   }
-  std::ifstream in(file);
-  if (!in) throw KeyError(name + ": cannot be opened");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  std::string text = buffer.str();
-  std::string hex;
-  for (char c : text) {
-    if (!std::isspace(static_cast<unsigned char>(c))) hex.push_back(c);
+  if (st.st_uid != ::geteuid() && st.st_uid != 0) {
+    throw KeyError(name + ": owned by uid " + std::to_string(st.st_uid) +
+                   ", not by this user (uid " + std::to_string(::geteuid()) + ") or root");
+  }
+  // The key text never leaves this buffer, which is wiped before returning.
+  std::array<char, 512> text{};
+  std::size_t used = 0;
+  for (;;) {
+    const ssize_t n = ::read(fd, text.data() + used, text.size() - used);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) throw KeyError(name + ": read failed (" + std::strerror(errno) + ")");
+    if (n == 0) break;
+    used += static_cast<std::size_t>(n);
+    if (used == text.size()) {
+      sodium_memzero(text.data(), text.size());
+      throw KeyError(name + ": too large for a key file (expected 64 hexadecimal characters)");
+    }
+  }
+  std::array<char, 2 * kBytes> hex{};
+  std::size_t digits = 0;
+  bool only_hex = true;
+  for (std::size_t i = 0; i < used; ++i) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if (std::isspace(c)) continue;
+    if (!std::isxdigit(c)) only_hex = false;
+    if (digits < hex.size()) hex[digits] = static_cast<char>(c);
+    ++digits;
   }
   sodium_memzero(text.data(), text.size());
   Bytes b{};
   std::size_t decoded = 0;
   const bool ok =
-      hex.size() == 2 * kBytes &&
+      only_hex && digits == hex.size() &&
       sodium_hex2bin(b.data(), b.size(), hex.data(), hex.size(), nullptr, &decoded, nullptr) == 0 &&
       decoded == kBytes;
-  const auto got = hex.size();
   sodium_memzero(hex.data(), hex.size());
   if (!ok) {
     throw KeyError(name + ": expected 64 hexadecimal characters (a 256-bit key), got " +
-                   std::to_string(got) + " non-blank characters");
+                   std::to_string(digits) + " non-blank characters" +
+                   (only_hex ? "" : ", some not hexadecimal"));
   }
   SharedKey key(b);
   sodium_memzero(b.data(), b.size());

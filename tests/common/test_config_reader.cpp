@@ -85,6 +85,61 @@ TEST(ConfigReader, WrongTypesAreErrors) {
             "cell.yaml: x: expected one of {slow, fast}, got 'medium'");
 }
 
+TEST(ConfigReader, ListsOfMappingsAreCheckedPerItem) {
+  auto doc = ConfigFile::parse("joints: [{d: 1}, {d: 2}]\n", "cell.yaml");
+  auto items = doc.root().sections("joints", 2, 2);
+  ASSERT_EQ(items.size(), 2u);
+  EXPECT_DOUBLE_EQ(items[1].number("d", 0, 5), 2.0);
+  EXPECT_EQ(items[1].dotted("d"), "joints[1].d");
+  // Item 0 left unread: finish() names its key.
+  try {
+    doc.finish();
+    FAIL() << "unread key accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_STREQ(e.what(), "cell.yaml: joints[0].d: unknown key");
+  }
+  EXPECT_EQ(
+      error_of("joints: [{d: 1}]\n", [](vvs::ConfigSection& r) { r.sections("joints", 7, 7); }),
+      "cell.yaml: joints: expected a list of 7 mappings, got 1 items");
+  EXPECT_EQ(error_of("joints: [3]\n", [](vvs::ConfigSection& r) { r.sections("joints", 1, 2); }),
+            "cell.yaml: joints[0]: expected a mapping, got '3'");
+}
+
+TEST(ConfigReader, QuotedValuesAreStringsNotNumbers) {
+  EXPECT_EQ(error_of("x: \"20\"\n", [](vvs::ConfigSection& r) { r.number("x", 0, 99); }),
+            "cell.yaml: x: expected a number in [0, 99], got the quoted string \"20\"");
+  EXPECT_NE(error_of("x: '7'\n", [](vvs::ConfigSection& r) { r.integer("x", 0, 99); })
+                .find("quoted string"),
+            std::string::npos);
+  EXPECT_NE(
+      error_of("x: 'true'\n", [](vvs::ConfigSection& r) { r.boolean("x"); }).find("quoted string"),
+      std::string::npos);
+  // Strings may be quoted, of course.
+  EXPECT_EQ(error_of("x: \"left\"\n", [](vvs::ConfigSection& r) { r.text("x"); }), "");
+}
+
+TEST(ConfigReader, IntegersAreDecimal) {
+  auto doc = ConfigFile::parse("a: 0700\nb: +5\nc: -3\n", "cell.yaml");
+  auto r = doc.root();
+  EXPECT_EQ(r.integer("a", 0, 1000), 700);  // not octal 448
+  EXPECT_EQ(r.integer("b", 0, 10), 5);
+  EXPECT_EQ(r.integer("c", -5, 0), -3);
+  EXPECT_NE(error_of("x: 0x10\n", [](vvs::ConfigSection& s) { s.integer("x", 0, 99); })
+                .find("expected an integer"),
+            std::string::npos);
+  EXPECT_NE(
+      error_of("x: 99999999999999999999\n", [](vvs::ConfigSection& s) { s.integer("x", 0, 99); })
+          .find("expected an integer"),
+      std::string::npos);
+}
+
+TEST(ConfigReader, OneDocumentOnly) {
+  EXPECT_EQ(error_of("a: 1\n---\nb: 2\n", [](vvs::ConfigSection&) {}),
+            "cell.yaml: expected one YAML document, found 2");
+  EXPECT_EQ(error_of("", [](vvs::ConfigSection&) {}),
+            "cell.yaml: expected one YAML document, found 0");
+}
+
 TEST(ConfigReader, MissingRequiredKey) {
   EXPECT_EQ(error_of("a: {}\n", [](vvs::ConfigSection& r) { r.section("a").number("x", 0, 1); }),
             "cell.yaml: a.x: missing required key");

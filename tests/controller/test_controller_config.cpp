@@ -4,6 +4,7 @@
 
 #include "common/config_reader.hpp"
 #include "controller/controller_config.hpp"
+#include "support/link_fixtures.hpp"
 #include "support/temp_dir.hpp"
 
 namespace {
@@ -16,6 +17,7 @@ telemetry: {rate_hz: 50}
 
 std::string error_for(const std::string& yaml) {
   vvs::test::TempDir dir;
+  vvs::test::write_key(dir.path());
   try {
     vvs::controller::load_controller_config(dir.write("servo.yaml", yaml));
   } catch (const vvs::ConfigError& e) {
@@ -27,6 +29,7 @@ std::string error_for(const std::string& yaml) {
 
 TEST(ControllerConfig, LoadsInSIUnits) {
   vvs::test::TempDir dir;
+  vvs::test::write_key(dir.path());
   const auto c = vvs::controller::load_controller_config(dir.write("servo.yaml", kGood));
   EXPECT_DOUBLE_EQ(c.period_s, 0.001);
   EXPECT_DOUBLE_EQ(c.limits.max_step_m, 0.020);
@@ -53,8 +56,11 @@ TEST(ControllerConfig, ErrorsNameKeyAndRange) {
 }
 
 TEST(ControllerConfig, ShippedExampleIsValid) {
-  const auto c = vvs::controller::load_controller_config(VVS_SOURCE_DIR
-                                                         "/bringup/config/servo-controller.yaml");
+  vvs::test::TempDir dir;
+  vvs::test::write_key(dir.path());
+  const auto copy = dir.path() / "servo-controller.yaml";
+  std::filesystem::copy_file(VVS_SOURCE_DIR "/bringup/config/servo-controller.yaml", copy);
+  const auto c = vvs::controller::load_controller_config(copy);
   EXPECT_GT(c.link.bind_port, 0);
 }
 

@@ -1,9 +1,11 @@
 // libFuzzer target for the receive path of the link: datagram decoding, MAC,
 // replay guard, protobuf parsing and servo-command validation. Any crash,
 // sanitizer report or accepted forgery is a bug.
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
+#include <cstring>
 #include <vector>
 
 #include "controller/command_check.hpp"
@@ -45,9 +47,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (vvs::proto::seal(key, h, rest, sealed) == 0) return 0;
     persistent.accept(sealed, out);
   }
+  // The controller's clock comes from the input too, so extreme differences are reached.
+  std::int64_t now_ns = 0;
+  std::memcpy(&now_ns, data + size - std::min<std::size_t>(size, sizeof now_ns),
+              std::min<std::size_t>(size, sizeof now_ns));
   if (out.has_command()) {
-    const auto check =
-        vvs::controller::check_command(out.command(), {}, out.command().send_time_ns());
+    const auto check = vvs::controller::check_command(out.command(), {}, now_ns,
+                                                      now_ns < 0 ? now_ns : now_ns - 1'000'000'000);
     if (check.ok() && !std::isfinite(out.command().delta_position_m().x())) std::abort();
   }
   return 0;

@@ -109,11 +109,7 @@ TEST(Datagram, RandomBytesAreNeverAccepted) {
       d[0] = 'V';
       d[1] = 'V';
       d[2] = 1;
-      const auto id = key.id();
-      d[4] = static_cast<std::uint8_t>(id >> 24);
-      d[5] = static_cast<std::uint8_t>(id >> 16);
-      d[6] = static_cast<std::uint8_t>(id >> 8);
-      d[7] = static_cast<std::uint8_t>(id);
+      vvs::test::set_key_id(d, key.id());
       const auto n = d.size() - kOverheadBytes;
       d[24] = static_cast<std::uint8_t>(n >> 8);
       d[25] = static_cast<std::uint8_t>(n);

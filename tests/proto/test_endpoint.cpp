@@ -1,4 +1,6 @@
 // Two real endpoints on loopback UDP sockets.
+#include <atomic>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -75,6 +77,21 @@ TEST_F(Loopback, ReplayedDatagramOnTheWireIsRefused) {
   EXPECT_FALSE(controller.receive(200, in));
   EXPECT_EQ(controller.receiver().count(Verdict::ok), 1u);
   EXPECT_EQ(controller.receiver().count(Verdict::replayed), 1u);
+}
+
+TEST_F(Loopback, AFloodOfJunkDoesNotHoldUpTheCaller) {
+  std::atomic<bool> stop{false};
+  const auto to = controller.local_address();
+  std::thread flood([&] {
+    UdpSocket raw(UdpAddress::resolve("127.0.0.1", 0));
+    const std::vector<std::uint8_t> junk(200, 'V');
+    while (!stop.load()) raw.send_to(junk, to);
+  });
+  // receive() returns (false: nothing authentic) although datagrams keep coming.
+  EXPECT_FALSE(controller.receive(100, in));
+  stop = true;
+  flood.join();
+  EXPECT_GT(controller.receiver().count(Verdict::bad_version), 0u);  // all bytes "V"
 }
 
 TEST(UdpAddress, ResolvesAndRefuses) {

@@ -4,6 +4,7 @@
 #include <google/protobuf/util/message_differencer.h>
 #include <gtest/gtest.h>
 
+#include "common/clock.hpp"
 #include "proto/secure_channel.hpp"
 #include "support/link_fixtures.hpp"
 
@@ -114,14 +115,26 @@ TEST_F(Link, ForgedNewSessionCannotDisplaceTheSender) {
   SecureSender forger(vvs::test::key_of(3 + 100), PeerRole::host, kMax, session_at(99999));
   auto forged = seal(forger, vvs::test::full_command(1));
   // Give it the right key id so it reaches the MAC check.
-  const auto id = key.id();
-  forged[4] = static_cast<std::uint8_t>(id >> 24);
-  forged[5] = static_cast<std::uint8_t>(id >> 16);
-  forged[6] = static_cast<std::uint8_t>(id >> 8);
-  forged[7] = static_cast<std::uint8_t>(id);
+  vvs::test::set_key_id(forged, key.id());
   EXPECT_EQ(accept(forged), Verdict::bad_mac);
   // The genuine session is undisturbed.
   EXPECT_EQ(accept(seal(tx, vvs::test::full_command(2))), Verdict::ok);
+}
+
+TEST_F(Link, FutureSessionIsRefusedAndCannotLockOutTheSender) {
+  const auto now_ms = static_cast<std::uint64_t>(vvs::wall_time_ns() / 1'000'000);
+  SecureSender tx(key, PeerRole::host, kMax, session_at(now_ms));
+  ASSERT_EQ(accept(seal(tx, vvs::test::full_command(1))), Verdict::ok);
+  // An authentic sender whose clock ran an hour ahead (or a replay of one).
+  SecureSender ahead(key, PeerRole::host, kMax, session_at(now_ms + 3'600'000));
+  EXPECT_EQ(accept(seal(ahead, vvs::test::full_command(1))), Verdict::future_session);
+  // The genuine session carries on, and a restart of it is still accepted.
+  EXPECT_EQ(accept(seal(tx, vvs::test::full_command(2))), Verdict::ok);
+  SecureSender restarted(key, PeerRole::host, kMax, session_at(now_ms + 1));
+  EXPECT_EQ(accept(seal(restarted, vvs::test::full_command(1))), Verdict::ok);
+  // Within the tolerance (a few seconds of clock offset) a session is fine.
+  SecureSender skewed(key, PeerRole::host, kMax, session_at(now_ms + 5'000));
+  EXPECT_EQ(accept(seal(skewed, vvs::test::full_command(1))), Verdict::ok);
 }
 
 TEST_F(Link, ReflectedDatagramIsRefused) {
@@ -190,12 +203,13 @@ TEST_F(Link, MutatedGenuineDatagramsAreNeverAccepted) {
   SecureSender tx(key, PeerRole::host, kMax, session_at(1000));
   for (int trial = 0; trial < 5000; ++trial) {
     auto d = seal(tx, vvs::test::full_command(static_cast<std::uint64_t>(trial)));
-    const int edits = 1 + static_cast<int>(rng() % 4);
-    for (int k = 0; k < edits; ++k) {
-      const auto i = rng() % d.size();
+    // 1 to 4 distinct bytes, each changed (edits at one index could cancel out).
+    const auto edits = 1 + rng() % 4;
+    const auto first = rng() % d.size();
+    for (std::size_t k = 0; k < edits; ++k) {
       auto flip = static_cast<std::uint8_t>(rng());
       if (flip == 0) flip = 1;
-      d[i] ^= flip;
+      d[(first + k * 37) % d.size()] ^= flip;
     }
     ASSERT_NE(accept(d), Verdict::ok) << "trial " << trial;
   }

@@ -1,10 +1,20 @@
 #pragma once
 // Keys and messages shared by the transport tests, the fuzz seeds and benchmarks.
 
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "proto/datagram.hpp"
 #include "proto/shared_key.hpp"
 #include "proto/vvs.pb.h"
 
 namespace vvs::test {
+
+// Overwrites the key id field of a datagram (forgeries that reach the MAC check).
+inline void set_key_id(std::vector<std::uint8_t>& datagram, std::uint32_t id) {
+  proto::store_be(datagram.data() + 4, id, 4);
+}
 
 inline proto::SharedKey key_of(std::uint8_t fill) {
   proto::SharedKey::Bytes b{};
@@ -68,6 +78,14 @@ inline vvs::v1::Envelope full_telemetry() {
   t.set_commands_refused(1);
   t.set_realtime(true);
   return e;
+}
+
+// Writes a fresh key file into `dir` (mode 0600) and returns its path.
+inline std::filesystem::path write_key(const std::filesystem::path& dir,
+                                       const std::string& name = "link.key") {
+  const auto p = dir / name;
+  proto::SharedKey::generate().save(p);
+  return p;
 }
 
 inline vvs::v1::Envelope full_heartbeat() {

@@ -20,10 +20,6 @@ using Bytes = std::vector<std::uint8_t>;
 using vvs::proto::UdpAddress;
 using vvs::proto::UdpSocket;
 
-void put_be(Bytes& d, std::size_t at, std::uint64_t v, int n) {
-  for (int i = n - 1; i >= 0; --i, v >>= 8) d[at + static_cast<std::size_t>(i)] = v & 0xff;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -94,11 +90,14 @@ int main(int argc, char** argv) {
     payload[vvs::proto::kHeaderBytes] ^= 0x01;  // bad_mac: tampered payload
     send(payload);
     Bytes session = g;  // bad_mac: a "restarted sender" forged
-    put_be(session, 8, vvs::proto::make_session_id(0xffffffffffULL, 1), 8);
-    put_be(session, 16, 1, 8);
+    vvs::proto::store_be(session.data() + 8,
+                         vvs::proto::make_session_id(
+                             static_cast<std::uint64_t>(vvs::wall_time_ns() / 1000000) + 1000, 1),
+                         8);
+    vvs::proto::store_be(session.data() + 16, 1, 8);
     send(session);
     Bytes sequence = g;  // bad_mac: sequence pushed ahead
-    put_be(sequence, 16, 1'000'000, 8);
+    vvs::proto::store_be(sequence.data() + 16, 1'000'000, 8);
     send(sequence);
 
     std::printf(

@@ -4,18 +4,24 @@
 
 #include "common/config_reader.hpp"
 #include "host/host_config.hpp"
+#include "support/link_fixtures.hpp"
 #include "support/temp_dir.hpp"
 
 namespace {
 
 TEST(HostConfig, ShippedExampleIsValid) {
-  const auto c = vvs::host::load_host_config(VVS_SOURCE_DIR "/bringup/config/vision-server.yaml");
+  vvs::test::TempDir dir;
+  vvs::test::write_key(dir.path());
+  const auto copy = dir.path() / "vision-server.yaml";
+  std::filesystem::copy_file(VVS_SOURCE_DIR "/bringup/config/vision-server.yaml", copy);
+  const auto c = vvs::host::load_host_config(copy);
   ASSERT_TRUE(c.test_stream.has_value());
   EXPECT_GT(c.test_stream->commands, 0);
 }
 
 TEST(HostConfig, TestStreamInSIUnits) {
   vvs::test::TempDir dir;
+  vvs::test::write_key(dir.path(), "k");
   const auto c = vvs::host::load_host_config(dir.write("host.yaml", R"(
 link: {bind_port: 47002, peer_port: 47001, key_file: k}
 test_stream: {commands: 5, cycle_ms: 10, jitter_percent: 50, step_mm: [1, 2, 3], step_deg: [0, 0, 1]}
@@ -30,6 +36,7 @@ test_stream: {commands: 5, cycle_ms: 10, jitter_percent: 50, step_mm: [1, 2, 3],
 
 TEST(HostConfig, ErrorsNameKeyAndRange) {
   vvs::test::TempDir dir;
+  vvs::test::write_key(dir.path(), "k");
   try {
     vvs::host::load_host_config(dir.write("host.yaml", R"(
 link: {bind_port: 47002, peer_port: 47001, key_file: k}
