@@ -1,9 +1,12 @@
 # The RT controller. Links no OpenCV, OpenGL or assimp (checked by a test).
+add_subdirectory(kinematics)
+
 add_library(vvs_controller
   command_check.cpp
   controller_config.cpp
 )
-target_link_libraries(vvs_controller PUBLIC vvs_transport Eigen3::Eigen PRIVATE vvs_warnings)
+target_link_libraries(vvs_controller PUBLIC vvs_transport vvs_kinematics Eigen3::Eigen
+                                     PRIVATE vvs_warnings)
 
 add_executable(servo-controller servo_controller_main.cpp)
 target_link_libraries(servo-controller PRIVATE vvs_controller CLI11::CLI11 spdlog::spdlog

@@ -53,3 +53,9 @@ endif()
 
 add_subdirectory(tools)
 add_subdirectory(bench)
+
+if(VVS_BUILD_CONTROLLER)
+  vvs_add_gtest(test_kinematics LABEL kinematics
+    SOURCES kinematics/test_ik_roundtrip.cpp
+    LIBS vvs_kinematics)
+endif()
