@@ -56,6 +56,10 @@ add_subdirectory(bench)
 
 if(VVS_BUILD_CONTROLLER)
   vvs_add_gtest(test_kinematics LABEL kinematics
-    SOURCES kinematics/test_ik_roundtrip.cpp
+    SOURCES kinematics/test_ik_roundtrip.cpp kinematics/test_robot_model.cpp
+            kinematics/test_forward.cpp kinematics/test_ik_special.cpp
+    LIBS vvs_kinematics)
+  vvs_add_gtest(test_kinematics_no_alloc LABEL kinematics
+    SOURCES kinematics/test_no_alloc.cpp
     LIBS vvs_kinematics)
 endif()

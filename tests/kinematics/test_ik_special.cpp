@@ -1,0 +1,304 @@
+// Feasible arm-angle intervals, singularities, bad input, limits and tracking.
+#include <limits>
+
+#include <gtest/gtest.h>
+
+#include "controller/kinematics/forward_kinematics.hpp"
+#include "controller/kinematics/srs_ik.hpp"
+#include "kinematics/kin_fixtures.hpp"
+
+namespace {
+
+using namespace vvs::kin;
+using Eigen::Isometry3d;
+
+bool inside(const PsiIntervals& iv, double psi, double margin) {
+  for (int i = 0; i < iv.count; ++i) {
+    const auto& it = iv.items[static_cast<std::size_t>(i)];
+    if (psi >= it.lo + margin && psi <= it.hi - margin) return true;
+  }
+  return false;
+}
+double distance_to_edge(const PsiIntervals& iv, double psi) {
+  double d = 1e9;
+  for (int i = 0; i < iv.count; ++i) {
+    const auto& it = iv.items[static_cast<std::size_t>(i)];
+    d = std::min({d, std::abs(psi - it.lo), std::abs(psi - it.hi)});
+  }
+  return d;
+}
+
+TEST(FeasiblePsi, IntervalsAgreeWithDenseSampling) {
+  const auto& m = vvs::test::iiwa14();
+  std::mt19937_64 rng(11);
+  int feasible_samples = 0, samples = 0;
+  for (int trial = 0; trial < 150; ++trial) {
+    const Joints q = vvs::test::random_joints(m, rng);
+    const auto pose = fk_tool(m, q);
+    for (int b = 0; b < kBranches; ++b) {
+      const auto iv = feasible_psi(m, pose, branch_at(b));
+      ASSERT_EQ(iv.status, IkStatus::ok);
+      for (int k = 0; k < 720; ++k) {
+        const double psi = -M_PI + (k + 0.5) * (2 * M_PI / 720);
+        if (distance_to_edge(iv, psi) < 1e-6) continue;  // too close to call
+        const bool solved = has_solution(solve_ik(m, pose, psi, branch_at(b)).status);
+        ++samples;
+        feasible_samples += solved;
+        ASSERT_EQ(solved, inside(iv, psi, 0.0))
+            << "trial " << trial << " branch " << b << " psi " << psi;
+      }
+    }
+    // The configuration itself lies in its branch's feasible set.
+    EXPECT_TRUE(inside(feasible_psi(m, pose, branch_of(m, q)), arm_angle(m, q), -1e-9));
+  }
+  EXPECT_GT(feasible_samples, samples / 10);
+  EXPECT_LT(feasible_samples, samples);  // limits do cut: both kinds were seen
+}
+
+TEST(IkSpecial, UnreachableTargets) {
+  const auto& m = vvs::test::iiwa14();
+  Joints hint;
+  hint << 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7;
+  Isometry3d far = Isometry3d::Identity();
+  far.translation() = Eigen::Vector3d(2.0, 0, 0.5);
+  auto s = solve_ik(m, far, 0.0, {}, &hint);
+  EXPECT_EQ(s.status, IkStatus::unreachable);
+  EXPECT_EQ(s.q, hint);
+  // The wrist inside the shoulder: closer than |d3 - d5| = 20 mm.
+  Isometry3d near = Isometry3d::Identity();
+  near.translation() = Eigen::Vector3d(0, 0, 0.36 + 0.126 + 0.005);
+  EXPECT_EQ(solve_ik(m, near, 0.0, {}).status, IkStatus::unreachable);
+  EXPECT_EQ(feasible_psi(m, far, {}).status, IkStatus::unreachable);
+  EXPECT_EQ(track_ik(m, far, hint).status, IkStatus::unreachable);
+  EXPECT_EQ(track_ik(m, far, hint).q, hint);  // tracking holds, no jump
+}
+
+TEST(IkSpecial, InvalidInputGivesFiniteOutput) {
+  const auto& m = vvs::test::iiwa14();
+  Joints q;
+  q << 0.1, 0.5, 0.2, -1.0, 0.3, 0.7, 0.1;
+  const auto good = fk_tool(m, q);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  for (double bad : {nan, inf, -inf}) {
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 4; ++c) {
+        Isometry3d p = good;
+        p.matrix()(r, c) = bad;
+        const auto s = solve_ik(m, p, 0.0, {});
+        EXPECT_EQ(s.status, IkStatus::invalid_input);
+        EXPECT_TRUE(s.q.allFinite());
+        const auto t = track_ik(m, p, q);
+        EXPECT_EQ(t.status, IkStatus::invalid_input);
+        EXPECT_EQ(t.q, q);
+        for (const auto& a : solve_ik_all(m, p, 0.0)) EXPECT_TRUE(a.q.allFinite());
+      }
+    }
+    EXPECT_EQ(solve_ik(m, good, bad, {}).status, IkStatus::invalid_input);
+    Joints bad_hint = q;
+    bad_hint[2] = bad;
+    EXPECT_EQ(solve_ik(m, good, 0.0, {}, &bad_hint).status, IkStatus::invalid_input);
+    const auto t = track_ik(m, good, bad_hint);
+    EXPECT_EQ(t.status, IkStatus::invalid_input);
+    EXPECT_TRUE(t.q.allFinite());
+    EXPECT_EQ(track_ik(m, good, q, {.dt_s = bad}).status, IkStatus::invalid_input);
+  }
+  Isometry3d sheared = good;
+  sheared.matrix()(0, 1) += 0.1;  // not a rotation
+  EXPECT_EQ(solve_ik(m, sheared, 0.0, {}).status, IkStatus::invalid_input);
+  Isometry3d mirrored = good;
+  mirrored.matrix().col(0) *= -1;  // det -1
+  EXPECT_EQ(solve_ik(m, mirrored, 0.0, {}).status, IkStatus::invalid_input);
+}
+
+void expect_solves(const RobotModel& m, const Isometry3d& target, const IkSolution& s) {
+  ASSERT_TRUE(has_solution(s.status)) << to_string(s.status);
+  EXPECT_TRUE(s.q.allFinite());
+  EXPECT_TRUE(m.within_limits(s.q));
+  const auto back = fk_tool(m, s.q);
+  EXPECT_LT((back.translation() - target.translation()).norm(), 1e-9);
+  EXPECT_LT(Eigen::AngleAxisd(back.linear().transpose() * target.linear()).angle(), 1e-9);
+}
+
+TEST(IkSpecial, ShoulderSingularityKeepsTheHintedJoint) {
+  const auto& m = vvs::test::iiwa14();
+  Joints q;
+  q << 0.7, 0.0, -0.4, -1.1, 0.3, 0.9, 0.2;  // θ2 = 0: axes 1 and 3 line up
+  const auto target = fk_tool(m, q);
+  const auto s = solve_ik(m, target, arm_angle(m, q), branch_of(m, q), &q);
+  EXPECT_EQ(s.status, IkStatus::singular_shoulder);
+  expect_solves(m, target, s);
+  EXPECT_LT((s.q - q).cwiseAbs().maxCoeff(), 1e-9);  // θ1 from the hint, θ3 the rest
+  const auto no_hint = solve_ik(m, target, arm_angle(m, q), branch_of(m, q));
+  expect_solves(m, target, no_hint);
+  EXPECT_EQ(no_hint.q[0], 0.0);
+  EXPECT_NEAR(no_hint.q[2], q[0] + q[2], 1e-9);
+}
+
+TEST(IkSpecial, WristSingularityKeepsTheHintedJoint) {
+  const auto& m = vvs::test::iiwa14();
+  Joints q;
+  q << 0.2, 0.6, -0.4, -1.1, 0.5, 0.0, -0.8;  // θ6 = 0: axes 5 and 7 line up
+  const auto target = fk_tool(m, q);
+  const auto s = solve_ik(m, target, arm_angle(m, q), branch_of(m, q), &q);
+  EXPECT_EQ(s.status, IkStatus::singular_wrist);
+  expect_solves(m, target, s);
+  EXPECT_LT((s.q - q).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+TEST(IkSpecial, ElbowSingularityAtFullStretch) {
+  const auto& m = vvs::test::iiwa14();
+  Joints q;
+  q << 0.3, 0.8, 0.2, 0.0, 0.4, 0.7, 0.1;  // θ4 = 0: stretched, edge of the workspace
+  const auto target = fk_tool(m, q);
+  const auto s = solve_ik(m, target, arm_angle(m, q), branch_of(m, q), &q);
+  EXPECT_EQ(s.status, IkStatus::singular_elbow);
+  expect_solves(m, target, s);
+  // A hair further is out of reach, with a status rather than NaN.
+  Isometry3d beyond = target;
+  beyond.translation() += 1e-6 * (target.translation() - Eigen::Vector3d(0, 0, 0.36)).normalized();
+  const auto b = solve_ik(m, beyond, 0.0, {});
+  EXPECT_EQ(b.status, IkStatus::unreachable);
+  EXPECT_TRUE(b.q.allFinite());
+}
+
+TEST(IkSpecial, WristAboveShoulderHasNoReferencePlane) {
+  const auto& m = vvs::test::iiwa14();
+  Isometry3d target = Isometry3d::Identity();
+  target.translation() = Eigen::Vector3d(0, 0, 0.36 + 0.6 + 0.126);  // wrist 0.6 m above
+  Joints hint = Joints::Zero();
+  hint[0] = 0.4;
+  for (double psi : {-2.0, 0.0, 1.0}) {
+    const auto s = solve_ik(m, target, psi, {1, 1, 1}, &hint);
+    EXPECT_EQ(s.status, IkStatus::singular_shoulder) << psi;
+    if (has_solution(s.status)) {
+      expect_solves(m, target, s);
+    }
+  }
+}
+
+TEST(IkSpecial, NoReturnedSolutionEverViolatesALimit) {
+  const auto& m = vvs::test::iiwa14();
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> any(-M_PI, M_PI);
+  int limited = 0;
+  for (int trial = 0; trial < 5000; ++trial) {
+    Joints q;
+    for (int i = 0; i < kJoints; ++i) q[i] = any(rng);  // beyond the limits too
+    for (const auto& s : solve_ik_all(m, fk_tool(m, q), any(rng))) {
+      if (has_solution(s.status)) {
+        ASSERT_TRUE(m.within_limits(s.q));
+      }
+      limited += s.status == IkStatus::joint_limit;
+    }
+  }
+  EXPECT_GT(limited, 0);
+}
+
+// Smooth joint-space paths within the speed limits give feasible Cartesian paths;
+// tracking them at 1 ms must never step a joint faster than its limit.
+TEST(IkTracking, SmoothPathsNeverJump) {
+  const auto& m = vvs::test::iiwa14();
+  std::mt19937_64 rng(99);
+  const double dt = 0.001;
+  int steps = 0, solved = 0, refused = 0;
+  for (int path = 0; path < 20; ++path) {
+    const Joints q0 = vvs::test::random_joints(m, rng, 0.5);
+    Joints amp, freq;
+    for (int i = 0; i < kJoints; ++i) {
+      freq[i] = std::uniform_real_distribution<double>(0.5, 2.0)(rng);
+      amp[i] = std::uniform_real_distribution<double>(-0.4, 0.4)(rng);
+      amp[i] = std::clamp(amp[i],
+                          -0.6 * m.limits[static_cast<std::size_t>(i)].max_velocity_rad_s / freq[i],
+                          0.6 * m.limits[static_cast<std::size_t>(i)].max_velocity_rad_s / freq[i]);
+    }
+    auto q_at = [&](double t) {
+      Joints q;
+      for (int i = 0; i < kJoints; ++i) q[i] = q0[i] + amp[i] * std::sin(freq[i] * t);
+      return q;
+    };
+    Joints prev = q_at(0);
+    for (int k = 1; k <= 3000; ++k) {
+      const auto target = fk_tool(m, q_at(k * dt));
+      const auto s = track_ik(m, target, prev, {.dt_s = dt});
+      ++steps;
+      if (has_solution(s.status)) {
+        ++solved;
+        for (int i = 0; i < kJoints; ++i) {
+          ASSERT_LE(std::abs(s.q[i] - prev[i]),
+                    m.limits[static_cast<std::size_t>(i)].max_velocity_rad_s * dt * (1 + 1e-9))
+              << "path " << path << " step " << k << " joint " << i;
+        }
+        ASSERT_TRUE(m.within_limits(s.q));
+        ASSERT_LT((fk_tool(m, s.q).translation() - target.translation()).norm(), 1e-9);
+        prev = s.q;
+      } else {
+        // A refusal says why and holds the joints: no jump.
+        ++refused;
+        ASSERT_EQ(s.q, prev);
+        ASSERT_TRUE(s.status == IkStatus::step_limit || s.status == IkStatus::joint_limit)
+            << to_string(s.status);
+        prev = q_at(k * dt);  // re-seed from the path and go on measuring
+      }
+    }
+  }
+  RecordProperty("refused_steps", refused);
+  EXPECT_GT(solved, steps * 99 / 100) << refused << " of " << steps << " steps refused";
+}
+
+TEST(IkTracking, PassesThroughTheWristSingularity) {
+  // θ6 sweeps through zero: the continuous motion crosses into the other wrist branch.
+  const auto& m = vvs::test::iiwa14();
+  Joints q;
+  q << 0.2, 0.6, -0.3, -1.2, 0.4, 0.05, 0.3;
+  Joints prev = q;
+  for (int k = 1; k <= 200; ++k) {
+    Joints qt = q;
+    qt[5] = 0.05 - 0.0005 * k;  // 0.05 -> -0.05 rad at 0.5 rad/s
+    const auto s = track_ik(m, fk_tool(m, qt), prev);
+    ASSERT_TRUE(has_solution(s.status)) << k << " " << to_string(s.status);
+    ASSERT_LT((s.q - prev).cwiseAbs().maxCoeff(), 0.01) << k;
+    prev = s.q;
+  }
+  EXPECT_LT(prev[5], 0.0);
+  EXPECT_EQ(branch_of(m, prev).wrist, -1);
+}
+
+TEST(IkTracking, RequestedArmAngleAndJointLimits) {
+  const auto& m = vvs::test::iiwa14();
+  Joints q;
+  q << 0.2, 0.6, -0.3, -1.2, 0.4, 0.7, 0.3;
+  const auto target = fk_tool(m, q);
+  const double psi = arm_angle(m, q);
+  auto s = track_ik(m, target, q, {.dt_s = 0.001, .use_psi = true, .psi = psi});
+  EXPECT_EQ(s.status, IkStatus::ok);
+  EXPECT_LT((s.q - q).cwiseAbs().maxCoeff(), 1e-9);
+  // Asking for an arm angle far away would swing the joints: refused, held.
+  s = track_ik(m, target, q, {.dt_s = 0.001, .use_psi = true, .psi = psi + 1.0});
+  EXPECT_EQ(s.status, IkStatus::step_limit);
+  EXPECT_EQ(s.q, q);
+  // Given a long enough period, the same request is fine.
+  s = track_ik(m, target, q, {.dt_s = 1.0, .use_psi = true, .psi = psi + 1.0});
+  EXPECT_TRUE(has_solution(s.status));
+  EXPECT_NEAR(s.psi, psi + 1.0, 1e-9);
+
+  // θ1 at its limit and the target pulling it further: the arm angle gives way
+  // instead, and θ1 never passes the limit.
+  Joints at = q;
+  at[0] = m.limits[0].max_rad - 1e-4;
+  Joints prev = at;
+  for (int k = 1; k <= 300; ++k) {
+    Joints qt = at;
+    qt[0] = at[0] + 0.0002 * k;  // would cross the limit
+    const auto t = track_ik(m, fk_tool(m, qt), prev, {.dt_s = 0.001});
+    if (has_solution(t.status)) {
+      ASSERT_LE(t.q[0], m.limits[0].max_rad);
+      ASSERT_LT((fk_tool(m, t.q).translation() - fk_tool(m, qt).translation()).norm(), 1e-9);
+      prev = t.q;
+    } else {
+      ASSERT_EQ(t.q, prev);
+    }
+  }
+}
+
+}  // namespace

@@ -1,0 +1,79 @@
+// The kinematics kernels run inside the 1 ms tick: they must not allocate.
+// Global operator new is replaced for this binary and counts while armed.
+#include <gtest/gtest.h>
+
+// The replacement operators below pair malloc/free by design.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "controller/kinematics/forward_kinematics.hpp"
+#include "controller/kinematics/srs_ik.hpp"
+#include "kinematics/kin_fixtures.hpp"
+
+namespace {
+std::atomic<bool> g_armed{false};
+std::atomic<long> g_allocations{0};
+}  // namespace
+
+void* operator new(std::size_t n) {
+  if (g_armed.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) {
+  return operator new(n);
+}
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, std::size_t) noexcept {
+  std::free(p);
+}
+
+namespace {
+
+using namespace vvs::kin;
+
+TEST(KinematicsNoAllocation, KernelsDoNotAllocate) {
+  const auto& m = vvs::test::iiwa14();
+  std::mt19937_64 rng(1);
+  std::vector<Joints> qs;
+  std::vector<Eigen::Isometry3d> poses;
+  for (int i = 0; i < 500; ++i) {
+    qs.push_back(vvs::test::random_joints(m, rng));
+    poses.push_back(fk_tool(m, qs.back()));
+  }
+  // Prove the counter works before trusting a zero.
+  g_armed = true;
+  auto* probe = new int(1);
+  g_armed = false;
+  delete probe;
+  ASSERT_EQ(g_allocations.exchange(0), 1);
+
+  double sink = 0;
+  g_armed = true;
+  for (std::size_t i = 0; i < qs.size(); ++i) {
+    const auto& q = qs[i];
+    sink += fk_tool(m, q).translation().x();
+    sink += manipulability(jacobian_tool(m, q));
+    sink += arm_angle(m, q);
+    const auto s = track_ik(m, poses[(i + 1) % poses.size()], q);  // includes slow paths
+    sink += s.q[0];
+    sink += solve_ik_all(m, poses[i], 0.3)[0].q[1];
+    sink += feasible_psi(m, poses[i], branch_of(m, q)).count;
+  }
+  g_armed = false;
+  EXPECT_EQ(g_allocations.load(), 0);
+  EXPECT_TRUE(std::isfinite(sink));
+}
+
+}  // namespace
