@@ -19,6 +19,10 @@ list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
 add_library(vvs_warnings INTERFACE)
 target_compile_options(vvs_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
                                               -Wnon-virtual-dtor -Wconversion -Werror)
+# GCC 12 at -O3 reports -Wrestrict inside libstdc++'s std::string (GCC bug 105329).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  target_compile_options(vvs_warnings INTERFACE -Wno-restrict)
+endif()
 
 # Dependencies both binaries use. Host-only ones are found in host/.
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

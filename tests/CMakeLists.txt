@@ -62,4 +62,7 @@ if(VVS_BUILD_CONTROLLER)
   vvs_add_gtest(test_kinematics_no_alloc LABEL kinematics
     SOURCES kinematics/test_no_alloc.cpp
     LIBS vvs_kinematics)
+  add_test(NAME vvs_kin_cli
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/kin_cli_test.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+  set_tests_properties(vvs_kin_cli PROPERTIES LABELS kinematics)
 endif()

@@ -4,9 +4,31 @@
 
 namespace vvs::kin {
 
+namespace {
+
+// cos and sin of a link twist; exact for multiples of 90 deg (every SRS twist),
+// which saves two library calls per link and keeps zeros exactly zero.
+void twist_cos_sin(double alpha, double& c, double& s) noexcept {
+  const double quarter = alpha / (0.5 * M_PI);
+  const double k = std::round(quarter);
+  if (std::abs(quarter - k) < 1e-12) {
+    static constexpr double kCos[4] = {1, 0, -1, 0}, kSin[4] = {0, 1, 0, -1};
+    const int i = static_cast<int>(k) & 3;
+    c = kCos[i];
+    s = kSin[i];
+    return;
+  }
+  c = std::cos(alpha);
+  s = std::sin(alpha);
+}
+
+}  // namespace
+
 Eigen::Isometry3d dh_transform(double theta, double d, double a, double alpha) noexcept {
-  const double ct = std::cos(theta), st = std::sin(theta);
-  const double ca = std::cos(alpha), sa = std::sin(alpha);
+  double st = 0, ct = 0;
+  ::sincos(theta, &st, &ct);  // one call for both (glibc)
+  double ca = 0, sa = 0;
+  twist_cos_sin(alpha, ca, sa);
   Eigen::Isometry3d t;
   t.matrix() << ct, -st * ca, st * sa, a * ct,  //
       st, ct * ca, -ct * sa, a * st,            //

@@ -46,8 +46,13 @@ Matrix3d r03(double t1, double t2, double t3) noexcept {
       -s2 * c3, c2, -s2 * s3;
   return r;
 }
-Matrix3d r34(double t4) noexcept {
-  const double c4 = std::cos(t4), s4 = std::sin(t4);
+// R03 at θ3 = 0 from the cosines and sines of θ1, θ2 (the reference plane).
+Matrix3d r03_reference(double c1, double s1, double c2, double s2) noexcept {
+  Matrix3d r;
+  r << c1 * c2, c1 * s2, s1, s1 * c2, s1 * s2, -c1, -s2, c2, 0;
+  return r;
+}
+Matrix3d r34(double c4, double s4) noexcept {
   Matrix3d r;
   r << c4, 0, -s4, s4, 0, c4, 0, -1, 0;
   return r;
@@ -85,23 +90,30 @@ ArmAngleForm make_form(const RobotModel& m, const Isometry3d& base_T_dh7, int el
   }
   const double c4 = clamp1((len * len - d3 * d3 - d5 * d5) / (2 * d3 * d5));
   f.theta4 = elbow * std::acos(c4);
-  const double s4 = std::sin(f.theta4);
+  const double s4 = elbow * std::sqrt(1 - c4 * c4);
   f.elbow_singular = std::abs(s4) < kSingularElbow;
   // x_sw in frame 3 is (a, b, 0); with θ3 = 0 the plane through base z and x_sw
   // holds the elbow: that is the reference plane (ψ = 0).
   const double a = -d5 * s4, b = d3 + d5 * c4;
   const double rho = std::hypot(x_sw.x(), x_sw.y());
   f.reference_singular = rho < kVertical;
-  const double t1 = f.reference_singular ? theta1_hint : std::atan2(x_sw.y(), x_sw.x());
-  const double along = std::cos(t1) * x_sw.x() + std::sin(t1) * x_sw.y();
-  const double t2 = std::atan2(along, x_sw.z()) - std::atan2(a, b);
-  const Matrix3d r0 = r03(t1, t2, 0.0);
+  double s1 = 0, c1 = 1;
+  if (f.reference_singular) {
+    ::sincos(theta1_hint, &s1, &c1);
+  } else {
+    c1 = x_sw.x() / rho;
+    s1 = x_sw.y() / rho;
+  }
+  const double along = c1 * x_sw.x() + s1 * x_sw.y();
+  double s2 = 0, c2 = 1;
+  ::sincos(std::atan2(along, x_sw.z()) - std::atan2(a, b), &s2, &c2);
+  const Matrix3d r0 = r03_reference(c1, s1, c2, s2);
   const Vector3d u = x_sw / len;
   const Matrix3d uu = skew(u);
   f.as = uu * r0;
   f.bs = -uu * uu * r0;
   f.cs = u * u.transpose() * r0;
-  const Matrix3d r43 = r34(f.theta4).transpose();
+  const Matrix3d r43 = r34(c4, s4).transpose();
   f.aw = r43 * f.as.transpose() * r07;
   f.bw = r43 * f.bs.transpose() * r07;
   f.cw = r43 * f.cs.transpose() * r07;
@@ -114,28 +126,48 @@ struct Extracted {
   std::array<double, kJoints> theta{};
   bool shoulder_singular = false;
   bool wrist_singular = false;
+  bool within_limits = true;  // set only when extract() was given the model
 };
 
+bool joint_ok(const RobotModel* m, const std::array<double, kJoints>& theta, int i) noexcept {
+  if (m == nullptr) return true;
+  const auto k = static_cast<std::size_t>(i);
+  const double q = m->direction[k] * theta[k];
+  return q >= m->limits[k].min_rad && q <= m->limits[k].max_rad;
+}
+
+// With `limits`, stops at the first joint outside its limits (within_limits =
+// false, the rest unset): most candidate arm angles fail early, so searches
+// over ψ and branches pay for a fraction of an extraction.
 Extracted extract(const ArmAngleForm& f, double psi, Branch br,
-                  const std::array<double, kJoints>& hint) noexcept {
+                  const std::array<double, kJoints>& hint,
+                  const RobotModel* limits = nullptr) noexcept {
   Extracted e;
-  const double s = std::sin(psi), c = std::cos(psi);
+  double s = 0, c = 0;
+  ::sincos(psi, &s, &c);
   const Matrix3d r = f.as * s + f.bs * c + f.cs;
   const double g2 = br.shoulder;
   e.theta[1] = g2 * std::acos(clamp1(r(2, 1)));
-  if (std::abs(std::sin(e.theta[1])) < kSingular) {
+  if (!(e.within_limits = joint_ok(limits, e.theta, 1))) return e;
+  if (std::sqrt(std::max(0.0, 1 - r(2, 1) * r(2, 1))) < kSingular) {
     e.shoulder_singular = true;
     e.theta[0] = hint[0];
     e.theta[2] = wrap(std::atan2(r(1, 0), r(0, 0)) - hint[0]);
   } else {
     e.theta[0] = std::atan2(g2 * r(1, 1), g2 * r(0, 1));
+    if (!(e.within_limits = joint_ok(limits, e.theta, 0))) return e;
     e.theta[2] = std::atan2(-g2 * r(2, 2), -g2 * r(2, 0));
   }
   e.theta[3] = f.theta4;
+  if (!(e.within_limits = joint_ok(limits, e.theta, 0) && joint_ok(limits, e.theta, 2) &&
+                          joint_ok(limits, e.theta, 3))) {
+    return e;
+  }
   const Matrix3d w = f.aw * s + f.bw * c + f.cw;
   const double g6 = br.wrist;
   e.theta[5] = g6 * std::acos(clamp1(w(2, 2)));
-  if (std::abs(std::sin(e.theta[5])) < kSingular) {
+  if (!(e.within_limits = joint_ok(limits, e.theta, 5))) return e;
+  if (std::sqrt(std::max(0.0, 1 - w(2, 2) * w(2, 2))) < kSingular) {
     e.wrist_singular = true;
     e.theta[4] = hint[4];
     e.theta[6] = wrap(std::atan2(w(1, 0), w(0, 0)) - hint[4]);
@@ -143,6 +175,7 @@ Extracted extract(const ArmAngleForm& f, double psi, Branch br,
     e.theta[4] = std::atan2(g6 * w(1, 2), g6 * w(0, 2));
     e.theta[6] = std::atan2(g6 * w(2, 1), -g6 * w(2, 0));
   }
+  e.within_limits = joint_ok(limits, e.theta, 4) && joint_ok(limits, e.theta, 6);
   return e;
 }
 
@@ -257,8 +290,7 @@ PsiIntervals intervals_of(const RobotModel& m, const ArmAngleForm& f, Branch br,
   for (int i = 0; i + 1 < n; ++i) {
     const double lo = cut[i], hi = cut[i + 1];
     if (hi - lo < 1e-12) continue;
-    const Extracted e = extract(f, 0.5 * (lo + hi), br, hint);
-    const bool ok = m.within_limits(to_joints(m, e.theta));
+    const bool ok = extract(f, 0.5 * (lo + hi), br, hint, &m).within_limits;
     if (ok && open) {
       out.items[static_cast<std::size_t>(out.count - 1)].hi = hi;
     } else if (ok && out.count < static_cast<int>(out.items.size())) {
@@ -381,6 +413,62 @@ PsiIntervals feasible_psi(const RobotModel& m, const Isometry3d& base_T_tool, Br
   return intervals_of(m, f, branch, h);
 }
 
+IkSolution solve_ik_any(const RobotModel& m, const Isometry3d& base_T_tool,
+                        double preferred_psi) noexcept {
+  IkSolution out;
+  if (!valid_inputs(m, base_T_tool, preferred_psi, nullptr)) return out;
+  const std::array<double, kJoints> h{};
+  const Isometry3d dh7 = dh7_of(m, base_T_tool);
+  std::array<ArmAngleForm, 2> forms;  // elbow +, elbow -: the second made when needed
+  forms[0] = make_form(m, dh7, 1, 0.0);
+  if (forms[0].status != IkStatus::ok) {
+    out.status = forms[0].status;
+    return out;
+  }
+  bool have_minus = false;
+  auto form_of = [&](Branch b) -> const ArmAngleForm& {
+    if (b.elbow > 0) return forms[0];
+    if (!have_minus) {
+      forms[1] = make_form(m, dh7, -1, 0.0);
+      have_minus = true;
+    }
+    return forms[1];
+  };
+  // Branch order by how often each solves a random reachable pose at a given ψ
+  // (elbow-up shoulder-positive first; shoulder-negative elbow-up ones rarely do).
+  static constexpr int kOrder[kBranches] = {0, 4, 2, 6, 3, 7, 1, 5};
+  const double psi0 = wrap(preferred_psi);
+  // 1. Every branch at the preferred ψ; 2. a coarse ring of ψ around it, to find
+  // a branch that has any feasible ψ at all; 3. every branch's intervals.
+  int found = -1;
+  for (int ring = 0; ring <= 8 && found < 0; ++ring) {
+    const double offset = (ring % 2 ? 1 : -1) * ((ring + 1) / 2) * (kPi / 4);
+    const double psi = wrap(psi0 + offset);
+    for (int i : kOrder) {
+      const Branch b = branch_at(i);
+      if (!extract(form_of(b), psi, b, h, &m).within_limits) continue;
+      if (ring == 0) return solve_form(m, form_of(b), psi, b, h);
+      found = i;
+      break;
+    }
+  }
+  double best_dist = 1e9;
+  out.status = IkStatus::joint_limit;
+  for (int i : kOrder) {
+    if (found >= 0 && i != found) continue;  // stage 2 found a branch: refine that one
+    const Branch b = branch_at(i);
+    double psi = psi0;
+    if (!nearest_feasible(intervals_of(m, form_of(b), b, h), psi0, psi)) continue;
+    const double dist = std::abs(wrap(psi - psi0));
+    if (dist >= best_dist) continue;
+    const IkSolution s = solve_form(m, form_of(b), psi, b, h);
+    if (!has_solution(s.status)) continue;
+    best_dist = dist;
+    out = s;
+  }
+  return out;
+}
+
 double arm_angle(const RobotModel& m, const Joints& q) noexcept {
   if (!q.allFinite()) return 0.0;
   const auto t = to_theta(m, &q);
@@ -424,64 +512,64 @@ IkSolution track_ik(const RobotModel& m, const Isometry3d& base_T_tool, const Jo
   };
   double best_step = 1e300;
   IkSolution best;
+  Branch best_branch = br;
   bool any = false;
-  bool any_in_limits_branch = false;
   for (int flip = 0; flip < 4; ++flip) {
     if (((flip & 1) && !try_shoulder) || ((flip & 2) && !try_wrist)) continue;
     Branch b = br;
     if (flip & 1) b.shoulder = -b.shoulder;
     if (flip & 2) b.wrist = -b.wrist;
     IkSolution s = solve_form(m, f, psi0, b, h);
-    if (s.status == IkStatus::joint_limit) {
-      const PsiIntervals iv = intervals_of(m, f, b, h);
+    // Only the kept branch is worth steering off a limit: a flipped branch at this
+    // ψ is the mirrored arm unless it is already the continuous continuation.
+    if (s.status == IkStatus::joint_limit && flip == 0) {
       double psi = psi0;
-      if (!nearest_feasible(iv, psi0, psi)) continue;
-      s = solve_form(m, f, psi, b, h);
-      if (!has_solution(s.status)) continue;
+      if (nearest_feasible(intervals_of(m, f, b, h), psi0, psi)) s = solve_form(m, f, psi, b, h);
     }
-    any_in_limits_branch = true;
-    double step = step_ratio(s.q);
-    // Too fast with the elbow held: move the arm angle by the amount that
-    // minimises the largest normalised joint step. The joints are nearly linear
-    // in ψ over one period, q(ψ + x) ≈ q + x·∂q/∂ψ, so minimise the convex
-    // max_i |q_i - prev_i + x·∂q_i/∂ψ| / allowed_i, then check exactly.
-    for (int iter = 0; iter < 3 && step > 1.0; ++iter) {
-      constexpr double kH = 1e-7;
-      const IkSolution ds = solve_form(m, f, s.psi + kH, b, h);
-      if (!has_solution(ds.status)) break;
-      const Joints slope = (ds.q - s.q) / kH;
-      const Joints offset = s.q - q_prev;
-      auto worst = [&](double x) noexcept {
-        double r = 0.0;
-        for (int i = 0; i < kJoints; ++i) {
-          const double allowed = m.limits[static_cast<std::size_t>(i)].max_velocity_rad_s * o.dt_s;
-          r = std::max(r, std::abs(offset[i] + x * slope[i]) / allowed);
-        }
-        return r;
-      };
-      double lo = -0.2, hi = 0.2;  // rad of ψ per period: far more than any motion needs
-      for (int k = 0; k < 60; ++k) {
-        const double a = lo + (hi - lo) / 3, c = hi - (hi - lo) / 3;
-        if (worst(a) <= worst(c)) {
-          hi = c;
-        } else {
-          lo = a;
-        }
-      }
-      const IkSolution moved = solve_form(m, f, wrap(s.psi + 0.5 * (lo + hi)), b, h);
-      if (!has_solution(moved.status)) break;
-      const double moved_step = step_ratio(moved.q);
-      if (moved_step >= step) break;
-      s = moved;
-      step = moved_step;
-    }
+    if (!has_solution(s.status)) continue;
+    const double step = step_ratio(s.q);
     if (step < best_step) {
       best_step = step;
       best = s;
+      best_branch = b;
       any = true;
     }
   }
-  if (!any_in_limits_branch || !any) {
+  // Too fast with the elbow held: move the arm angle by the amount that minimises
+  // the largest normalised joint step. Over one period the joints are nearly
+  // linear in ψ, q(ψ + x) ≈ q + x·∂q/∂ψ, so minimise the convex
+  // max_i |q_i - prev_i + x·∂q_i/∂ψ| / allowed_i, then check exactly.
+  for (int iter = 0; iter < 3 && any && best_step > 1.0; ++iter) {
+    constexpr double kH = 1e-7;
+    const IkSolution ds = solve_form(m, f, best.psi + kH, best_branch, h);
+    if (!has_solution(ds.status)) break;
+    const Joints slope = (ds.q - best.q) / kH;
+    const Joints offset = best.q - q_prev;
+    auto worst = [&](double x) noexcept {
+      double r = 0.0;
+      for (int i = 0; i < kJoints; ++i) {
+        const double allowed = m.limits[static_cast<std::size_t>(i)].max_velocity_rad_s * o.dt_s;
+        r = std::max(r, std::abs(offset[i] + x * slope[i]) / allowed);
+      }
+      return r;
+    };
+    double lo = -0.2, hi = 0.2;  // rad of ψ per period: far more than any motion needs
+    for (int k = 0; k < 50; ++k) {
+      const double a = lo + (hi - lo) / 3, c = hi - (hi - lo) / 3;
+      if (worst(a) <= worst(c)) {
+        hi = c;
+      } else {
+        lo = a;
+      }
+    }
+    const IkSolution moved = solve_form(m, f, wrap(best.psi + 0.5 * (lo + hi)), best_branch, h);
+    if (!has_solution(moved.status)) break;
+    const double moved_step = step_ratio(moved.q);
+    if (moved_step >= best_step) break;
+    best = moved;
+    best_step = moved_step;
+  }
+  if (!any) {
     out.status = IkStatus::joint_limit;
     return out;
   }

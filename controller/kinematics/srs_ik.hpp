@@ -87,6 +87,12 @@ std::array<IkSolution, kBranches> solve_ik_all(const RobotModel& m,
 // The arm angles at which `branch` keeps every joint inside its limits.
 PsiIntervals feasible_psi(const RobotModel& m, const Eigen::Isometry3d& base_T_tool, Branch branch,
                           const Joints* hint = nullptr) noexcept;
+// No previous configuration (start-up, teaching, a new target): a solution
+// within the limits at `preferred_psi` if any branch has one there; otherwise,
+// in the first branch that has feasible arm angles, the one nearest to it.
+// Status joint_limit if no branch has any feasible ψ.
+IkSolution solve_ik_any(const RobotModel& m, const Eigen::Isometry3d& base_T_tool,
+                        double preferred_psi = 0.0) noexcept;
 // The arm angle of a configuration (solve_ik with it and branch_of(q) gives q back).
 double arm_angle(const RobotModel& m, const Joints& q) noexcept;
 

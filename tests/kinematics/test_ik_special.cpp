@@ -177,6 +177,20 @@ TEST(IkSpecial, WristAboveShoulderHasNoReferencePlane) {
   }
 }
 
+TEST(IkSpecial, SolveAnyFindsEveryReachablePose) {
+  const auto& m = vvs::test::iiwa14();
+  std::mt19937_64 rng(21);
+  for (int trial = 0; trial < 3000; ++trial) {
+    const Joints q = vvs::test::random_joints(m, rng);
+    const auto target = fk_tool(m, q);
+    const auto s = solve_ik_any(m, target, 0.0);
+    expect_solves(m, target, s);
+  }
+  Isometry3d far = Isometry3d::Identity();
+  far.translation() = Eigen::Vector3d(3, 0, 0);
+  EXPECT_EQ(solve_ik_any(m, far).status, IkStatus::unreachable);
+}
+
 TEST(IkSpecial, NoReturnedSolutionEverViolatesALimit) {
   const auto& m = vvs::test::iiwa14();
   std::mt19937_64 rng(5);
