@@ -1,5 +1,6 @@
 # The RT controller. Links no OpenCV, OpenGL or assimp (checked by a test).
 add_subdirectory(kinematics)
+add_subdirectory(otg)
 
 add_library(vvs_controller
   command_check.cpp

@@ -1,5 +1,6 @@
 #include "controller/kinematics/robot_model.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <sstream>
@@ -17,18 +18,26 @@ Eigen::Isometry3d read_frame(ConfigSection s) {
   const auto xyz = s.numbers<3>("xyz_mm", -10'000, 10'000);
   const auto rpy = s.numbers<3>("rpy_deg", -360, 360);
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  // URDF's convention: fixed-axis roll, pitch, yaw = Rz(yaw) Ry(pitch) Rx(roll).
-  t.linear() = (Eigen::AngleAxisd(rpy[2] * kDeg, Eigen::Vector3d::UnitZ()) *
-                Eigen::AngleAxisd(rpy[1] * kDeg, Eigen::Vector3d::UnitY()) *
-                Eigen::AngleAxisd(rpy[0] * kDeg, Eigen::Vector3d::UnitX()))
-                   .toRotationMatrix();
+  t.linear() = rotation_from_rpy(rpy[0] * kDeg, rpy[1] * kDeg, rpy[2] * kDeg);
   t.translation() = Eigen::Vector3d(xyz[0], xyz[1], xyz[2]) * 1e-3;
   return t;
 }
 
 }  // namespace
 
-bool RobotModel::within_limits(const Joints& q, double tolerance) const {
+Eigen::Matrix3d rotation_from_rpy(double roll, double pitch, double yaw) noexcept {
+  return (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
+      .toRotationMatrix();
+}
+
+Eigen::Vector3d rpy_from_rotation(const Eigen::Matrix3d& r) noexcept {
+  return {std::atan2(r(2, 1), r(2, 2)), std::asin(std::clamp(-r(2, 0), -1.0, 1.0)),
+          std::atan2(r(1, 0), r(0, 0))};
+}
+
+bool RobotModel::within_limits(const Joints& q, double tolerance) const noexcept {
   for (int i = 0; i < kJoints; ++i) {
     const auto& l = limits[static_cast<std::size_t>(i)];
     if (!(q[i] >= l.min_rad - tolerance && q[i] <= l.max_rad + tolerance)) return false;

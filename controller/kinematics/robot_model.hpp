@@ -36,8 +36,13 @@ struct RobotModel {
   Eigen::Isometry3d flange_T_tool = Eigen::Isometry3d::Identity();
 
   Eigen::Isometry3d dh7_T_tool() const { return dh7_T_flange * flange_T_tool; }
-  bool within_limits(const Joints& q, double tolerance = 0.0) const;
+  bool within_limits(const Joints& q, double tolerance = 0.0) const noexcept;
 };
+
+// URDF's roll-pitch-yaw: R = Rz(yaw)·Ry(pitch)·Rx(roll), angles in rad.
+Eigen::Matrix3d rotation_from_rpy(double roll, double pitch, double yaw) noexcept;
+// The inverse, with pitch in [-π/2, π/2] and roll, yaw in (-π, π].
+Eigen::Vector3d rpy_from_rotation(const Eigen::Matrix3d& r) noexcept;
 
 class RobotModelError : public std::runtime_error {
  public:

@@ -146,34 +146,40 @@ Extracted extract(const ArmAngleForm& f, double psi, Branch br,
   double s = 0, c = 0;
   ::sincos(psi, &s, &c);
   const Matrix3d r = f.as * s + f.bs * c + f.cs;
+  // θ2 from atan2 of |sin θ2| (the norm of its column's other entries) and cos θ2:
+  // accurate near zero, where acos loses half the digits and the singularity test
+  // would never fire.
   const double g2 = br.shoulder;
-  e.theta[1] = g2 * std::acos(clamp1(r(2, 1)));
+  const double s2 = std::hypot(r(0, 1), r(1, 1));
+  e.theta[1] = std::atan2(g2 * s2, r(2, 1));
   if (!(e.within_limits = joint_ok(limits, e.theta, 1))) return e;
-  if (std::sqrt(std::max(0.0, 1 - r(2, 1) * r(2, 1))) < kSingular) {
-    e.shoulder_singular = true;
-    e.theta[0] = hint[0];
-    e.theta[2] = wrap(std::atan2(r(1, 0), r(0, 0)) - hint[0]);
-  } else {
-    e.theta[0] = std::atan2(g2 * r(1, 1), g2 * r(0, 1));
-    if (!(e.within_limits = joint_ok(limits, e.theta, 0))) return e;
-    e.theta[2] = std::atan2(-g2 * r(2, 2), -g2 * r(2, 0));
+  e.shoulder_singular = s2 < kSingular;
+  e.theta[0] = e.shoulder_singular ? hint[0] : std::atan2(g2 * r(1, 1), g2 * r(0, 1));
+  if (!(e.within_limits = joint_ok(limits, e.theta, 0))) return e;
+  // θ3 from R02(θ1, θ2)ᵀ·R03 = Rz(θ3)·Rx(90°): whatever θ1 and θ2 are (a hint at
+  // the singularity, or noisy near it), the three rebuild R03.
+  {
+    double s1 = 0, c1 = 0, sn2 = 0, c2 = 0;
+    ::sincos(e.theta[0], &s1, &c1);
+    ::sincos(e.theta[1], &sn2, &c2);
+    const Eigen::Vector3d x2(c1 * c2, s1 * c2, -sn2), y2(-s1, c1, 0);
+    e.theta[2] = std::atan2(y2.dot(r.col(0)), x2.dot(r.col(0)));
   }
   e.theta[3] = f.theta4;
-  if (!(e.within_limits = joint_ok(limits, e.theta, 0) && joint_ok(limits, e.theta, 2) &&
-                          joint_ok(limits, e.theta, 3))) {
-    return e;
-  }
+  if (!(e.within_limits = joint_ok(limits, e.theta, 2) && joint_ok(limits, e.theta, 3))) return e;
   const Matrix3d w = f.aw * s + f.bw * c + f.cw;
   const double g6 = br.wrist;
-  e.theta[5] = g6 * std::acos(clamp1(w(2, 2)));
+  const double s6 = std::hypot(w(0, 2), w(1, 2));
+  e.theta[5] = std::atan2(g6 * s6, w(2, 2));
   if (!(e.within_limits = joint_ok(limits, e.theta, 5))) return e;
-  if (std::sqrt(std::max(0.0, 1 - w(2, 2) * w(2, 2))) < kSingular) {
-    e.wrist_singular = true;
-    e.theta[4] = hint[4];
-    e.theta[6] = wrap(std::atan2(w(1, 0), w(0, 0)) - hint[4]);
-  } else {
-    e.theta[4] = std::atan2(g6 * w(1, 2), g6 * w(0, 2));
-    e.theta[6] = std::atan2(g6 * w(2, 1), -g6 * w(2, 0));
+  e.wrist_singular = s6 < kSingular;
+  e.theta[4] = e.wrist_singular ? hint[4] : std::atan2(g6 * w(1, 2), g6 * w(0, 2));
+  {  // θ7 from R46(θ5, θ6)ᵀ·R47 = Rz(θ7), as θ3 above.
+    double s5 = 0, c5 = 0, sn6 = 0, c6 = 0;
+    ::sincos(e.theta[4], &s5, &c5);
+    ::sincos(e.theta[5], &sn6, &c6);
+    const Eigen::Vector3d x6(c5 * c6, s5 * c6, -sn6), y6(-s5, c5, 0);
+    e.theta[6] = std::atan2(y6.dot(w.col(0)), x6.dot(w.col(0)));
   }
   e.within_limits = joint_ok(limits, e.theta, 4) && joint_ok(limits, e.theta, 6);
   return e;
@@ -308,11 +314,14 @@ PsiIntervals intervals_of(const RobotModel& m, const ArmAngleForm& f, Branch br,
 }
 
 // The point of the intervals nearest `psi` on the circle, a hair inside.
-bool nearest_feasible(const PsiIntervals& iv, double psi, double& best) noexcept {
+// `inset`: how far inside an interval's ends to stay (rad); the ends are roots
+// accurate to ~1e-9, or worse where a limit curve is nearly tangent.
+bool nearest_feasible(const PsiIntervals& iv, double psi, double& best, double inset = 1e-9,
+                      int* which = nullptr) noexcept {
   double best_dist = 1e9;
   for (int i = 0; i < iv.count; ++i) {
     const auto& it = iv.items[static_cast<std::size_t>(i)];
-    const double margin = std::min(1e-9, 0.25 * (it.hi - it.lo));
+    const double margin = std::min(inset, 0.5 * (it.hi - it.lo));
     const double lo = it.lo + margin, hi = it.hi - margin;
     double cand = std::clamp(psi, lo, hi);
     double dist = std::abs(wrap(cand - psi));
@@ -327,9 +336,26 @@ bool nearest_feasible(const PsiIntervals& iv, double psi, double& best) noexcept
     if (dist < best_dist) {
       best_dist = dist;
       best = cand;
+      if (which != nullptr) *which = i;
     }
   }
   return iv.count > 0;
+}
+
+// The solution at the feasible ψ nearest `psi`: stepping further inside the
+// interval when its end is not accurate enough to pass the limit check.
+IkSolution solve_nearest_feasible(const RobotModel& m, const ArmAngleForm& f,
+                                  const PsiIntervals& iv, double psi, Branch b,
+                                  const std::array<double, kJoints>& h) noexcept {
+  IkSolution s;
+  s.status = IkStatus::joint_limit;
+  for (double inset : {1e-9, 1e-7, 1e-5, 1e-3, 1e9}) {  // 1e9: the interval's middle
+    double at = psi;
+    if (!nearest_feasible(iv, psi, at, inset)) return s;
+    s = solve_form(m, f, at, b, h);
+    if (has_solution(s.status)) return s;
+  }
+  return s;
 }
 
 }  // namespace
@@ -441,7 +467,7 @@ IkSolution solve_ik_any(const RobotModel& m, const Isometry3d& base_T_tool,
   // 1. Every branch at the preferred ψ; 2. a coarse ring of ψ around it, to find
   // a branch that has any feasible ψ at all; 3. every branch's intervals.
   int found = -1;
-  for (int ring = 0; ring <= 8 && found < 0; ++ring) {
+  for (int ring = 0; ring < 8 && found < 0; ++ring) {
     const double offset = (ring % 2 ? 1 : -1) * ((ring + 1) / 2) * (kPi / 4);
     const double psi = wrap(psi0 + offset);
     for (int i : kOrder) {
@@ -457,14 +483,22 @@ IkSolution solve_ik_any(const RobotModel& m, const Isometry3d& base_T_tool,
   for (int i : kOrder) {
     if (found >= 0 && i != found) continue;  // stage 2 found a branch: refine that one
     const Branch b = branch_at(i);
-    double psi = psi0;
-    if (!nearest_feasible(intervals_of(m, form_of(b), b, h), psi0, psi)) continue;
-    const double dist = std::abs(wrap(psi - psi0));
-    if (dist >= best_dist) continue;
-    const IkSolution s = solve_form(m, form_of(b), psi, b, h);
+    const IkSolution s =
+        solve_nearest_feasible(m, form_of(b), intervals_of(m, form_of(b), b, h), psi0, b, h);
     if (!has_solution(s.status)) continue;
+    const double dist = std::abs(wrap(s.psi - psi0));
+    if (dist >= best_dist) continue;
     best_dist = dist;
     out = s;
+  }
+  // The branch the ring found failed at its interval ends: try every branch.
+  if (!has_solution(out.status) && found >= 0) {
+    for (int i : kOrder) {
+      const Branch b = branch_at(i);
+      const IkSolution s =
+          solve_nearest_feasible(m, form_of(b), intervals_of(m, form_of(b), b, h), psi0, b, h);
+      if (has_solution(s.status)) return s;
+    }
   }
   return out;
 }
@@ -494,7 +528,7 @@ IkSolution track_ik(const RobotModel& m, const Isometry3d& base_T_tool, const Jo
     out.status = f.status;
     return out;
   }
-  const double psi0 = o.use_psi ? wrap(o.psi) : fit_psi(f, r03(h[0], h[1], h[2]));
+  const double psi_fit = fit_psi(f, r03(h[0], h[1], h[2]));
 
   // Where θ2 or θ6 is near zero the continuous motion may cross to the other sign:
   // try those branches too and keep the candidate with the smallest joint step.
@@ -510,64 +544,122 @@ IkSolution track_ik(const RobotModel& m, const Isometry3d& base_T_tool, const Jo
     }
     return r;
   };
+  // The best candidate at `psi0` over the kept and (near θ2 or θ6 = 0) flipped
+  // branches; with `refine`, ψ moves off psi0 where the joints would be too fast.
   double best_step = 1e300;
   IkSolution best;
   Branch best_branch = br;
   bool any = false;
-  for (int flip = 0; flip < 4; ++flip) {
-    if (((flip & 1) && !try_shoulder) || ((flip & 2) && !try_wrist)) continue;
-    Branch b = br;
-    if (flip & 1) b.shoulder = -b.shoulder;
-    if (flip & 2) b.wrist = -b.wrist;
-    IkSolution s = solve_form(m, f, psi0, b, h);
-    // Only the kept branch is worth steering off a limit: a flipped branch at this
-    // ψ is the mirrored arm unless it is already the continuous continuation.
-    if (s.status == IkStatus::joint_limit && flip == 0) {
-      double psi = psi0;
-      if (nearest_feasible(intervals_of(m, f, b, h), psi0, psi)) s = solve_form(m, f, psi, b, h);
+  auto follow = [&](double psi0, bool refine) noexcept {
+    best_step = 1e300;
+    any = false;
+    for (int flip = 0; flip < 4; ++flip) {
+      if (((flip & 1) && !try_shoulder) || ((flip & 2) && !try_wrist)) continue;
+      Branch b = br;
+      if (flip & 1) b.shoulder = -b.shoulder;
+      if (flip & 2) b.wrist = -b.wrist;
+      IkSolution s = solve_form(m, f, psi0, b, h);
+      // Only the kept branch is worth steering off a limit: a flipped branch at this
+      // ψ is the mirrored arm unless it is already the continuous continuation.
+      if (s.status == IkStatus::joint_limit && flip == 0) {
+        s = solve_nearest_feasible(m, f, intervals_of(m, f, b, h), psi0, b, h);
+      }
+      if (!has_solution(s.status)) continue;
+      const double step = step_ratio(s.q);
+      if (step < best_step) {
+        best_step = step;
+        best = s;
+        best_branch = b;
+        any = true;
+      }
     }
-    if (!has_solution(s.status)) continue;
-    const double step = step_ratio(s.q);
-    if (step < best_step) {
-      best_step = step;
-      best = s;
-      best_branch = b;
-      any = true;
+    // Too fast with the elbow held: move the arm angle. Over one period the joints
+    // are nearly linear in ψ, q(ψ + x) ≈ q + x·∂q/∂ψ. First the least joint motion
+    // (min Σ (step_i / allowed_i)², closed form), which near the shoulder or wrist
+    // singularity is the motion that keeps θ1, θ3 (θ5, θ7) still; if a joint is
+    // still too fast, the convex minimax max_i |step_i| / allowed_i. Each candidate
+    // is checked exactly, and the search stays inside the present feasible interval.
+    double search_lo = -0.2, search_hi = 0.2;  // rad of ψ per period: ample
+    if (refine && any && best_step > 1.0) {
+      const PsiIntervals iv = intervals_of(m, f, best_branch, h);
+      for (int i = 0; i < iv.count; ++i) {
+        const auto& it = iv.items[static_cast<std::size_t>(i)];
+        if (best.psi >= it.lo && best.psi <= it.hi) {
+          search_lo = std::max(search_lo, it.lo + 1e-9 - best.psi);  // offsets from ψ
+          search_hi = std::min(search_hi, it.hi - 1e-9 - best.psi);
+          break;
+        }
+      }
     }
-  }
-  // Too fast with the elbow held: move the arm angle by the amount that minimises
-  // the largest normalised joint step. Over one period the joints are nearly
-  // linear in ψ, q(ψ + x) ≈ q + x·∂q/∂ψ, so minimise the convex
-  // max_i |q_i - prev_i + x·∂q_i/∂ψ| / allowed_i, then check exactly.
-  for (int iter = 0; iter < 3 && any && best_step > 1.0; ++iter) {
-    constexpr double kH = 1e-7;
-    const IkSolution ds = solve_form(m, f, best.psi + kH, best_branch, h);
-    if (!has_solution(ds.status)) break;
-    const Joints slope = (ds.q - best.q) / kH;
-    const Joints offset = best.q - q_prev;
-    auto worst = [&](double x) noexcept {
-      double r = 0.0;
+    const double psi_start = best.psi;
+    for (int iter = 0; iter < 4 && refine && any && best_step > 1.0; ++iter) {
+      constexpr double kH = 1e-7;
+      const IkSolution ds = solve_form(m, f, best.psi + kH, best_branch, h);
+      if (!has_solution(ds.status)) break;
+      Joints slope = (ds.q - best.q) / kH, offset = best.q - q_prev;
       for (int i = 0; i < kJoints; ++i) {
         const double allowed = m.limits[static_cast<std::size_t>(i)].max_velocity_rad_s * o.dt_s;
-        r = std::max(r, std::abs(offset[i] + x * slope[i]) / allowed);
+        slope[i] /= allowed;
+        offset[i] /= allowed;
       }
-      return r;
-    };
-    double lo = -0.2, hi = 0.2;  // rad of ψ per period: far more than any motion needs
-    for (int k = 0; k < 50; ++k) {
-      const double a = lo + (hi - lo) / 3, c = hi - (hi - lo) / 3;
-      if (worst(a) <= worst(c)) {
-        hi = c;
+      const double lo = search_lo - (best.psi - psi_start), hi = search_hi - (best.psi - psi_start);
+      double x = 0.0;
+      if (iter < 2) {
+        x = std::clamp(-offset.dot(slope) / std::max(slope.squaredNorm(), 1e-300), lo, hi);
       } else {
-        lo = a;
+        auto worst = [&](double t) noexcept { return (offset + t * slope).cwiseAbs().maxCoeff(); };
+        double a = lo, c = hi;
+        for (int k = 0; k < 50; ++k) {
+          const double l = a + (c - a) / 3, r = c - (c - a) / 3;
+          if (worst(l) <= worst(r)) {
+            c = r;
+          } else {
+            a = l;
+          }
+        }
+        x = 0.5 * (a + c);
+      }
+      const IkSolution moved = solve_form(m, f, wrap(best.psi + x), best_branch, h);
+      if (!has_solution(moved.status)) break;
+      const double moved_step = step_ratio(moved.q);
+      if (moved_step >= best_step) continue;  // the next iteration tries the other objective
+      best = moved;
+      best_step = moved_step;
+    }
+  };
+  if (!o.use_psi) {
+    follow(psi_fit, true);
+  } else {
+    follow(wrap(o.psi), false);
+    if (any && best_step > 1.0) {
+      // The requested ψ is too far for one period: continue from where the elbow
+      // is and go towards the request as far as the joints' speed allows.
+      follow(psi_fit, true);
+      for (int iter = 0; iter < 3 && any && best_step <= 1.0; ++iter) {
+        const double want = wrap(o.psi - best.psi);
+        if (std::abs(want) < 1e-12) break;
+        constexpr double kH = 1e-7;
+        const IkSolution ds = solve_form(m, f, best.psi + kH, best_branch, h);
+        if (!has_solution(ds.status)) break;
+        // Linearised: |offset_i + x·slope_i| <= 1 (normalised steps) for every joint.
+        double lo = -0.2, hi = 0.2;
+        for (int i = 0; i < kJoints; ++i) {
+          const double allowed = m.limits[static_cast<std::size_t>(i)].max_velocity_rad_s * o.dt_s;
+          const double off = (best.q[i] - q_prev[i]) / allowed;
+          const double sl = (ds.q[i] - best.q[i]) / kH / allowed;
+          if (std::abs(sl) < 1e-12) continue;
+          const double x1 = (-0.999 - off) / sl, x2 = (0.999 - off) / sl;
+          lo = std::max(lo, std::min(x1, x2));
+          hi = std::min(hi, std::max(x1, x2));
+        }
+        if (lo > hi) break;
+        const IkSolution moved =
+            solve_form(m, f, wrap(best.psi + std::clamp(want, lo, hi)), best_branch, h);
+        if (!has_solution(moved.status) || step_ratio(moved.q) > 1.0) break;
+        best = moved;
+        best_step = step_ratio(moved.q);
       }
     }
-    const IkSolution moved = solve_form(m, f, wrap(best.psi + 0.5 * (lo + hi)), best_branch, h);
-    if (!has_solution(moved.status)) break;
-    const double moved_step = step_ratio(moved.q);
-    if (moved_step >= best_step) break;
-    best = moved;
-    best_step = moved_step;
   }
   if (!any) {
     out.status = IkStatus::joint_limit;

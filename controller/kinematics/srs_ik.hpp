@@ -105,8 +105,10 @@ struct TrackOptions {
 // shoulder or wrist sign only where θ2 or θ6 passes through zero, where the
 // motion is continuous), picks the ψ that keeps the elbow nearest its previous
 // place (or the requested ψ), moved to the nearest feasible ψ if a joint would
-// leave its limits. Never returns a jump: if the nearest solution needs a joint
-// step above max_velocity · dt, status is step_limit and q stays q_prev.
+// leave its limits. If that needs a joint faster than max_velocity, ψ moves
+// just as far as the joints allow (so a requested ψ is approached, not jumped
+// to). Never returns a jump: if no ψ keeps every joint step within
+// max_velocity · dt, status is step_limit and q stays q_prev.
 IkSolution track_ik(const RobotModel& m, const Eigen::Isometry3d& base_T_tool, const Joints& q_prev,
                     const TrackOptions& options = {}) noexcept;
 

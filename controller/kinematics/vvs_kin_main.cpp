@@ -19,11 +19,6 @@ namespace {
 using namespace vvs::kin;
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-Eigen::Vector3d rpy_of(const Eigen::Matrix3d& r) {
-  const Eigen::Vector3d ypr = r.eulerAngles(2, 1, 0);
-  return {ypr[2], ypr[1], ypr[0]};
-}
-
 std::string branch_name(Branch b) {
   std::string s;
   s += b.shoulder > 0 ? '+' : '-';
@@ -46,7 +41,7 @@ std::string intervals_text(const PsiIntervals& iv, const char* sep) {
 }
 
 void print_pose(const char* label, const Eigen::Isometry3d& t) {
-  const Eigen::Vector3d p = t.translation() * 1e3, rpy = rpy_of(t.linear()) / kDeg;
+  const Eigen::Vector3d p = t.translation() * 1e3, rpy = rpy_from_rotation(t.linear()) / kDeg;
   std::printf("%-14s xyz_mm [%.4f, %.4f, %.4f]  rpy_deg [%.4f, %.4f, %.4f]\n", label, p.x(), p.y(),
               p.z(), rpy.x(), rpy.y(), rpy.z());
 }
@@ -60,7 +55,7 @@ int run_fk(const RobotModel& m, const std::vector<double>& deg, bool csv) {
   const double w = manipulability(jacobian_tool(m, q));
   const bool inside = m.within_limits(q);
   if (csv) {
-    const Eigen::Vector3d p = tool.translation() * 1e3, r = rpy_of(tool.linear()) / kDeg;
+    const Eigen::Vector3d p = tool.translation() * 1e3, r = rpy_from_rotation(tool.linear()) / kDeg;
     std::printf(
         "x_mm,y_mm,z_mm,roll_deg,pitch_deg,yaw_deg,psi_deg,branch,manipulability,within_limits\n");
     std::printf("%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%s,%.6g,%d\n", p.x(), p.y(), p.z(), r.x(),
@@ -70,7 +65,7 @@ int run_fk(const RobotModel& m, const std::vector<double>& deg, bool csv) {
   std::printf("robot %s\n", m.name.c_str());
   print_pose("flange", flange);
   print_pose("tool", tool);
-  std::printf("arm angle      %.4f deg, branch %s (signs of q2 q4 q6)\n", psi / kDeg,
+  std::printf("arm angle      %.4f deg, branch %s (signs of DH theta2 theta4 theta6)\n", psi / kDeg,
               branch_name(b).c_str());
   std::printf("manipulability %.6g\n", w);
   if (!inside) std::printf("warning: the joints are outside the limits\n");
@@ -80,10 +75,7 @@ int run_fk(const RobotModel& m, const std::vector<double>& deg, bool csv) {
 int run_ik(const RobotModel& m, const std::vector<double>& pose, double psi_deg, bool csv) {
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
   t.translation() = Eigen::Vector3d(pose[0], pose[1], pose[2]) * 1e-3;
-  t.linear() = (Eigen::AngleAxisd(pose[5] * kDeg, Eigen::Vector3d::UnitZ()) *
-                Eigen::AngleAxisd(pose[4] * kDeg, Eigen::Vector3d::UnitY()) *
-                Eigen::AngleAxisd(pose[3] * kDeg, Eigen::Vector3d::UnitX()))
-                   .toRotationMatrix();
+  t.linear() = rotation_from_rpy(pose[3] * kDeg, pose[4] * kDeg, pose[5] * kDeg);
   const auto all = solve_ik_all(m, t, psi_deg * kDeg);
   if (csv) {
     std::printf(
@@ -100,7 +92,7 @@ int run_ik(const RobotModel& m, const std::vector<double>& pose, double psi_deg,
     solved += has ? 1 : 0;
     if (csv) {
       std::printf("%s,%s,%.6f", branch_name(s.branch).c_str(),
-                  std::string(to_string(s.status)).c_str(), psi_deg);
+                  std::string(to_string(s.status)).c_str(), s.psi / kDeg);
       for (int i = 0; i < kJoints; ++i) {
         if (has)
           std::printf(",%.6f", s.q[i] / kDeg);

@@ -118,19 +118,8 @@ int main(int argc, char** argv) {
   std::vector<double> fk_ns, jac_ns, track_ns, all_ns, any_ns, feasible_ns;
   int track_refused = 0, track_calls = 0;
   for (int path = 0; path < 50; ++path) {
-    const Joints q0 = vvs::test::random_joints(m, rng, 0.5);
-    Joints amp, freq;
-    for (int i = 0; i < kJoints; ++i) {
-      freq[i] = std::uniform_real_distribution<double>(0.5, 2.0)(rng);
-      amp[i] = std::clamp(std::uniform_real_distribution<double>(-0.4, 0.4)(rng),
-                          -0.6 * m.limits[static_cast<std::size_t>(i)].max_velocity_rad_s / freq[i],
-                          0.6 * m.limits[static_cast<std::size_t>(i)].max_velocity_rad_s / freq[i]);
-    }
-    auto q_at = [&](double t) {
-      Joints q;
-      for (int i = 0; i < kJoints; ++i) q[i] = q0[i] + amp[i] * std::sin(freq[i] * t);
-      return q;
-    };
+    const auto p = vvs::test::random_path(m, rng);
+    auto q_at = [&](double t) { return p.at(t); };
     Joints prev = q_at(0);
     for (int k = 1; k <= 2000; ++k) {
       const Joints qt = q_at(k * 1e-3);

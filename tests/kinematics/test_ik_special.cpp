@@ -217,20 +217,8 @@ TEST(IkTracking, SmoothPathsNeverJump) {
   const double dt = 0.001;
   int steps = 0, solved = 0, refused = 0;
   for (int path = 0; path < 20; ++path) {
-    const Joints q0 = vvs::test::random_joints(m, rng, 0.5);
-    Joints amp, freq;
-    for (int i = 0; i < kJoints; ++i) {
-      freq[i] = std::uniform_real_distribution<double>(0.5, 2.0)(rng);
-      amp[i] = std::uniform_real_distribution<double>(-0.4, 0.4)(rng);
-      amp[i] = std::clamp(amp[i],
-                          -0.6 * m.limits[static_cast<std::size_t>(i)].max_velocity_rad_s / freq[i],
-                          0.6 * m.limits[static_cast<std::size_t>(i)].max_velocity_rad_s / freq[i]);
-    }
-    auto q_at = [&](double t) {
-      Joints q;
-      for (int i = 0; i < kJoints; ++i) q[i] = q0[i] + amp[i] * std::sin(freq[i] * t);
-      return q;
-    };
+    const auto p = vvs::test::random_path(m, rng);
+    auto q_at = [&](double t) { return p.at(t); };
     Joints prev = q_at(0);
     for (int k = 1; k <= 3000; ++k) {
       const auto target = fk_tool(m, q_at(k * dt));
@@ -257,7 +245,10 @@ TEST(IkTracking, SmoothPathsNeverJump) {
     }
   }
   RecordProperty("refused_steps", refused);
-  EXPECT_GT(solved, steps * 99 / 100) << refused << " of " << steps << " steps refused";
+  // The paths are feasible by construction: refusals may come only from the few
+  // steps where the tracker's arm angle nears a singularity the path avoids.
+  EXPECT_LE(refused, steps / 2000) << refused << " of " << steps << " steps refused";
+  EXPECT_EQ(solved + refused, steps);
 }
 
 TEST(IkTracking, PassesThroughTheWristSingularity) {
@@ -271,11 +262,70 @@ TEST(IkTracking, PassesThroughTheWristSingularity) {
     qt[5] = 0.05 - 0.0005 * k;  // 0.05 -> -0.05 rad at 0.5 rad/s
     const auto s = track_ik(m, fk_tool(m, qt), prev);
     ASSERT_TRUE(has_solution(s.status)) << k << " " << to_string(s.status);
-    ASSERT_LT((s.q - prev).cwiseAbs().maxCoeff(), 0.01) << k;
+    for (int i = 0; i < kJoints; ++i) {
+      ASSERT_LE(std::abs(s.q[i] - prev[i]),
+                m.limits[static_cast<std::size_t>(i)].max_velocity_rad_s * 1e-3)
+          << "step " << k << " joint " << i;
+    }
     prev = s.q;
   }
   EXPECT_LT(prev[5], 0.0);
   EXPECT_EQ(branch_of(m, prev).wrist, -1);
+}
+
+TEST(IkTracking, PassesThroughTheShoulderSingularity) {
+  const auto& m = vvs::test::iiwa14();
+  Joints q;
+  q << 0.2, 0.05, -0.3, -1.2, 0.4, 0.8, 0.3;
+  Joints prev = q;
+  for (int k = 1; k <= 200; ++k) {
+    Joints qt = q;
+    qt[1] = 0.05025 - 0.0005 * k;  // θ2: 0.05 -> -0.05 rad at 0.5 rad/s, never exactly 0
+    const auto s = track_ik(m, fk_tool(m, qt), prev);
+    ASSERT_TRUE(has_solution(s.status)) << k << " " << to_string(s.status);
+    for (int i = 0; i < kJoints; ++i) {
+      ASSERT_LE(std::abs(s.q[i] - prev[i]),
+                m.limits[static_cast<std::size_t>(i)].max_velocity_rad_s * 1e-3)
+          << "step " << k << " joint " << i;
+    }
+    prev = s.q;
+  }
+  EXPECT_EQ(branch_of(m, prev).shoulder, -1);
+}
+
+TEST(IkSpecial, ExactSingularConfigurationsRoundTrip) {
+  // q2 = 0 or q6 = 0 exactly (the upright home, many taught poses): the rebuilt
+  // pose must match whatever rounding does to the indeterminate pair.
+  const auto& m = vvs::test::iiwa14();
+  std::mt19937_64 rng(17);
+  for (int joint : {1, 5}) {
+    for (int trial = 0; trial < 1000; ++trial) {
+      Joints q = vvs::test::random_joints(m, rng);
+      q[joint] = 0.0;
+      const auto target = fk_tool(m, q);
+      const auto s = solve_ik(m, target, arm_angle(m, q), branch_of(m, q), &q);
+      expect_solves(m, target, s);
+      const auto any = solve_ik_any(m, target, 0.0);
+      expect_solves(m, target, any);
+    }
+  }
+}
+
+TEST(IkSpecial, ToolOffsetsAndFlippedJointsAreHonoured) {
+  auto m = vvs::test::iiwa14();
+  m.flange_T_tool.translation() = Eigen::Vector3d(0.03, -0.02, 0.18);
+  m.flange_T_tool.linear() = rotation_from_rpy(0.2, -0.1, 0.5);
+  m.dh7_T_flange.linear() = rotation_from_rpy(0, 0, 0.3);
+  m.direction[3] = -1;  // joint 4 turning the other way (as some URDFs have it)
+  m.direction[6] = -1;
+  std::mt19937_64 rng(23);
+  for (int trial = 0; trial < 2000; ++trial) {
+    const Joints q = vvs::test::random_joints(m, rng);
+    const auto target = fk_tool(m, q);
+    const auto s = solve_ik(m, target, arm_angle(m, q), branch_of(m, q), &q);
+    expect_solves(m, target, s);
+    ASSERT_LT((s.q - q).cwiseAbs().maxCoeff(), 1e-9);
+  }
 }
 
 TEST(IkTracking, RequestedArmAngleAndJointLimits) {
@@ -287,10 +337,15 @@ TEST(IkTracking, RequestedArmAngleAndJointLimits) {
   auto s = track_ik(m, target, q, {.dt_s = 0.001, .use_psi = true, .psi = psi});
   EXPECT_EQ(s.status, IkStatus::ok);
   EXPECT_LT((s.q - q).cwiseAbs().maxCoeff(), 1e-9);
-  // Asking for an arm angle far away would swing the joints: refused, held.
+  // An arm angle far away is approached at the joints' speed, not jumped to.
   s = track_ik(m, target, q, {.dt_s = 0.001, .use_psi = true, .psi = psi + 1.0});
-  EXPECT_EQ(s.status, IkStatus::step_limit);
-  EXPECT_EQ(s.q, q);
+  ASSERT_TRUE(has_solution(s.status));
+  EXPECT_GT(s.psi, psi + 1e-4);
+  EXPECT_LT(s.psi, psi + 0.1);
+  for (int i = 0; i < kJoints; ++i) {
+    EXPECT_LE(std::abs(s.q[i] - q[i]),
+              m.limits[static_cast<std::size_t>(i)].max_velocity_rad_s * 1e-3 * (1 + 1e-9));
+  }
   // Given a long enough period, the same request is fine.
   s = track_ik(m, target, q, {.dt_s = 1.0, .use_psi = true, .psi = psi + 1.0});
   EXPECT_TRUE(has_solution(s.status));
@@ -301,11 +356,13 @@ TEST(IkTracking, RequestedArmAngleAndJointLimits) {
   Joints at = q;
   at[0] = m.limits[0].max_rad - 1e-4;
   Joints prev = at;
+  int solved = 0;
   for (int k = 1; k <= 300; ++k) {
     Joints qt = at;
     qt[0] = at[0] + 0.0002 * k;  // would cross the limit
     const auto t = track_ik(m, fk_tool(m, qt), prev, {.dt_s = 0.001});
     if (has_solution(t.status)) {
+      ++solved;
       ASSERT_LE(t.q[0], m.limits[0].max_rad);
       ASSERT_LT((fk_tool(m, t.q).translation() - fk_tool(m, qt).translation()).norm(), 1e-9);
       prev = t.q;
@@ -313,6 +370,8 @@ TEST(IkTracking, RequestedArmAngleAndJointLimits) {
       ASSERT_EQ(t.q, prev);
     }
   }
+  EXPECT_GT(solved, 270);                           // the arm angle absorbs the motion
+  EXPECT_NEAR(prev[0], m.limits[0].max_rad, 1e-3);  // θ1 pinned at its limit
 }
 
 }  // namespace

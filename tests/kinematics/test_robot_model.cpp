@@ -58,6 +58,7 @@ TEST(RobotModel, UrdfAndYamlAgreeEverywhere) {
   }
   for (std::size_t i = 0; i < kJoints; ++i) {
     EXPECT_NEAR(urdf.limits[i].min_rad, yaml.limits[i].min_rad, 1e-12);
+    EXPECT_NEAR(urdf.limits[i].max_rad, yaml.limits[i].max_rad, 1e-12);
     EXPECT_NEAR(urdf.limits[i].max_velocity_rad_s, yaml.limits[i].max_velocity_rad_s, 1e-12);
   }
   EXPECT_EQ(urdf.direction, (std::array<int, 7>{1, 1, 1, 1, 1, 1, 1}));
