@@ -15,6 +15,8 @@ using Eigen::Vector3d;
 constexpr double kPi = std::numbers::pi;
 // |sin θ| below this is a singularity: the joints sharing an axis are split by the hint.
 constexpr double kSingular = 1e-9;
+// Below this |sin θ2| (|sin θ6|) θ3 (θ7) is taken in the singularity-proof way.
+constexpr double kNearSingular = 1e-4;
 // acos near 1 loses half the digits: the stretched elbow needs a wider band.
 constexpr double kSingularElbow = 1e-6;
 // The reference plane is undefined when the wrist is this close above the shoulder (m).
@@ -95,7 +97,7 @@ ArmAngleForm make_form(const RobotModel& m, const Isometry3d& base_T_dh7, int el
   // x_sw in frame 3 is (a, b, 0); with θ3 = 0 the plane through base z and x_sw
   // holds the elbow: that is the reference plane (ψ = 0).
   const double a = -d5 * s4, b = d3 + d5 * c4;
-  const double rho = std::hypot(x_sw.x(), x_sw.y());
+  const double rho = std::sqrt(x_sw.x() * x_sw.x() + x_sw.y() * x_sw.y());
   f.reference_singular = rho < kVertical;
   double s1 = 0, c1 = 1;
   if (f.reference_singular) {
@@ -150,15 +152,18 @@ Extracted extract(const ArmAngleForm& f, double psi, Branch br,
   // accurate near zero, where acos loses half the digits and the singularity test
   // would never fire.
   const double g2 = br.shoulder;
-  const double s2 = std::hypot(r(0, 1), r(1, 1));
+  const double s2 = std::sqrt(r(0, 1) * r(0, 1) + r(1, 1) * r(1, 1));  // entries <= 1: no hypot needed
   e.theta[1] = std::atan2(g2 * s2, r(2, 1));
   if (!(e.within_limits = joint_ok(limits, e.theta, 1))) return e;
   e.shoulder_singular = s2 < kSingular;
   e.theta[0] = e.shoulder_singular ? hint[0] : std::atan2(g2 * r(1, 1), g2 * r(0, 1));
   if (!(e.within_limits = joint_ok(limits, e.theta, 0))) return e;
-  // θ3 from R02(θ1, θ2)ᵀ·R03 = Rz(θ3)·Rx(90°): whatever θ1 and θ2 are (a hint at
-  // the singularity, or noisy near it), the three rebuild R03.
-  {
+  // Near the singularity θ3 comes from R02(θ1, θ2)ᵀ·R03 = Rz(θ3)·Rx(90°): whatever
+  // θ1 and θ2 are (a hint, or noisy), the three then rebuild R03. Elsewhere the
+  // direct formula is as exact and cheaper.
+  if (s2 >= kNearSingular) {
+    e.theta[2] = std::atan2(-g2 * r(2, 2), -g2 * r(2, 0));
+  } else {
     double s1 = 0, c1 = 0, sn2 = 0, c2 = 0;
     ::sincos(e.theta[0], &s1, &c1);
     ::sincos(e.theta[1], &sn2, &c2);
@@ -169,12 +174,14 @@ Extracted extract(const ArmAngleForm& f, double psi, Branch br,
   if (!(e.within_limits = joint_ok(limits, e.theta, 2) && joint_ok(limits, e.theta, 3))) return e;
   const Matrix3d w = f.aw * s + f.bw * c + f.cw;
   const double g6 = br.wrist;
-  const double s6 = std::hypot(w(0, 2), w(1, 2));
+  const double s6 = std::sqrt(w(0, 2) * w(0, 2) + w(1, 2) * w(1, 2));
   e.theta[5] = std::atan2(g6 * s6, w(2, 2));
   if (!(e.within_limits = joint_ok(limits, e.theta, 5))) return e;
   e.wrist_singular = s6 < kSingular;
   e.theta[4] = e.wrist_singular ? hint[4] : std::atan2(g6 * w(1, 2), g6 * w(0, 2));
-  {  // θ7 from R46(θ5, θ6)ᵀ·R47 = Rz(θ7), as θ3 above.
+  if (s6 >= kNearSingular) {
+    e.theta[6] = std::atan2(g6 * w(2, 1), -g6 * w(2, 0));
+  } else {  // θ7 from R46(θ5, θ6)ᵀ·R47 = Rz(θ7), as θ3 above.
     double s5 = 0, c5 = 0, sn6 = 0, c6 = 0;
     ::sincos(e.theta[4], &s5, &c5);
     ::sincos(e.theta[5], &sn6, &c6);
@@ -207,15 +214,19 @@ IkStatus classify(const ArmAngleForm& f, const Extracted& e) noexcept {
   return IkStatus::ok;
 }
 
-IkSolution solve_form(const RobotModel& m, const ArmAngleForm& f, double psi, Branch br,
-                      const std::array<double, kJoints>& hint) noexcept {
+IkSolution solution_of(const RobotModel& m, const ArmAngleForm& f, const Extracted& e, double psi,
+                       Branch br) noexcept {
   IkSolution out;
   out.psi = psi;
   out.branch = br;
-  const Extracted e = extract(f, psi, br, hint);
   out.q = to_joints(m, e.theta);
   out.status = m.within_limits(out.q) ? classify(f, e) : IkStatus::joint_limit;
   return out;
+}
+
+IkSolution solve_form(const RobotModel& m, const ArmAngleForm& f, double psi, Branch br,
+                      const std::array<double, kJoints>& hint) noexcept {
+  return solution_of(m, f, extract(f, psi, br, hint), psi, br);
 }
 
 bool valid_inputs(const RobotModel& m, const Isometry3d& pose, double psi,
@@ -236,7 +247,7 @@ double fit_psi(const ArmAngleForm& f, const Matrix3d& p) noexcept {
 
 // Roots in (-π, π] of A sinψ + B cosψ + C = 0, appended to `out`.
 void roots(double a, double b, double c, double* out, int& n, int cap) noexcept {
-  const double r = std::hypot(a, b);
+  const double r = std::sqrt(a * a + b * b);
   if (r < 1e-14 || std::abs(c) > r) return;
   const double phi = std::atan2(a, b);
   const double delta = std::acos(clamp1(-c / r));
@@ -472,8 +483,9 @@ IkSolution solve_ik_any(const RobotModel& m, const Isometry3d& base_T_tool,
     const double psi = wrap(psi0 + offset);
     for (int i : kOrder) {
       const Branch b = branch_at(i);
-      if (!extract(form_of(b), psi, b, h, &m).within_limits) continue;
-      if (ring == 0) return solve_form(m, form_of(b), psi, b, h);
+      const Extracted e = extract(form_of(b), psi, b, h, &m);
+      if (!e.within_limits) continue;
+      if (ring == 0) return solution_of(m, form_of(b), e, psi, b);
       found = i;
       break;
     }
