@@ -24,8 +24,8 @@ vvs_add_gtest(test_proto LABEL proto
 if(VVS_BUILD_CONTROLLER)
   vvs_add_gtest(test_controller LABEL controller
     SOURCES controller/test_controller_config.cpp controller/test_command_check.cpp
-            controller/test_dry_run_hand.cpp
-    LIBS vvs_controller)
+            controller/test_dry_run_hand.cpp controller/test_otg.cpp
+    LIBS vvs_controller vvs_otg)
   # The RT box has no OpenCV/OpenGL/assimp: the controller must never link them.
   add_test(NAME controller_links_no_host_libraries
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/controller_links_test.sh
