@@ -5,8 +5,9 @@ add_subdirectory(otg)
 add_library(vvs_controller
   command_check.cpp
   controller_config.cpp
+  servo_core.cpp
 )
-target_link_libraries(vvs_controller PUBLIC vvs_transport vvs_kinematics Eigen3::Eigen
+target_link_libraries(vvs_controller PUBLIC vvs_transport vvs_kinematics vvs_otg Eigen3::Eigen
                                      PRIVATE vvs_warnings)
 
 add_executable(servo-controller servo_controller_main.cpp)

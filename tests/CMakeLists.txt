@@ -25,6 +25,7 @@ if(VVS_BUILD_CONTROLLER)
   vvs_add_gtest(test_controller LABEL controller
     SOURCES controller/test_controller_config.cpp controller/test_command_check.cpp
             controller/test_dry_run_hand.cpp controller/test_otg.cpp
+            controller/test_servo_core.cpp
     LIBS vvs_controller vvs_otg)
   # The RT box has no OpenCV/OpenGL/assimp: the controller must never link them.
   add_test(NAME controller_links_no_host_libraries

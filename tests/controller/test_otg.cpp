@@ -1,8 +1,8 @@
-#include "controller/otg/otg.hpp"
+#include <random>
 
 #include <gtest/gtest.h>
 
-#include <random>
+#include "controller/otg/otg.hpp"
 
 namespace {
 
@@ -42,10 +42,12 @@ TEST(OtgPaper, SinglePacketReachesItsDisplacementAtTPlusDt) {
     for (int k = 0; k < cycles + 1; ++k) otg.step();
     EXPECT_LT((otg.state().position_m - p0 - dp).norm(), 1e-12) << trial;
     // Rotation from rest: increments along one axis compose to exp(Δo) exactly.
-    const Eigen::Matrix3d want = Eigen::AngleAxisd(dtheta.norm(), dtheta.normalized()).toRotationMatrix();
+    const Eigen::Matrix3d want =
+        Eigen::AngleAxisd(dtheta.norm(), dtheta.normalized()).toRotationMatrix();
     EXPECT_LT(rotation_angle(otg.state().rotation, want), 1e-12) << trial;
     // After T/2 the velocity is constant at v1 (15).
-    EXPECT_LT((otg.state().velocity_m_s - paper_end_velocity(dp, v0, T, cfg.period_s)).norm(), 1e-12);
+    EXPECT_LT((otg.state().velocity_m_s - paper_end_velocity(dp, v0, T, cfg.period_s)).norm(),
+              1e-12);
   }
 }
 
@@ -54,7 +56,8 @@ TEST(OtgPaper, ProfileIsC1AtTheBlendEnd) {
   const double T = 0.01, e = 1e-9;
   const auto p = [&](double t) { return paper_displacement(v0, v1, T, t); };
   EXPECT_LT((p(T / 2 - e) - p(T / 2 + e)).norm(), 2 * e * v1.norm() * 1.01);  // moves only by v·2e
-  EXPECT_LT((paper_velocity(v0, v1, T, T / 2 - e) - paper_velocity(v0, v1, T, T / 2 + e)).norm(), 1e-7);
+  EXPECT_LT((paper_velocity(v0, v1, T, T / 2 - e) - paper_velocity(v0, v1, T, T / 2 + e)).norm(),
+            1e-7);
   // Numerical derivative agrees with the velocity formula, inside the blend too.
   for (double t : {0.001, 0.003, 0.0049, 0.007}) {
     const Vector3d num = (p(t + 1e-7) - p(t - 1e-7)) / 2e-7;
@@ -89,7 +92,8 @@ TEST(OtgPaper, ContinuousAcrossRandomPacketTimings) {
     const auto& s = otg.state();
     ASSERT_LE((s.velocity_m_s - v_prev).norm(), bound * (1 + 1e-9) + 1e-15) << "tick " << k;
     // Position moves by the mean of the velocities over a tick (no jump).
-    ASSERT_LT((s.position_m - p_prev).norm(), (s.velocity_m_s.norm() + v_prev.norm()) * cfg.period_s + 1e-12);
+    ASSERT_LT((s.position_m - p_prev).norm(),
+              (s.velocity_m_s.norm() + v_prev.norm()) * cfg.period_s + 1e-12);
     v_prev = s.velocity_m_s;
     p_prev = s.position_m;
   }
@@ -112,7 +116,9 @@ TEST(OtgProject, WithinLimitsAcrossRandomPacketTimings) {
       const double T = 0.010;
       // Hostile sizes too: far beyond what the velocity limit allows per cycle.
       const double scale = rng() % 10 == 0 ? 0.05 : 0.002;
-      otg.command(packet(Vector3d(u(rng), u(rng), u(rng)) * scale, Vector3d(u(rng), u(rng), u(rng)) * scale * 5, T), t);
+      otg.command(packet(Vector3d(u(rng), u(rng), u(rng)) * scale,
+                         Vector3d(u(rng), u(rng), u(rng)) * scale * 5, T),
+                  t);
       next = t + T * (1 + 0.5 * u(rng)) * (rng() % 25 == 0 ? 4 : 1);
     }
     otg.step();
@@ -120,7 +126,8 @@ TEST(OtgProject, WithinLimitsAcrossRandomPacketTimings) {
     const auto& s = otg.state();
     ASSERT_LE(s.velocity_m_s.norm(), l.max_velocity_m_s * (1 + 1e-9));
     ASSERT_LE(s.acceleration_m_s2.norm(), l.max_acceleration_m_s2 * (1 + 1e-9));
-    ASSERT_LE((s.acceleration_m_s2 - a_prev).norm(), l.max_jerk_m_s3 * cfg.period_s * (1 + 1e-9)) << k;
+    ASSERT_LE((s.acceleration_m_s2 - a_prev).norm(), l.max_jerk_m_s3 * cfg.period_s * (1 + 1e-9))
+        << k;
     ASSERT_LE(s.angular_velocity_rad_s.norm(), l.max_angular_velocity_rad_s * (1 + 1e-9));
     ASSERT_LE((s.angular_acceleration_rad_s2 - w_dot_prev).norm(),
               l.max_angular_jerk_rad_s3 * cfg.period_s * (1 + 1e-9));
@@ -179,7 +186,8 @@ TEST(OtgProject, FallBackStopWhenPacketsStop) {
   EXPECT_TRUE(otg.stopping());
   // Bound: coasting until the timeout, then braking at a_max with the jerk ramps.
   const double coast = cfg.timeout_cycles * 0.010 * v;
-  const double brake = v * v / (2 * l.max_acceleration_m_s2) + v * l.max_acceleration_m_s2 / l.max_jerk_m_s3;
+  const double brake =
+      v * v / (2 * l.max_acceleration_m_s2) + v * l.max_acceleration_m_s2 / l.max_jerk_m_s3;
   EXPECT_LE(otg.state().position_m.x() - x0, coast + brake + 1e-6);
   EXPECT_GT(otg.state().position_m.x() - x0, 0.0);
 }
@@ -196,7 +204,8 @@ TEST(OtgPaper, StopIsSmoothAndBounded) {
     otg.step();
     ++ticks;
     ASSERT_LE(otg.state().acceleration_m_s2.norm(), cfg.limits.max_acceleration_m_s2 * (1 + 1e-9));
-    ASSERT_LE((otg.state().acceleration_m_s2 - a_prev).norm(), cfg.limits.max_jerk_m_s3 * cfg.period_s * (1 + 1e-9));
+    ASSERT_LE((otg.state().acceleration_m_s2 - a_prev).norm(),
+              cfg.limits.max_jerk_m_s3 * cfg.period_s * (1 + 1e-9));
     a_prev = otg.state().acceleration_m_s2;
   }
   EXPECT_TRUE(otg.at_rest());

@@ -1,0 +1,242 @@
+#include "controller/servo_core.hpp"
+
+#include <cmath>
+#include <cstdio>
+
+#include "controller/kinematics/forward_kinematics.hpp"
+#include "controller/kinematics/srs_ik.hpp"
+
+namespace vvs::controller {
+
+const char* to_string(State s) noexcept {
+  switch (s) {
+    case State::disabled:
+      return "disabled";
+    case State::enabling:
+      return "enabling";
+    case State::holding:
+      return "holding";
+    case State::servoing:
+      return "servoing";
+    case State::stopping:
+      return "stopping";
+    case State::fault:
+      return "fault";
+  }
+  return "unknown";
+}
+
+const char* to_string(Fault f) noexcept {
+  switch (f) {
+    case Fault::none:
+      return "none";
+    case Fault::invalid_command:
+      return "invalid_command";
+    case Fault::step_limit:
+      return "step_limit";
+    case Fault::command_timeout:
+      return "command_timeout";
+    case Fault::workspace:
+      return "workspace";
+    case Fault::joint_limit:
+      return "joint_limit";
+    case Fault::ik_failed:
+      return "ik_failed";
+    case Fault::drive:
+      return "drive";
+  }
+  return "unknown";
+}
+
+ServoCore::ServoCore(const kin::RobotModel& model, const CoreConfig& config) noexcept
+    : model_(model), config_(config), otg_(config.otg) {}
+
+void ServoCore::set_state(State s) noexcept {
+  if (s == out_.state) return;
+  out_.state = s;
+  ++out_.state_changes;
+}
+
+void ServoCore::raise(Fault f, std::uint64_t sequence, const char* detail) noexcept {
+  if (out_.fault != Fault::none) return;  // the first cause is the one reported
+  out_.fault = f;
+  out_.fault_sequence = sequence;
+  std::snprintf(out_.fault_detail, sizeof out_.fault_detail, "%s", detail);
+  after_stop_ = State::fault;
+  if (out_.state == State::servoing || out_.state == State::holding ||
+      out_.state == State::stopping) {
+    otg_.stop();  // a Cartesian stop within the limits while IK can follow it
+    set_state(State::stopping);
+  } else {
+    set_state(State::fault);
+  }
+}
+
+void ServoCore::enable_from(const kin::Joints& measured) noexcept {
+  // No jump: the commanded joints, hand and trajectory start where the arm is.
+  q_prev_ = measured;
+  out_.q_command = measured;
+  out_.qd_command.setZero();
+  otg_.reset(kin::fk_tool(model_, measured));
+  joint_stopping_ = false;
+  out_.fault = Fault::none;
+  out_.fault_sequence = 0;
+  out_.fault_detail[0] = '\0';
+  after_stop_ = State::holding;
+  set_state(State::holding);
+}
+
+void ServoCore::apply(const Command& c, std::int64_t now_ns,
+                      const drives::DriveFeedback& fb) noexcept {
+  if (c.mode == Mode::enable) {
+    if (out_.state == State::disabled || out_.state == State::fault) {
+      if (fb.status != drives::DriveStatus::ok) {
+        ++out_.commands_refused;
+        return;
+      }
+      set_state(State::enabling);
+      enable_from(fb.position_rad);
+    }
+    out_.last_sequence = c.sequence;
+    ++out_.commands_applied;
+    return;
+  }
+  const bool finite = c.delta_position_m.allFinite() && c.delta_rotation_rad.allFinite() &&
+                      std::isfinite(c.image_cycle_s);
+  if (!finite || !(c.image_cycle_s > 0)) {
+    ++out_.commands_refused;
+    raise(Fault::invalid_command, c.sequence, "NaN, infinity or a non-positive cycle in a command");
+    return;
+  }
+  if (c.mode == Mode::servo && (c.delta_position_m.norm() > config_.max_step_m ||
+                                c.delta_rotation_rad.norm() > config_.max_step_rad)) {
+    ++out_.commands_refused;
+    raise(Fault::step_limit, c.sequence, "displacement per packet above the limit");
+    return;
+  }
+  if (out_.state != State::holding && out_.state != State::servoing) {
+    ++out_.commands_refused;  // disabled, stopping or faulted: motion needs an enable
+    return;
+  }
+  out_.last_sequence = c.sequence;
+  out_.last_capture_time_ns = c.capture_time_ns;
+  out_.last_applied_time_ns = now_ns;
+  ++out_.commands_applied;
+  switch (c.mode) {
+    case Mode::servo: {
+      otg::OtgPacket p;
+      p.delta_position_m = c.delta_position_m;
+      p.delta_rotation_rad = c.delta_rotation_rad;
+      p.image_cycle_s = c.image_cycle_s;
+      otg_.command(p, otg_.time_s());
+      last_packet_ns_ = now_ns;
+      last_cycle_s_ = c.image_cycle_s;
+      set_state(State::servoing);
+      break;
+    }
+    case Mode::hold:
+      otg_.stop();
+      after_stop_ = State::holding;
+      set_state(State::stopping);
+      break;
+    case Mode::stop:
+      otg_.stop();
+      after_stop_ = State::disabled;
+      set_state(State::stopping);
+      break;
+    case Mode::enable:
+      break;
+  }
+}
+
+void ServoCore::joint_stop_step() noexcept {
+  const double dt = config_.otg.period_s;
+  const double dv = config_.joint_deceleration_rad_s2 * dt;
+  for (int i = 0; i < kin::kJoints; ++i) {
+    double& v = out_.qd_command[i];
+    v = v > 0 ? std::max(0.0, v - dv) : std::min(0.0, v + dv);
+    const auto& l = model_.limits[static_cast<std::size_t>(i)];
+    double q = out_.q_command[i] + v * dt;
+    if (q > l.max_rad || q < l.min_rad) {  // never past a limit, even if braking is short
+      q = std::clamp(q, l.min_rad, l.max_rad);
+      v = 0;
+    }
+    out_.q_command[i] = q;
+  }
+}
+
+const kin::Joints& ServoCore::tick(std::int64_t now_ns, const drives::DriveFeedback& fb,
+                                   const Command* fresh) noexcept {
+  ++out_.ticks;
+  out_.q_measured = fb.position_rad;
+  if (fb.status == drives::DriveStatus::fault || fb.status == drives::DriveStatus::bus_lost) {
+    if (out_.state != State::disabled && out_.state != State::fault) {
+      raise(
+          Fault::drive, 0,
+          fb.status == drives::DriveStatus::fault ? "a drive reported a fault" : "drive bus lost");
+      set_state(State::fault);  // the drives are not following: nothing to decelerate
+    }
+  }
+  if (fresh != nullptr) apply(*fresh, now_ns, fb);
+
+  // Watchdog: servoing, and no packet within k·T: stop within the limits, then hold.
+  if (out_.state == State::servoing && static_cast<double>(now_ns - last_packet_ns_) * 1e-9 >
+                                           config_.watchdog_cycles * last_cycle_s_) {
+    otg_.stop();
+    after_stop_ = State::holding;
+    set_state(State::stopping);
+    ++out_.watchdog_stops;
+    if (out_.fault == Fault::none) {
+      std::snprintf(out_.fault_detail, sizeof out_.fault_detail,
+                    "no command for %.0f ms while servoing: stopped, holding",
+                    static_cast<double>(now_ns - last_packet_ns_) * 1e-6);
+    }
+  }
+
+  const bool moving = out_.state == State::holding || out_.state == State::servoing ||
+                      out_.state == State::stopping;
+  if (moving && joint_stopping_) {
+    joint_stop_step();
+    if (out_.qd_command.isZero()) set_state(after_stop_);
+  } else if (moving) {
+    const otg::HandState& h = otg_.step();
+    Eigen::Isometry3d target = Eigen::Isometry3d::Identity();
+    target.linear() = h.rotation;
+    target.translation() = h.position_m;
+    kin::IkSolution s;
+    if (!config_.workspace.contains(h.position_m)) {
+      raise(Fault::workspace, out_.last_sequence, "the hand would leave the workspace box");
+    } else if (s = kin::track_ik(model_, target, q_prev_, {.dt_s = config_.otg.period_s});
+               !kin::has_solution(s.status)) {
+      raise(s.status == kin::IkStatus::joint_limit ? Fault::joint_limit : Fault::ik_failed,
+            out_.last_sequence,
+            s.status == kin::IkStatus::step_limit ? "a joint would exceed its speed limit"
+            : s.status == kin::IkStatus::joint_limit
+                ? "no arm angle keeps the joints in their limits"
+            : s.status == kin::IkStatus::unreachable ? "the target is out of reach"
+                                                     : "invalid IK input");
+    }
+    if (out_.fault != Fault::none &&
+        (out_.fault == Fault::workspace || !kin::has_solution(s.status))) {
+      // The Cartesian path is abandoned: decelerate the joints from where they go.
+      joint_stopping_ = true;
+      joint_stop_step();
+    } else {
+      out_.qd_command = (s.q - q_prev_) / config_.otg.period_s;
+      out_.q_command = s.q;
+      if (out_.state == State::stopping && otg_.at_rest()) set_state(after_stop_);
+    }
+  }
+  if (out_.state == State::disabled || out_.state == State::fault) {
+    // Not driving: the set-point follows the arm, so enabling starts where it is.
+    out_.q_command = fb.position_rad;
+    out_.qd_command.setZero();
+  }
+  q_prev_ = out_.q_command;
+  const Eigen::Isometry3d hand = kin::fk_tool(model_, out_.q_command);
+  out_.hand_position_m = hand.translation();
+  out_.hand_orientation = Eigen::Quaterniond(hand.linear());
+  return out_.q_command;
+}
+
+}  // namespace vvs::controller

@@ -1,0 +1,110 @@
+#pragma once
+// The controller's 1 ms tick: supervisor state machine, trajectory generator,
+// analytic IK and limits, between reading and writing the drives.
+//   read drives -> newest command -> supervisor -> OTG step -> workspace ->
+//   IK (tracking) -> joint limits -> write drives -> publish state
+// Real-time safe: everything is sized at construction; tick() allocates
+// nothing, takes no lock, never throws (a test counts allocations).
+// Every fault ends in a controlled stop: a Cartesian stop within the OTG's
+// limits while IK still works, otherwise a joint-space stop within the joint
+// deceleration limit and never past a joint limit. Reasons go to telemetry.
+
+#include <array>
+#include <cstdint>
+
+#include "controller/drive_system.hpp"
+#include "controller/kinematics/robot_model.hpp"
+#include "controller/otg/otg.hpp"
+
+namespace vvs::controller {
+
+enum class State : std::uint8_t { disabled, enabling, holding, servoing, stopping, fault };
+const char* to_string(State s) noexcept;
+
+enum class Fault : std::uint8_t {
+  none = 0,
+  invalid_command,  // NaN/inf or an unknown mode reached the tick
+  step_limit,       // displacement per packet above the limit
+  command_timeout,  // watchdog: no packet within k·T while servoing
+  workspace,        // the commanded hand would leave the workspace box
+  joint_limit,      // IK: no solution inside the joint limits
+  ik_failed,        // IK: unreachable, singular or too fast for the joints
+  drive,            // a drive reported a fault, or the bus was lost
+};
+const char* to_string(Fault f) noexcept;
+
+enum class Mode : std::uint8_t { servo, hold, stop, enable };
+
+// A command as the network thread hands it over (already authenticated and
+// checked against the per-packet limits; the tick checks again).
+struct Command {
+  std::uint64_t sequence = 0;
+  std::int64_t capture_time_ns = 0;
+  Mode mode = Mode::hold;
+  Eigen::Vector3d delta_position_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d delta_rotation_rad = Eigen::Vector3d::Zero();
+  double image_cycle_s = 0.01;
+};
+
+struct CoreConfig {
+  otg::OtgConfig otg;        // its period_s is the control period Δt
+  double max_step_m = 0.02;  // per packet
+  double max_step_rad = 0.087;
+  double watchdog_cycles = 3.0;  // no packet for k·T while servoing -> stop, hold
+  Eigen::AlignedBox3d workspace{Eigen::Vector3d(-1.0, -1.0, 0.0), Eigen::Vector3d(1.0, 1.0, 1.4)};
+  double joint_deceleration_rad_s2 = 5.0;  // joint-space stop
+};
+
+// What the tick publishes each period (copied by value through a triple buffer).
+struct CoreState {
+  State state = State::disabled;
+  Fault fault = Fault::none;
+  std::uint64_t fault_sequence = 0;  // the command that caused it, 0 if none
+  char fault_detail[96] = {};        // names the joint or limit; written without allocating
+  std::uint64_t last_sequence = 0;   // last command applied
+  std::int64_t last_capture_time_ns = 0;
+  std::int64_t last_applied_time_ns = 0;
+  std::uint64_t ticks = 0;
+  std::uint64_t commands_applied = 0;
+  std::uint64_t commands_refused = 0;
+  std::uint64_t state_changes = 0;
+  std::uint64_t watchdog_stops = 0;
+  kin::Joints q_command = kin::Joints::Zero();
+  kin::Joints q_measured = kin::Joints::Zero();
+  kin::Joints qd_command = kin::Joints::Zero();
+  Eigen::Vector3d hand_position_m = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond hand_orientation = Eigen::Quaterniond::Identity();
+};
+
+class ServoCore {
+ public:
+  ServoCore(const kin::RobotModel& model, const CoreConfig& config) noexcept;
+
+  // One control period at time `now_ns` (the loop's clock). `fresh` is the newest
+  // command if one arrived since the last tick, else nullptr. Returns the joint
+  // set-point for the drives (unchanged while disabled or faulted).
+  const kin::Joints& tick(std::int64_t now_ns, const drives::DriveFeedback& feedback,
+                          const Command* fresh) noexcept;
+
+  const CoreState& state() const noexcept { return out_; }
+  const kin::RobotModel& model() const noexcept { return model_; }
+
+ private:
+  void set_state(State s) noexcept;
+  void raise(Fault f, std::uint64_t sequence, const char* detail) noexcept;
+  void apply(const Command& c, std::int64_t now_ns, const drives::DriveFeedback& fb) noexcept;
+  void enable_from(const kin::Joints& measured) noexcept;
+  void joint_stop_step() noexcept;
+
+  const kin::RobotModel& model_;
+  CoreConfig config_;
+  otg::Otg otg_;
+  CoreState out_;
+  kin::Joints q_prev_ = kin::Joints::Zero();
+  bool joint_stopping_ = false;  // Cartesian path abandoned: decelerating joints
+  State after_stop_ = State::holding;
+  std::int64_t last_packet_ns_ = 0;
+  double last_cycle_s_ = 0.01;
+};
+
+}  // namespace vvs::controller

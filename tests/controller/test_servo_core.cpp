@@ -1,0 +1,208 @@
+// The controller tick in virtual time: supervisor, OTG, IK and limits together.
+#include <limits>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "controller/core_fixture.hpp"
+#include "controller/servo_core.hpp"
+
+namespace {
+
+using Eigen::Vector3d;
+using vvs::controller::Fault;
+using vvs::controller::Mode;
+using vvs::controller::State;
+
+// Every tick's command is inside the joint limits and moves no joint faster than
+// its limit (with a hair for rounding); and it is finite.
+void expect_safe(const vvs::kin::RobotModel& m, const vvs::kin::Joints& q,
+                 const vvs::kin::Joints& prev, double dt, int tick) {
+  ASSERT_TRUE(q.allFinite()) << "tick " << tick;
+  ASSERT_TRUE(m.within_limits(q)) << "tick " << tick;
+  for (int i = 0; i < vvs::kin::kJoints; ++i) {
+    ASSERT_LE(std::abs(q[i] - prev[i]),
+              m.limits[static_cast<std::size_t>(i)].max_velocity_rad_s * dt * (1 + 1e-6))
+        << "tick " << tick << " joint " << i;
+  }
+}
+
+TEST(ServoCore, EnableStartsFromTheMeasuredPoseWithoutAJump) {
+  vvs::test::CoreRig rig;
+  const auto start = vvs::test::comfortable_joints();
+  EXPECT_EQ(rig.tick().state, State::disabled);
+  EXPECT_EQ(rig.core.state().q_command, start);  // follows the arm while disabled
+  const auto& s = rig.send(Mode::enable);
+  EXPECT_EQ(s.state, State::holding);
+  for (int k = 0; k < 200; ++k) rig.tick();
+  EXPECT_LT((rig.core.state().q_command - start).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_EQ(rig.core.state().fault, Fault::none);
+}
+
+TEST(ServoCore, ServoCommandsMoveTheHandByTheirDisplacement) {
+  vvs::test::CoreRig rig;
+  rig.send(Mode::enable);
+  const Vector3d p0 = rig.core.state().hand_position_m;
+  auto prev = rig.core.state().q_command;
+  Vector3d before_last = p0;
+  for (int k = 0; k < 1000; ++k) {
+    const bool packet = k % 10 == 0 && k < 500;  // 50 packets of 1 mm in x
+    if (k == 490) before_last = rig.core.state().hand_position_m;
+    const auto& s = packet ? rig.send(Mode::servo, Vector3d(0.001, 0, 0)) : rig.tick();
+    expect_safe(rig.core.model(), s.q_command, prev, rig.config.otg.period_s, k);
+    prev = s.q_command;
+    if (k == 500) {
+      // Paper mode: the last packet's displacement is reached at T + Δt, through IK.
+      EXPECT_LT((s.hand_position_m - before_last - Vector3d(0.001, 0, 0)).norm(), 1e-9);
+    }
+  }
+  EXPECT_GT(rig.core.state().hand_position_m.x() - p0.x(), 0.045);
+  // Then the watchdog stopped it and it holds.
+  EXPECT_EQ(rig.core.state().state, State::holding);
+  EXPECT_EQ(rig.core.state().watchdog_stops, 1u);
+  EXPECT_EQ(rig.core.state().commands_applied, 51u);
+}
+
+TEST(ServoCore, WatchdogStopsWithinTheConfiguredDistance) {
+  vvs::test::CoreRig rig;
+  rig.send(Mode::enable);
+  for (int k = 0; k < 300; ++k) {
+    if (k % 10 == 0) {
+      rig.send(Mode::servo, Vector3d(0.002, 0.0, 0.0));  // 0.2 m/s
+    } else {
+      rig.tick();
+    }
+  }
+  const double x_last = rig.core.state().hand_position_m.x();
+  const double v = 0.2;
+  int ticks = 0;
+  while (rig.core.state().state != State::holding && ticks < 5000) {
+    rig.tick();
+    ++ticks;
+  }
+  ASSERT_EQ(rig.core.state().state, State::holding);
+  const auto& l = rig.config.otg.limits;
+  // Paper mode keeps v1 until the watchdog (k·T), then brakes at a_max with jerk ramps.
+  const double bound = v * rig.config.watchdog_cycles * 0.01 +
+                       v * v / (2 * l.max_acceleration_m_s2) +
+                       v * l.max_acceleration_m_s2 / l.max_jerk_m_s3 + v * 0.01;
+  EXPECT_LE(rig.core.state().hand_position_m.x() - x_last, bound);
+  // And it holds still afterwards.
+  const auto held = rig.core.state().q_command;
+  for (int k = 0; k < 100; ++k) rig.tick();
+  EXPECT_LT((rig.core.state().q_command - held).cwiseAbs().maxCoeff(), 1e-12);
+}
+
+TEST(ServoCore, NaNFaultsWithAControlledStopAndReEnablesWithoutAJump) {
+  vvs::test::CoreRig rig;
+  rig.send(Mode::enable);
+  for (int k = 0; k < 100; ++k) {
+    if (k % 10 == 0)
+      rig.send(Mode::servo, Vector3d(0.001, 0.001, 0));
+    else
+      rig.tick();
+  }
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const auto bad = rig.make(Mode::servo, Vector3d(nan, 0, 0));
+  auto prev = rig.core.state().q_command;
+  rig.tick(&bad);
+  EXPECT_EQ(rig.core.state().fault, Fault::invalid_command);
+  EXPECT_EQ(rig.core.state().fault_sequence, bad.sequence);
+  EXPECT_EQ(rig.core.state().state, State::stopping);
+  int ticks = 0;
+  while (rig.core.state().state == State::stopping && ticks < 5000) {
+    const auto& s = rig.tick();
+    expect_safe(rig.core.model(), s.q_command, prev, rig.config.otg.period_s, ticks);
+    prev = s.q_command;
+    ++ticks;
+  }
+  EXPECT_EQ(rig.core.state().state, State::fault);
+  EXPECT_STREQ(rig.core.state().fault_detail, "NaN, infinity or a non-positive cycle in a command");
+  // Motion is refused until re-enabled; re-enabling starts where the arm is.
+  const auto refused = rig.core.state().commands_refused;
+  rig.send(Mode::servo, Vector3d(0.001, 0, 0));
+  EXPECT_EQ(rig.core.state().commands_refused, refused + 1);
+  const auto measured = rig.core.state().q_measured;
+  rig.send(Mode::enable);
+  EXPECT_EQ(rig.core.state().state, State::holding);
+  EXPECT_EQ(rig.core.state().fault, Fault::none);
+  EXPECT_LT((rig.core.state().q_command - measured).cwiseAbs().maxCoeff(), 1e-3);
+}
+
+TEST(ServoCore, DriveFaultIsReported) {
+  vvs::test::CoreRig rig;
+  rig.send(Mode::enable);
+  rig.drives.inject_fault(true);
+  rig.tick();
+  EXPECT_EQ(rig.core.state().state, State::fault);
+  EXPECT_EQ(rig.core.state().fault, Fault::drive);
+  rig.drives.inject_fault(false);
+  rig.send(Mode::enable);
+  EXPECT_EQ(rig.core.state().state, State::holding);
+}
+
+TEST(ServoCore, WorkspaceBoxStopsTheHand) {
+  vvs::controller::CoreConfig cfg;
+  vvs::test::CoreRig probe;
+  const Vector3d p =
+      vvs::kin::fk_tool(vvs::test::core_model(), vvs::test::comfortable_joints()).translation();
+  cfg.workspace = Eigen::AlignedBox3d(p - Vector3d(0.2, 0.2, 0.2), p + Vector3d(0.01, 0.2, 0.2));
+  vvs::test::CoreRig rig(cfg);
+  rig.send(Mode::enable);
+  auto prev = rig.core.state().q_command;
+  for (int k = 0; k < 2000; ++k) {
+    const auto& s =
+        k % 10 == 0 && k < 300 ? rig.send(Mode::servo, Vector3d(0.002, 0, 0)) : rig.tick();
+    expect_safe(rig.core.model(), s.q_command, prev, cfg.otg.period_s, k);
+    prev = s.q_command;
+  }
+  EXPECT_EQ(rig.core.state().fault, Fault::workspace);
+  EXPECT_EQ(rig.core.state().state, State::fault);
+  EXPECT_LT(rig.core.state().hand_position_m.x(), p.x() + 0.03);
+}
+
+// 10 000 packets of everything an attacker with the key, or a broken vision
+// server, could send: huge, NaN, reversed, bursts, wrong modes, re-enables.
+TEST(ServoCore, HostileSessionNeverExceedsALimit) {
+  for (auto mode : {vvs::otg::OtgMode::paper, vvs::otg::OtgMode::project}) {
+    vvs::controller::CoreConfig cfg;
+    cfg.otg.mode = mode;
+    vvs::test::CoreRig rig(cfg);
+    std::mt19937 rng(mode == vvs::otg::OtgMode::paper ? 1 : 2);
+    std::uniform_real_distribution<double> u(-1, 1);
+    rig.send(Mode::enable);
+    auto prev = rig.core.state().q_command;
+    int packets = 0, tick = 0, faults = 0;
+    State last = rig.core.state().state;
+    while (packets < 10000) {
+      const int burst = rng() % 8 == 0 ? 1 + static_cast<int>(rng() % 5) : (rng() % 3 == 0 ? 0 : 1);
+      for (int b = 0; b < std::max(burst, 1); ++b) {
+        vvs::controller::Command c;
+        const bool send = burst > 0;
+        if (send) {
+          const auto kind = rng() % 100;
+          Mode m = kind < 80   ? Mode::servo
+                   : kind < 88 ? Mode::hold
+                   : kind < 92 ? Mode::stop
+                               : Mode::enable;
+          const double size = kind % 7 == 0 ? 0.5 : 0.003;  // some far above the per-packet limit
+          Vector3d dp(u(rng) * size, u(rng) * size, u(rng) * size);
+          if (kind % 13 == 0) dp.x() = std::numeric_limits<double>::quiet_NaN();
+          if (kind % 17 == 0) dp = -dp;
+          c = rig.make(m, dp, Vector3d(u(rng), u(rng), u(rng)) * 0.01, 0.01 * (1 + 0.5 * u(rng)));
+          ++packets;
+        }
+        const auto& s = send ? rig.tick(&c) : rig.tick();
+        expect_safe(rig.core.model(), s.q_command, prev, cfg.otg.period_s, tick);
+        prev = s.q_command;
+        ++tick;
+        if (s.state == State::fault && last != State::fault) ++faults;
+        last = s.state;
+      }
+    }
+    EXPECT_GT(faults, 10);
+    EXPECT_GT(rig.core.state().commands_applied, 500u);
+  }
+}
+
+}  // namespace
