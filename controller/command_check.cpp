@@ -27,9 +27,9 @@ CommandCheck check_command(const vvs::v1::ServoCommand& c, const CommandLimits& 
   using vvs::v1::FAULT_CODE_INVALID_COMMAND;
   using vvs::v1::FAULT_CODE_STEP_LIMIT;
   if (c.mode() != vvs::v1::COMMAND_MODE_SERVO && c.mode() != vvs::v1::COMMAND_MODE_HOLD &&
-      c.mode() != vvs::v1::COMMAND_MODE_STOP) {
+      c.mode() != vvs::v1::COMMAND_MODE_STOP && c.mode() != vvs::v1::COMMAND_MODE_ENABLE) {
     return {FAULT_CODE_INVALID_COMMAND,
-            "mode " + std::to_string(c.mode()) + " is not servo, hold or stop"};
+            "mode " + std::to_string(c.mode()) + " is not servo, hold, stop or enable"};
   }
   if (!finite(c.delta_position_m()) || !finite(c.delta_rotation_rad()) ||
       !std::isfinite(c.image_cycle_s())) {

@@ -6,6 +6,9 @@
 #include <filesystem>
 #include <string>
 
+#include "controller/kinematics/robot_model.hpp"
+#include "controller/rt/rt_loop.hpp"
+#include "controller/servo_core.hpp"
 #include "proto/link_config.hpp"
 
 namespace vvs::controller {
@@ -20,15 +23,25 @@ struct CommandLimits {
   double max_command_age_s = 1.0;
 };
 
+struct DryRunConfig {
+  kin::Joints start_rad = kin::Joints::Zero();  // where the simulated arm stands
+  double lag_s = 0.005;                         // first-order lag of the drives
+};
+
 struct ControllerConfig {
   proto::LinkConfig link;
-  double period_s = 0.001;  // control cycle Δt
+  std::filesystem::path robot_file;
+  kin::RobotModel robot;
   CommandLimits limits;
+  CoreConfig core;  // core.otg.period_s is the control period Δt
+  rt::RealtimeOptions realtime;
+  DryRunConfig dry_run;
   double telemetry_rate_hz = 50.0;
   std::string log_level = "info";
 };
 
-// Throws vvs::ConfigError naming the file, key and allowed range.
+// Throws vvs::ConfigError naming the file, key and allowed range (robot
+// description errors name the robot file).
 ControllerConfig load_controller_config(const std::filesystem::path& file);
 
 }  // namespace vvs::controller

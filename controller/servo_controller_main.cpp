@@ -1,9 +1,15 @@
-// servo-controller: receives authenticated servo commands from the vision
-// server, checks them against the limits, applies them, and reports telemetry.
-// Until the drive backends and the 1 ms loop exist, only --dry-run is available:
-// commands move a virtual hand (controller/dry_run_hand.hpp).
+// servo-controller: the real-time side of the cell. Two threads:
+//   network (this thread, not real-time): authenticated datagrams in, each
+//     command checked against the limits and queued for the tick; telemetry out
+//     at a fixed rate from the tick's published state;
+//   control (SCHED_FIFO when granted): the 1 ms loop — read drives, take the
+//     queued commands, supervisor + OTG + IK + limits (ServoCore), write drives,
+//     publish state. Hand-offs are wait-free (SPSC queue in, triple buffer out).
+// Until the CAN / Modbus drives exist, --dry-run runs the loop on loopback drives.
+#include <atomic>
 #include <cstdio>
 #include <string>
+#include <thread>
 
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
@@ -13,102 +19,239 @@
 #include "common/process.hpp"
 #include "controller/command_check.hpp"
 #include "controller/controller_config.hpp"
-#include "controller/dry_run_hand.hpp"
+#include "controller/drive_system.hpp"
+#include "controller/kinematics/forward_kinematics.hpp"
+#include "controller/rt/rt_loop.hpp"
+#include "controller/rt/spsc_queue.hpp"
+#include "controller/rt/triple_buffer.hpp"
+#include "controller/servo_core.hpp"
+#include "proto/eigen_convert.hpp"
 #include "proto/link_config.hpp"
 #include "proto/link_summary.hpp"
 
 namespace {
 
-using vvs::controller::ControllerConfig;
+using namespace vvs::controller;
 
-struct Stats {
-  std::uint64_t accepted = 0;
-  std::uint64_t refused = 0;
-  std::uint64_t last_sequence = 0;
-  std::int64_t last_applied_ns = 0;
-  vvs::v1::SupervisorState state = vvs::v1::SUPERVISOR_STATE_HOLDING;
+// What the control thread publishes for telemetry: the core's state and the loop's.
+struct Published {
+  CoreState core;
+  std::uint64_t ticks = 0;
+  std::uint64_t overruns = 0;
+  std::uint64_t samples = 0;
+  std::int64_t median_ns = 0, p99_ns = 0, max_ns = 0;
 };
 
-void fill_telemetry(const Stats& s, const vvs::controller::DryRunHand& hand,
-                    const vvs::proto::SecureReceiver& rx, std::uint64_t seq,
-                    vvs::v1::Telemetry& t) {
-  t.set_sequence(seq);
-  t.set_time_ns(vvs::wall_time_ns());
-  t.set_state(s.state);
-  vvs::proto::to_proto(hand.base_T_hand(), *t.mutable_hand());
-  t.set_last_command_sequence(s.last_sequence);
-  t.set_last_command_applied_time_ns(s.last_applied_ns);
-  rx.fill(*t.mutable_rejected());
-  t.set_commands_accepted(s.accepted);
-  t.set_commands_refused(s.refused);
-  t.set_realtime(false);  // dry run: no SCHED_FIFO loop yet
+vvs::v1::SupervisorState to_proto(State s) {
+  switch (s) {
+    case State::disabled:
+      return vvs::v1::SUPERVISOR_STATE_DISABLED;
+    case State::enabling:
+      return vvs::v1::SUPERVISOR_STATE_ENABLING;
+    case State::holding:
+      return vvs::v1::SUPERVISOR_STATE_HOLDING;
+    case State::servoing:
+      return vvs::v1::SUPERVISOR_STATE_SERVOING;
+    case State::stopping:
+      return vvs::v1::SUPERVISOR_STATE_STOPPING;
+    case State::fault:
+      return vvs::v1::SUPERVISOR_STATE_FAULT;
+  }
+  return vvs::v1::SUPERVISOR_STATE_UNSPECIFIED;
 }
 
-int run_dry(const ControllerConfig& cfg, const vvs::proto::Link& link, double duration_s) {
+vvs::v1::FaultCode to_proto(Fault f) {
+  switch (f) {
+    case Fault::none:
+      return vvs::v1::FAULT_CODE_UNSPECIFIED;
+    case Fault::invalid_command:
+      return vvs::v1::FAULT_CODE_INVALID_COMMAND;
+    case Fault::step_limit:
+      return vvs::v1::FAULT_CODE_STEP_LIMIT;
+    case Fault::command_timeout:
+      return vvs::v1::FAULT_CODE_COMMAND_TIMEOUT;
+    case Fault::workspace:
+      return vvs::v1::FAULT_CODE_WORKSPACE;
+    case Fault::joint_limit:
+      return vvs::v1::FAULT_CODE_JOINT_LIMIT;
+    case Fault::ik_failed:
+      return vvs::v1::FAULT_CODE_IK_FAILED;
+    case Fault::drive:
+      return vvs::v1::FAULT_CODE_DRIVE;
+  }
+  return vvs::v1::FAULT_CODE_INTERNAL;
+}
+
+Command from_proto(const vvs::v1::ServoCommand& c) {
+  Command out;
+  out.sequence = c.sequence();
+  out.capture_time_ns = c.capture_time_ns();
+  out.mode = c.mode() == vvs::v1::COMMAND_MODE_SERVO    ? Mode::servo
+             : c.mode() == vvs::v1::COMMAND_MODE_STOP   ? Mode::stop
+             : c.mode() == vvs::v1::COMMAND_MODE_ENABLE ? Mode::enable
+                                                        : Mode::hold;
+  out.delta_position_m = vvs::proto::to_eigen(c.delta_position_m());
+  out.delta_rotation_rad = vvs::proto::to_eigen(c.delta_rotation_rad());
+  out.image_cycle_s = c.image_cycle_s();
+  return out;
+}
+
+void fill_fault(vvs::v1::Fault& f, vvs::v1::FaultCode code, const std::string& reason,
+                std::uint64_t sequence) {
+  f.set_code(code);
+  f.set_reason(reason);
+  f.set_time_ns(vvs::wall_time_ns());
+  f.set_command_sequence(sequence);
+}
+
+int run_dry(const ControllerConfig& cfg, const vvs::proto::Link& link) {
   auto endpoint = link.open(vvs::proto::PeerRole::controller, vvs::proto::PeerRole::host);
-  spdlog::info("dry run: listening on {}, telemetry to {} at {} Hz",
-               endpoint->local_address().to_string(), link.peer.to_string(), cfg.telemetry_rate_hz);
-  // Tests and scripts read the bound port here (bind_port 0 lets the kernel pick).
   std::printf("servo-controller: listening on %s\n", endpoint->local_address().to_string().c_str());
   std::fflush(stdout);
 
-  const std::int64_t started_wall_ns = vvs::wall_time_ns();
-  Stats stats;
-  vvs::controller::DryRunHand hand;
-  vvs::v1::Envelope out;
-  std::uint64_t telemetry_seq = 0;
-  const auto period_ns = static_cast<std::int64_t>(1e9 / cfg.telemetry_rate_hz);
-  const auto start_ns = vvs::monotonic_ns();
-  const auto end_ns = duration_s > 0 ? start_ns + static_cast<std::int64_t>(duration_s * 1e9) : 0;
-  auto next_telemetry_ns = start_ns;
-  vvs::proto::SecureEndpoint::Received in;
+  vvs::drives::LoopbackDrives drives(cfg.dry_run.start_rad, cfg.core.otg.period_s,
+                                     cfg.dry_run.lag_s);
+  drives.configure();
+  drives.activate();
+  ServoCore core(cfg.robot, cfg.core);
+  vvs::rt::SpscQueue<Command, 64> commands;
+  vvs::rt::TripleBuffer<Published> published;
+  std::atomic<bool> stop{false};
+  std::atomic<bool> realtime{false};
+  std::string rt_problems;
+  std::atomic<bool> rt_ready{false};
 
-  while (!vvs::stop_requested() && (end_ns == 0 || vvs::monotonic_ns() < end_ns)) {
+  std::thread control([&] {
+    const auto report = vvs::rt::make_realtime(cfg.realtime);
+    realtime = report.fifo && report.memory_locked;
+    rt_problems = report.problems;
+    rt_ready = true;
+    vvs::rt::MonotonicClock clock;
+    vvs::rt::LoopStats stats;
+    vvs::drives::DriveFeedback fb;
+    Command c;
+    vvs::rt::run_loop(clock, static_cast<std::int64_t>(cfg.core.otg.period_s * 1e9), stop, stats,
+                      [&](std::int64_t deadline) noexcept {
+                        drives.read(fb);
+                        while (commands.pop(c)) core.receive(c, deadline, fb);
+                        drives.write(core.tick(deadline, fb, nullptr));
+                        auto& p = published.back();
+                        p.core = core.state();
+                        p.ticks = stats.ticks;
+                        p.overruns = stats.overruns;
+                        if (stats.ticks % 100 == 0) {  // quantiles cost a scan: 10 Hz is plenty
+                          p.samples = stats.wakeup.count();
+                          p.median_ns = stats.wakeup.quantile_ns(0.5);
+                          p.p99_ns = stats.wakeup.quantile_ns(0.99);
+                          p.max_ns = stats.wakeup.max_ns();
+                        }
+                        published.publish();
+                      });
+    drives.deactivate();
+  });
+  while (!rt_ready) std::this_thread::yield();
+  if (!rt_problems.empty()) {
+    spdlog::warn("NOT REAL-TIME: {}; the loop runs, telemetry says realtime=false", rt_problems);
+  } else {
+    spdlog::info(
+        "control loop: SCHED_FIFO priority {}, memory locked{}", cfg.realtime.priority,
+        cfg.realtime.cpu >= 0 ? ", pinned to CPU " + std::to_string(cfg.realtime.cpu) : "");
+  }
+
+  const std::int64_t started_wall_ns = vvs::wall_time_ns();
+  std::uint64_t accepted = 0, refused = 0, telemetry_seq = 0;
+  vvs::v1::Envelope out;
+  vvs::proto::SecureEndpoint::Received in;
+  const auto period_ns = static_cast<std::int64_t>(1e9 / cfg.telemetry_rate_hz);
+  auto next_telemetry_ns = vvs::monotonic_ns();
+  Fault reported_fault = Fault::none;
+  std::uint64_t reported_fault_sequence = 0;
+  std::uint64_t reported_watchdog = 0;
+  Eigen::Vector3d start_hand = vvs::kin::fk_tool(cfg.robot, cfg.dry_run.start_rad).translation();
+  Published latest;
+
+  while (!vvs::stop_requested()) {
     const auto wait_ms =
         std::max<std::int64_t>(0, (next_telemetry_ns - vvs::monotonic_ns()) / 1'000'000);
     if (endpoint->receive(static_cast<int>(wait_ms), in) && in.envelope.has_command()) {
       const auto& c = in.envelope.command();
-      const auto check =
-          vvs::controller::check_command(c, cfg.limits, vvs::wall_time_ns(), started_wall_ns);
+      const auto check = check_command(c, cfg.limits, vvs::wall_time_ns(), started_wall_ns);
       if (!check.ok()) {
-        ++stats.refused;
+        ++refused;
         spdlog::warn("refused command {}: {}", c.sequence(), check.reason);
-        auto& f = *out.mutable_telemetry()->add_faults();
-        f.set_code(check.code);
-        f.set_reason(check.reason);
-        f.set_time_ns(vvs::wall_time_ns());
-        f.set_command_sequence(c.sequence());
-        // Faults go out at once, with the next telemetry, so the host sees them.
-        next_telemetry_ns = vvs::monotonic_ns();
+        fill_fault(*out.mutable_telemetry()->add_faults(), check.code, check.reason, c.sequence());
+        next_telemetry_ns = vvs::monotonic_ns();  // tell the host at once
+      } else if (!commands.push(from_proto(c))) {
+        ++refused;
+        spdlog::error("command {} dropped: the control loop's queue is full", c.sequence());
       } else {
-        hand.apply(c);
-        ++stats.accepted;
-        stats.last_sequence = c.sequence();
-        stats.last_applied_ns = vvs::wall_time_ns();
-        stats.state = c.mode() == vvs::v1::COMMAND_MODE_SERVO  ? vvs::v1::SUPERVISOR_STATE_SERVOING
-                      : c.mode() == vvs::v1::COMMAND_MODE_HOLD ? vvs::v1::SUPERVISOR_STATE_HOLDING
-                                                               : vvs::v1::SUPERVISOR_STATE_DISABLED;
-        spdlog::debug("applied command {} ({})", c.sequence(), vvs::v1::CommandMode_Name(c.mode()));
+        ++accepted;
       }
     }
-    if (vvs::monotonic_ns() >= next_telemetry_ns) {
-      fill_telemetry(stats, hand, endpoint->receiver(), ++telemetry_seq, *out.mutable_telemetry());
-      endpoint->send(out, link.peer);
-      out.Clear();
-      next_telemetry_ns += period_ns;
-      if (next_telemetry_ns < vvs::monotonic_ns())
-        next_telemetry_ns = vvs::monotonic_ns() + period_ns;
+    if (published.update()) latest = published.front();
+    if (vvs::monotonic_ns() < next_telemetry_ns) continue;
+    const auto& s = latest.core;
+    auto& t = *out.mutable_telemetry();
+    if (s.fault != reported_fault || s.fault_sequence != reported_fault_sequence) {
+      if (s.fault != Fault::none) {
+        fill_fault(*t.add_faults(), to_proto(s.fault), s.fault_detail, s.fault_sequence);
+        spdlog::error("fault {}: {}", to_string(s.fault), s.fault_detail);
+      }
+      reported_fault = s.fault;
+      reported_fault_sequence = s.fault_sequence;
     }
+    if (s.watchdog_stops != reported_watchdog) {
+      spdlog::warn("{}", s.fault_detail);
+      reported_watchdog = s.watchdog_stops;
+    }
+    t.set_sequence(++telemetry_seq);
+    t.set_time_ns(vvs::wall_time_ns());
+    t.set_state(to_proto(s.state));
+    for (int i = 0; i < vvs::kin::kJoints; ++i) {
+      t.add_joint_position_rad(s.q_measured[i]);
+      t.add_joint_velocity_rad_s(s.qd_command[i]);
+    }
+    Eigen::Isometry3d hand = Eigen::Isometry3d::Identity();
+    hand.linear() = s.hand_orientation.toRotationMatrix();
+    hand.translation() = s.hand_position_m;
+    vvs::proto::to_proto(hand, *t.mutable_hand());
+    t.set_last_command_sequence(s.last_sequence);
+    t.set_last_command_applied_time_ns(s.last_applied_time_ns);
+    auto& loop = *t.mutable_loop();
+    loop.set_samples(latest.samples);
+    loop.set_median_ns(latest.median_ns);
+    loop.set_p99_ns(latest.p99_ns);
+    loop.set_max_ns(latest.max_ns);
+    loop.set_overruns(latest.overruns);
+    if (s.state == State::fault)
+      fill_fault(*t.mutable_active_fault(), to_proto(s.fault), s.fault_detail, s.fault_sequence);
+    endpoint->receiver().fill(*t.mutable_rejected());
+    t.set_commands_accepted(accepted);
+    t.set_commands_refused(refused + s.commands_refused);
+    t.set_realtime(realtime);
+    endpoint->send(out, link.peer);
+    out.Clear();
+    next_telemetry_ns += period_ns;
+    if (next_telemetry_ns < vvs::monotonic_ns())
+      next_telemetry_ns = vvs::monotonic_ns() + period_ns;
   }
+  stop = true;
+  control.join();
+  if (published.update()) latest = published.front();
 
-  const Eigen::Vector3d p = hand.base_T_hand().translation() * 1e3;
+  const auto& s = latest.core;
+  const Eigen::Vector3d moved = (s.hand_position_m - start_hand) * 1e3;
   std::printf(
-      "servo-controller: summary accepted=%llu refused=%llu last_sequence=%llu %s "
-      "hand_mm=[%.3f, %.3f, %.3f]\n",
-      static_cast<unsigned long long>(stats.accepted),
-      static_cast<unsigned long long>(stats.refused),
-      static_cast<unsigned long long>(stats.last_sequence),
-      vvs::proto::reject_summary(endpoint->receiver()).c_str(), p.x(), p.y(), p.z());
+      "servo-controller: summary accepted=%llu refused=%llu last_sequence=%llu state=%s fault=%s "
+      "ticks=%llu overruns=%llu wakeup_p99_us=%.1f wakeup_max_us=%.1f realtime=%d %s "
+      "hand_moved_mm=[%.3f, %.3f, %.3f]\n",
+      static_cast<unsigned long long>(accepted),
+      static_cast<unsigned long long>(refused + s.commands_refused),
+      static_cast<unsigned long long>(s.last_sequence), to_string(s.state), to_string(s.fault),
+      static_cast<unsigned long long>(latest.ticks),
+      static_cast<unsigned long long>(latest.overruns), static_cast<double>(latest.p99_ns) * 1e-3,
+      static_cast<double>(latest.max_ns) * 1e-3, realtime ? 1 : 0,
+      vvs::proto::reject_summary(endpoint->receiver()).c_str(), moved.x(), moved.y(), moved.z());
   return 0;
 }
 
@@ -119,27 +262,26 @@ int main(int argc, char** argv) {
   std::filesystem::path config_file;
   bool check_only = false;
   bool dry_run = false;
-  double duration_s = 0.0;
   app.add_option("--config", config_file, "YAML configuration file")->required();
-  app.add_flag("--check-config", check_only, "validate the configuration and key file, then exit");
-  app.add_flag("--dry-run", dry_run, "no drives: apply commands to a simulated hand");
-  app.add_option("--duration", duration_s, "stop after this many seconds (0: until SIGINT/SIGTERM)")
-      ->check(CLI::Range(0.0, 1e9));
+  app.add_flag("--check-config", check_only,
+               "validate the configuration, robot and key file, then exit");
+  app.add_flag("--dry-run", dry_run, "no drives: the loop runs on simulated loopback drives");
   CLI11_PARSE(app, argc, argv);
 
   ControllerConfig cfg;
   std::optional<vvs::proto::Link> link;
   try {
-    cfg = vvs::controller::load_controller_config(config_file);
+    cfg = load_controller_config(config_file);
     link = vvs::proto::Link::prepare(cfg.link);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "servo-controller: %s\n", e.what());
     return 2;
   }
   if (check_only) {
-    std::printf("servo-controller: %s is valid (key id %08x, listen %s, telemetry to %s)\n",
-                config_file.c_str(), link->key.id(), link->bind.to_string().c_str(),
-                link->peer.to_string().c_str());
+    std::printf(
+        "servo-controller: %s is valid (robot %s, key id %08x, listen %s, telemetry to %s)\n",
+        config_file.c_str(), cfg.robot.name.c_str(), link->key.id(), link->bind.to_string().c_str(),
+        link->peer.to_string().c_str());
     return 0;
   }
   if (!dry_run) {
@@ -151,7 +293,7 @@ int main(int argc, char** argv) {
   vvs::set_log_level(cfg.log_level);
   vvs::install_stop_signals();
   try {
-    return run_dry(cfg, *link, duration_s);
+    return run_dry(cfg, *link);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "servo-controller: %s\n", e.what());
     return 1;

@@ -85,6 +85,12 @@ class ServoCore {
   // set-point for the drives (unchanged while disabled or faulted).
   const kin::Joints& tick(std::int64_t now_ns, const drives::DriveFeedback& feedback,
                           const Command* fresh) noexcept;
+  // A command taken before the next tick (when several arrived in one period:
+  // each is applied in order, then tick() with nullptr steps once).
+  void receive(const Command& c, std::int64_t now_ns,
+               const drives::DriveFeedback& feedback) noexcept {
+    apply(c, now_ns, feedback);
+  }
 
   const CoreState& state() const noexcept { return out_; }
   const kin::RobotModel& model() const noexcept { return model_; }

@@ -25,6 +25,7 @@ using vvs::host::TestStreamConfig;
 struct ControllerView {
   bool seen = false;
   bool faulted = false;
+  vvs::v1::Telemetry first;  // the hand where this stream found it
   vvs::v1::Telemetry latest;
 };
 
@@ -44,6 +45,7 @@ bool drain_telemetry(vvs::proto::SecureEndpoint& endpoint, std::int64_t until_ns
       view.faulted = true;
     }
     if (t.state() == vvs::v1::SUPERVISOR_STATE_FAULT) view.faulted = true;
+    if (!view.seen) view.first = t;
     view.latest = t;
     view.seen = true;
     if (vvs::monotonic_ns() >= until_ns) break;
@@ -51,6 +53,7 @@ bool drain_telemetry(vvs::proto::SecureEndpoint& endpoint, std::int64_t until_ns
   return view.faulted || vvs::stop_requested();
 }
 
+// Sequence 1 enables the controller, the last one holds, the rest servo.
 void make_command(const TestStreamConfig& s, std::uint64_t seq, bool last, double cycle_s,
                   vvs::v1::Envelope& env) {
   auto& c = *env.mutable_command();
@@ -60,8 +63,11 @@ void make_command(const TestStreamConfig& s, std::uint64_t seq, bool last, doubl
   c.set_capture_time_ns(now);
   c.set_image_cycle_s(cycle_s);
   c.mutable_quality()->set_tracking(true);
-  c.set_mode(last ? vvs::v1::COMMAND_MODE_HOLD : vvs::v1::COMMAND_MODE_SERVO);
-  const double scale = last ? 0.0 : 1.0;
+  const bool enable = seq == 1;
+  c.set_mode(enable ? vvs::v1::COMMAND_MODE_ENABLE
+             : last ? vvs::v1::COMMAND_MODE_HOLD
+                    : vvs::v1::COMMAND_MODE_SERVO);
+  const double scale = last || enable ? 0.0 : 1.0;
   auto* dp = c.mutable_delta_position_m();
   dp->set_x(scale * s.step_m[0]);
   dp->set_y(scale * s.step_m[1]);
@@ -74,7 +80,7 @@ void make_command(const TestStreamConfig& s, std::uint64_t seq, bool last, doubl
 
 int run_test_stream(const TestStreamConfig& s, const vvs::proto::Link& link) {
   auto endpoint = link.open(vvs::proto::PeerRole::host, vvs::proto::PeerRole::controller);
-  const auto total = static_cast<std::uint64_t>(s.commands) + 1;  // + the final hold
+  const auto total = static_cast<std::uint64_t>(s.commands) + 2;  // + enable and the final hold
   std::printf("vision-server: sending %llu commands to %s every %.1f ms ±%.0f%%\n",
               static_cast<unsigned long long>(total), link.peer.to_string().c_str(),
               s.cycle_s * 1e3, s.jitter * 100);
@@ -96,28 +102,33 @@ int run_test_stream(const TestStreamConfig& s, const vvs::proto::Link& link) {
     next_ns += static_cast<std::int64_t>(s.cycle_s * (1.0 + jitter(rng)) * 1e9);
   }
 
-  // Acknowledged once telemetry reports the final command applied.
+  // Acknowledged once telemetry reports the final hold applied and the arm at rest.
+  auto done = [&] {
+    return view.seen && view.latest.last_command_sequence() == total &&
+           view.latest.state() == vvs::v1::SUPERVISOR_STATE_HOLDING;
+  };
   const auto deadline = vvs::monotonic_ns() + static_cast<std::int64_t>(s.ack_timeout_s * 1e9);
-  while (!view.faulted && !vvs::stop_requested() &&
-         (!view.seen || view.latest.last_command_sequence() < total) &&
-         vvs::monotonic_ns() < deadline) {
+  while (!view.faulted && !vvs::stop_requested() && !done() && vvs::monotonic_ns() < deadline) {
     drain_telemetry(*endpoint, std::min(deadline, vvs::monotonic_ns() + 50'000'000), view);
   }
-  const bool acked = view.seen && view.latest.last_command_sequence() == total && !view.faulted;
+  const bool acked = done() && !view.faulted;
   const auto& t = view.latest;
-  const Eigen::Vector3d hand = vvs::proto::to_eigen(t.hand().position_m()) * 1e3;
+  const Eigen::Vector3d hand = (vvs::proto::to_eigen(t.hand().position_m()) -
+                                vvs::proto::to_eigen(view.first.hand().position_m())) *
+                               1e3;
   const auto& r = t.rejected();
   std::printf(
       "vision-server: summary sent=%llu acknowledged=%s controller_accepted=%llu "
       "controller_refused=%llu controller_last_sequence=%llu controller_rejected_bad_mac=%llu "
-      "controller_rejected_replayed=%llu hand_mm=[%.3f, %.3f, %.3f] expected_hand_mm=[%.3f, %.3f, "
-      "%.3f] %s\n",
+      "controller_rejected_replayed=%llu controller_state=%s hand_moved_mm=[%.3f, %.3f, %.3f] "
+      "asked_mm=[%.3f, %.3f, %.3f] %s\n",
       static_cast<unsigned long long>(sent), acked ? "yes" : "no",
       static_cast<unsigned long long>(t.commands_accepted()),
       static_cast<unsigned long long>(t.commands_refused()),
       static_cast<unsigned long long>(t.last_command_sequence()),
       static_cast<unsigned long long>(r.bad_mac()), static_cast<unsigned long long>(r.replayed()),
-      hand.x(), hand.y(), hand.z(), s.commands * s.step_m[0] * 1e3, s.commands * s.step_m[1] * 1e3,
+      vvs::v1::SupervisorState_Name(t.state()).c_str(), hand.x(), hand.y(), hand.z(),
+      s.commands * s.step_m[0] * 1e3, s.commands * s.step_m[1] * 1e3,
       s.commands * s.step_m[2] * 1e3, vvs::proto::reject_summary(endpoint->receiver()).c_str());
   return acked ? 0 : 1;
 }

@@ -24,7 +24,7 @@ vvs_add_gtest(test_proto LABEL proto
 if(VVS_BUILD_CONTROLLER)
   vvs_add_gtest(test_controller LABEL controller
     SOURCES controller/test_controller_config.cpp controller/test_command_check.cpp
-            controller/test_dry_run_hand.cpp controller/test_otg.cpp
+            controller/test_otg.cpp
             controller/test_servo_core.cpp
     LIBS vvs_controller vvs_otg)
   # The RT box has no OpenCV/OpenGL/assimp: the controller must never link them.

@@ -7,6 +7,7 @@ link:
   peer_port: 47002            # [1, 65535]
   key_file: link.key          # relative to this file; mode 0600 (make it: vvs-keygen)
   max_datagram_bytes: 1400    # [122, 65507]; 1400 avoids IP fragmentation
+robot: ../../hw/robots/iiwa14.yaml  # .yaml (DH) or .urdf; relative to this file
 control:
   period_ms: 1.0              # control cycle Δt, [0.125, 10]
   max_step_mm: 20             # largest displacement per packet, [0.01, 100]
@@ -14,6 +15,26 @@ control:
   min_image_cycle_ms: 1       # T outside [min, max] is refused; [0.1, 1000]
   max_image_cycle_ms: 200     # [1, 5000]
   max_command_age_ms: 1000    # |own clock - send time| limit, [1, 60000]; needs synced clocks
+  watchdog_cycles: 3          # no command for this many T while servoing: stop, hold; [1, 100]
+  joint_deceleration_deg_s2: 300  # joint-space stop when the Cartesian path is lost
+  workspace:                  # the hand must stay in this box (base frame)
+    min_mm: [-1000, -1000, 0]
+    max_mm: [1000, 1000, 1400]
+otg:
+  mode: paper                 # paper: equations (15)-(16); project: jerk-bounded, period-estimating
+  max_velocity_mm_s: 250      # limits of project mode, and of every stop
+  max_acceleration_mm_s2: 2000
+  max_jerk_mm_s3: 50000
+  max_angular_velocity_deg_s: 60
+  max_angular_acceleration_deg_s2: 450
+  max_angular_jerk_deg_s3: 11000
+realtime:
+  priority: 80                # SCHED_FIFO; 0 = do not ask. Not granted: warning + telemetry flag
+  cpu: -1                     # pin the control thread to this CPU; -1 = no pinning
+  lock_memory: true
+dry_run:                      # --dry-run: loopback drives (measured = set-point after a lag)
+  start_joints_deg: [0, 30, 0, -75, 0, 45, 0]
+  lag_ms: 5
 telemetry:
   rate_hz: 50                 # [1, 1000]
 log_level: info               # trace | debug | info | warn | error

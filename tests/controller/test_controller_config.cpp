@@ -1,4 +1,5 @@
 #include <cmath>
+#include <fstream>
 
 #include <gtest/gtest.h>
 
@@ -9,8 +10,10 @@
 
 namespace {
 
-constexpr const char* kGood = R"(
+const std::string kGood = std::string(R"(
 link: {bind_port: 47001, peer_port: 47002, key_file: link.key}
+robot: )") + VVS_SOURCE_DIR +
+                          R"(/hw/robots/iiwa14.yaml
 control: {period_ms: 1.0, max_step_mm: 20, max_step_deg: 5}
 telemetry: {rate_hz: 50}
 )";
@@ -31,7 +34,9 @@ TEST(ControllerConfig, LoadsInSIUnits) {
   vvs::test::TempDir dir;
   vvs::test::write_key(dir.path());
   const auto c = vvs::controller::load_controller_config(dir.write("servo.yaml", kGood));
-  EXPECT_DOUBLE_EQ(c.period_s, 0.001);
+  EXPECT_DOUBLE_EQ(c.core.otg.period_s, 0.001);
+  EXPECT_EQ(c.robot.name, "kuka-lbr-iiwa-14-r820");
+  EXPECT_EQ(c.core.otg.mode, vvs::otg::OtgMode::paper);
   EXPECT_DOUBLE_EQ(c.limits.max_step_m, 0.020);
   EXPECT_NEAR(c.limits.max_step_rad, 5 * M_PI / 180, 1e-12);
   EXPECT_DOUBLE_EQ(c.telemetry_rate_hz, 50);
@@ -55,11 +60,29 @@ TEST(ControllerConfig, ErrorsNameKeyAndRange) {
             "servo.yaml: control.min_image_cycle_ms: must be below control.max_image_cycle_ms");
 }
 
+TEST(ControllerConfig, RobotAndDryRunAreChecked) {
+  std::string bad = kGood;
+  bad.replace(bad.find("iiwa14.yaml"), 11, "nothere.yaml");
+  EXPECT_NE(error_for(bad).find("servo.yaml: robot: "), std::string::npos);
+  EXPECT_NE(error_for(kGood + "dry_run: {start_joints_deg: [0, 130, 0, 0, 0, 0, 0]}\n")
+                .find("dry_run.start_joints_deg: outside the joint limits"),
+            std::string::npos);
+  EXPECT_NE(
+      error_for(kGood + "otg: {mode: fancy}\n").find("otg.mode: expected one of {paper, project}"),
+      std::string::npos);
+}
+
 TEST(ControllerConfig, ShippedExampleIsValid) {
   vvs::test::TempDir dir;
   vvs::test::write_key(dir.path());
   const auto copy = dir.path() / "servo-controller.yaml";
-  std::filesystem::copy_file(VVS_SOURCE_DIR "/bringup/config/servo-controller.yaml", copy);
+  // The example names the robot relative to bringup/config; point it at the source tree.
+  std::ifstream in(VVS_SOURCE_DIR "/bringup/config/servo-controller.yaml");
+  std::string text((std::istreambuf_iterator<char>(in)), {});
+  const auto at = text.find("robot: ");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, text.find('\n', at) - at, "robot: " VVS_SOURCE_DIR "/hw/robots/iiwa14.yaml");
+  std::ofstream(copy) << text;
   const auto c = vvs::controller::load_controller_config(copy);
   EXPECT_GT(c.link.bind_port, 0);
 }

@@ -22,12 +22,15 @@ for run in 1 2; do
   expect "$work/vision-server-$run.out" acknowledged yes
   expect "$work/vision-server-$run.out" controller_refused 0
 done
-# Each stream is 100 servo commands and a hold; the relay replays the first stream.
-expect "$work/attack.out" relayed 101
-expect "$ctl" accepted 202
+# Each stream is an enable, 100 servo commands and a hold; the relay replays the first.
+expect "$work/attack.out" relayed 102
+expect "$ctl" accepted 204
 expect "$ctl" refused 0
-expect "$ctl" last_sequence 101
-expect "$ctl" replayed 101
+expect "$ctl" last_sequence 102
+expect "$ctl" state holding
+expect "$ctl" fault none
+expect "$ctl" overruns 0
+expect "$ctl" replayed 102
 expect "$ctl" truncated 2
 expect "$ctl" oversized 1
 expect "$ctl" bad_magic 1
@@ -36,12 +39,21 @@ expect "$ctl" bad_length 1
 expect "$ctl" unknown_key 1
 expect "$ctl" bad_mac 3
 expect "$ctl" stale_session 0
-expect "$ctl" rejected 111
-# Two streams of 100 x (0.1, -0.05, 0.02) mm: the hand moved exactly that, no more.
-grep -q 'hand_mm=\[20.000, -10.000, 4.000\]' "$ctl" || { echo "FAIL: hand moved wrongly: $(grep summary "$ctl")"; fail=1; }
-# The controller's telemetry reported the hand where the host expected it.
-grep -q 'hand_mm=\[10.000, -5.000, 2.000\]' "$work/vision-server-1.out" || { echo "FAIL: telemetry hand after stream 1: $(grep summary "$work/vision-server-1.out")"; fail=1; }
-grep -q 'hand_mm=\[20.000, -10.000, 4.000\]' "$work/vision-server-2.out" || { echo "FAIL: telemetry hand after stream 2"; fail=1; }
+expect "$ctl" rejected 112
+# The hand moved as asked, through the trajectory generator and IK: each stream
+# asks 100 x (0.1, -0.05, 0.02) mm; segments cut short by the next packet and the
+# final hold's smooth stop leave it within a few percent of that.
+near() {  # near FILE KEY X Y Z TOLERANCE_MM
+  local v
+  v=$(grep -o "$2=\[[^]]*\]" "$1" | head -n1 | tr -d '[]' | cut -d= -f2)
+  if awk -v v="$v" -v x="$3" -v y="$4" -v z="$5" -v t="$6" 'BEGIN { split(v, a, ", ");
+      exit !((a[1]-x)^2 <= t*t && (a[2]-y)^2 <= t*t && (a[3]-z)^2 <= t*t) }'; then
+    echo "ok: $(basename "$1"): $2=[$v] near [$3, $4, $5]"
+  else echo "FAIL: $(basename "$1"): $2=[$v], expected [$3, $4, $5] within $6 mm"; fail=1; fi
+}
+near "$work/vision-server-1.out" hand_moved_mm 10 -5 2 1.0
+near "$work/vision-server-2.out" hand_moved_mm 10 -5 2 1.0
+near "$ctl" hand_moved_mm 20 -10 4 2.0
 grep -q "must not be accessible by group or others" "$work/loose/error.txt" ||
   { echo "FAIL: loose key file not refused"; fail=1; }
 # Rejections are logged at a limited rate: 101 replays in a burst are not 101 lines.
