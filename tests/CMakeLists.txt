@@ -25,7 +25,13 @@ if(VVS_BUILD_CONTROLLER)
   vvs_add_gtest(test_controller LABEL controller
     SOURCES controller/test_controller_config.cpp controller/test_command_check.cpp
             controller/test_otg.cpp
-            controller/test_servo_core.cpp
+            controller/test_servo_core.cpp controller/test_rt.cpp
+    LIBS vvs_controller vvs_otg)
+  add_test(NAME vvs_otg_trace_cli
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/otg_trace_test.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+  set_tests_properties(vvs_otg_trace_cli PROPERTIES LABELS controller)
+  vvs_add_gtest(test_controller_no_alloc LABEL controller
+    SOURCES controller/test_tick_no_alloc.cpp
     LIBS vvs_controller vvs_otg)
   # The RT box has no OpenCV/OpenGL/assimp: the controller must never link them.
   add_test(NAME controller_links_no_host_libraries

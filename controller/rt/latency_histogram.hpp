@@ -32,7 +32,9 @@ class LatencyHistogram {
     std::uint64_t seen = 0;
     for (std::size_t i = 0; i <= kBins; ++i) {
       seen += bins_[i];
-      if (seen >= want) return std::min(static_cast<std::int64_t>(i + 1) * kBinNs, max_ns_);
+      if (seen >= want) {
+        return i == kBins ? max_ns_ : std::min(static_cast<std::int64_t>(i + 1) * kBinNs, max_ns_);
+      }
     }
     return max_ns_;
   }
