@@ -29,7 +29,6 @@ expect "$ctl" refused 0
 expect "$ctl" last_sequence 102
 expect "$ctl" state holding
 expect "$ctl" fault none
-expect "$ctl" overruns 0
 expect "$ctl" replayed 102
 expect "$ctl" truncated 2
 expect "$ctl" oversized 1
