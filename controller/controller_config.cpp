@@ -55,7 +55,7 @@ ControllerConfig load_controller_config(const std::filesystem::path& file) {
                           : otg::OtgMode::project;
     auto& l = c.core.otg.limits;
     l.max_velocity_m_s = otg->number("max_velocity_mm_s", 1, 5000, 250) * 1e-3;
-    l.max_acceleration_m_s2 = otg->number("max_acceleration_mm_s2", 1, 100'000, 2000) * 1e-3;
+    l.max_acceleration_m_s2 = otg->number("max_acceleration_mm_s2", 1, 100'000, 5000) * 1e-3;
     l.max_jerk_m_s3 = otg->number("max_jerk_mm_s3", 1, 10'000'000, 50'000) * 1e-3;
     l.max_angular_velocity_rad_s = otg->number("max_angular_velocity_deg_s", 1, 1000, 60) * kDeg;
     l.max_angular_acceleration_rad_s2 =

@@ -21,11 +21,11 @@ enum class OtgMode { paper, project };
 
 struct OtgLimits {
   double max_velocity_m_s = 0.25;
-  double max_acceleration_m_s2 = 2.0;
-  double max_jerk_m_s3 = 50.0;
+  double max_acceleration_m_s2 = 5.0;
+  double max_jerk_m_s3 = 1000.0;
   double max_angular_velocity_rad_s = 1.0;
-  double max_angular_acceleration_rad_s2 = 8.0;
-  double max_angular_jerk_rad_s3 = 200.0;
+  double max_angular_acceleration_rad_s2 = 20.0;
+  double max_angular_jerk_rad_s3 = 4000.0;
 };
 
 struct OtgConfig {
