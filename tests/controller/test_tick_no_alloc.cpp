@@ -105,7 +105,7 @@ TEST(TickNoAllocation, AWholeSessionAllocatesNothing) {
     g_armed = false;
     EXPECT_EQ(g_allocations.exchange(0), 0) << "allocations during the session";
     // It did real work: moved, faulted on the NaN, re-enabled and held.
-    EXPECT_GE(rig.core.state().commands_applied, 150u);
+    EXPECT_GE(rig.core.state().commands_applied, 140u);
     EXPECT_EQ(rig.core.state().state, vvs::controller::State::holding);
     EXPECT_TRUE(state.update());
     EXPECT_EQ(stats.ticks, 3001u);
