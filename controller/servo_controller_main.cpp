@@ -229,6 +229,15 @@ int run_dry(const ControllerConfig& cfg, const vvs::proto::Link& link) {
     t.set_commands_accepted(accepted);
     t.set_commands_refused(refused + s.commands_refused);
     t.set_realtime(realtime);
+    for (StateEvent e; core.pop_event(e);) {
+      auto& sc = *t.add_state_changes();
+      sc.set_from(to_proto(e.from));
+      sc.set_to(to_proto(e.to));
+      sc.set_time_ns(e.time_ns);
+      sc.set_fault(to_proto(e.fault));
+      spdlog::info("state {} -> {}", to_string(e.from), to_string(e.to));
+    }
+    t.set_state_changes_dropped(s.state_events_dropped);
     endpoint->send(out, link.peer);
     out.Clear();
     next_telemetry_ns += period_ns;

@@ -53,6 +53,7 @@ ServoCore::ServoCore(const kin::RobotModel& model, const CoreConfig& config) noe
 
 void ServoCore::set_state(State s) noexcept {
   if (s == out_.state) return;
+  if (!events_.push({out_.state, s, out_.fault, now_ns_})) ++out_.state_events_dropped;
   out_.state = s;
   ++out_.state_changes;
 }
@@ -88,6 +89,7 @@ void ServoCore::enable_from(const kin::Joints& measured) noexcept {
 
 void ServoCore::apply(const Command& c, std::int64_t now_ns,
                       const drives::DriveFeedback& fb) noexcept {
+  now_ns_ = now_ns;
   if (c.mode == Mode::enable) {
     if (out_.state == State::disabled || out_.state == State::fault) {
       if (fb.status != drives::DriveStatus::ok) {
@@ -114,8 +116,13 @@ void ServoCore::apply(const Command& c, std::int64_t now_ns,
     raise(Fault::step_limit, c.sequence, "displacement per packet above the limit");
     return;
   }
-  if (out_.state != State::holding && out_.state != State::servoing) {
-    ++out_.commands_refused;  // disabled, stopping or faulted: motion needs an enable
+  // Disabled or faulted: only an enable helps. Stopping for a fault: only another
+  // stop. Stopping otherwise (watchdog, hold): anything, a servo resumes smoothly.
+  const bool fault_stop = out_.state == State::stopping && out_.fault != Fault::none;
+  const bool allowed = out_.state == State::holding || out_.state == State::servoing ||
+                       (out_.state == State::stopping && (!fault_stop || c.mode == Mode::stop));
+  if (!allowed) {
+    ++out_.commands_refused;
     return;
   }
   out_.last_sequence = c.sequence;
@@ -141,7 +148,7 @@ void ServoCore::apply(const Command& c, std::int64_t now_ns,
       break;
     case Mode::stop:
       otg_.stop();
-      after_stop_ = State::disabled;
+      if (!fault_stop) after_stop_ = State::disabled;  // a fault stop still ends in fault
       set_state(State::stopping);
       break;
     case Mode::enable:
@@ -168,6 +175,7 @@ void ServoCore::joint_stop_step() noexcept {
 const kin::Joints& ServoCore::tick(std::int64_t now_ns, const drives::DriveFeedback& fb,
                                    const Command* fresh) noexcept {
   ++out_.ticks;
+  now_ns_ = now_ns;
   out_.q_measured = fb.position_rad;
   if (fb.status == drives::DriveStatus::fault || fb.status == drives::DriveStatus::bus_lost) {
     if (out_.state != State::disabled && out_.state != State::fault) {

@@ -15,6 +15,7 @@
 #include "controller/drive_system.hpp"
 #include "controller/kinematics/robot_model.hpp"
 #include "controller/otg/otg.hpp"
+#include "controller/rt/spsc_queue.hpp"
 
 namespace vvs::controller {
 
@@ -34,6 +35,13 @@ enum class Fault : std::uint8_t {
 const char* to_string(Fault f) noexcept;
 
 enum class Mode : std::uint8_t { servo, hold, stop, enable };
+
+struct StateEvent {
+  State from = State::disabled;
+  State to = State::disabled;
+  Fault fault = Fault::none;
+  std::int64_t time_ns = 0;
+};
 
 // A command as the network thread hands it over (already authenticated and
 // checked against the per-packet limits; the tick checks again).
@@ -68,6 +76,7 @@ struct CoreState {
   std::uint64_t commands_applied = 0;
   std::uint64_t commands_refused = 0;
   std::uint64_t state_changes = 0;
+  std::uint64_t state_events_dropped = 0;
   std::uint64_t watchdog_stops = 0;
   kin::Joints q_command = kin::Joints::Zero();
   kin::Joints q_measured = kin::Joints::Zero();
@@ -93,6 +102,9 @@ class ServoCore {
   }
 
   const CoreState& state() const noexcept { return out_; }
+  // Every state transition, for telemetry: filled by the tick's thread, drained by
+  // one other thread (wait-free); a full queue drops and counts.
+  bool pop_event(StateEvent& e) noexcept { return events_.pop(e); }
   const kin::RobotModel& model() const noexcept { return model_; }
 
  private:
@@ -111,6 +123,8 @@ class ServoCore {
   State after_stop_ = State::holding;
   std::int64_t last_packet_ns_ = 0;
   double last_cycle_s_ = 0.01;
+  std::int64_t now_ns_ = 0;
+  rt::SpscQueue<StateEvent, 64> events_;
 };
 
 }  // namespace vvs::controller

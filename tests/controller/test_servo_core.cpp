@@ -39,6 +39,30 @@ TEST(ServoCore, EnableStartsFromTheMeasuredPoseWithoutAJump) {
   EXPECT_EQ(rig.core.state().fault, Fault::none);
 }
 
+TEST(ServoCore, EveryStateChangeIsQueuedInOrder) {
+  vvs::test::CoreRig rig;
+  rig.send(Mode::enable);
+  for (int k = 0; k < 100; ++k) {
+    if (k % 10 == 0 && k < 50) {
+      rig.send(Mode::servo, Vector3d(0.0005, 0, 0));
+    } else {
+      rig.tick();
+    }
+  }
+  for (int k = 0; k < 300; ++k) rig.tick();  // the watchdog's stop has ended
+  rig.send(Mode::hold);
+  for (int k = 0; k < 500; ++k) rig.tick();
+  std::vector<std::pair<State, State>> seen;
+  for (vvs::controller::StateEvent e; rig.core.pop_event(e);) seen.emplace_back(e.from, e.to);
+  const std::vector<std::pair<State, State>> want = {
+      {State::disabled, State::enabling}, {State::enabling, State::holding},
+      {State::holding, State::servoing},  {State::servoing, State::stopping},  // watchdog
+      {State::stopping, State::holding},  {State::holding, State::stopping},   // the hold
+      {State::stopping, State::holding}};
+  EXPECT_EQ(seen, want);
+  EXPECT_EQ(rig.core.state().state_events_dropped, 0u);
+}
+
 TEST(ServoCore, ServoCommandsMoveTheHandByTheirDisplacement) {
   vvs::test::CoreRig rig;
   rig.send(Mode::enable);
