@@ -7,6 +7,7 @@
 //     publish state. Hand-offs are wait-free (SPSC queue in, triple buffer out).
 // Until the CAN / Modbus drives exist, --dry-run runs the loop on loopback drives.
 #include <atomic>
+#include <cmath>
 #include <cstdio>
 #include <string>
 #include <thread>
@@ -130,7 +131,9 @@ int run_dry(const ControllerConfig& cfg, const vvs::proto::Link& link) {
     vvs::rt::LoopStats stats;
     vvs::drives::DriveFeedback fb;
     Command c;
-    vvs::rt::run_loop(clock, static_cast<std::int64_t>(cfg.core.otg.period_s * 1e9), stop, stats,
+    std::uint64_t samples = 0;  // quantiles refreshed at 10 Hz, published every tick
+    std::int64_t median_ns = 0, p99_ns = 0, max_ns = 0;
+    vvs::rt::run_loop(clock, std::llround(cfg.core.otg.period_s * 1e9), stop, stats,
                       [&](std::int64_t deadline) noexcept {
                         drives.read(fb);
                         while (commands.pop(c)) core.receive(c, deadline, fb);
@@ -140,11 +143,15 @@ int run_dry(const ControllerConfig& cfg, const vvs::proto::Link& link) {
                         p.ticks = stats.ticks;
                         p.overruns = stats.overruns;
                         if (stats.ticks % 100 == 0) {  // quantiles cost a scan: 10 Hz is plenty
-                          p.samples = stats.wakeup.count();
-                          p.median_ns = stats.wakeup.quantile_ns(0.5);
-                          p.p99_ns = stats.wakeup.quantile_ns(0.99);
-                          p.max_ns = stats.wakeup.max_ns();
+                          samples = stats.wakeup.count();
+                          median_ns = stats.wakeup.quantile_ns(0.5);
+                          p99_ns = stats.wakeup.quantile_ns(0.99);
+                          max_ns = stats.wakeup.max_ns();
                         }
+                        p.samples = samples;
+                        p.median_ns = median_ns;
+                        p.p99_ns = p99_ns;
+                        p.max_ns = max_ns;
                         published.publish();
                       });
     drives.deactivate();

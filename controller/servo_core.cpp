@@ -92,8 +92,15 @@ void ServoCore::apply(const Command& c, std::int64_t now_ns,
   now_ns_ = now_ns;
   if (c.mode == Mode::enable) {
     if (out_.state == State::disabled || out_.state == State::fault) {
-      if (fb.status != drives::DriveStatus::ok) {
+      // Refused while the drives are not ready, or the arm stands where the
+      // controller could not hold it without a jump (outside the limits).
+      if (fb.status != drives::DriveStatus::ok || !fb.position_rad.allFinite() ||
+          !model_.within_limits(fb.position_rad)) {
         ++out_.commands_refused;
+        std::snprintf(out_.fault_detail, sizeof out_.fault_detail, "%s",
+                      fb.status != drives::DriveStatus::ok
+                          ? "enable refused: drives not ready"
+                          : "enable refused: arm outside the joint limits");
         return;
       }
       set_state(State::enabling);
@@ -105,7 +112,7 @@ void ServoCore::apply(const Command& c, std::int64_t now_ns,
   }
   const bool finite = c.delta_position_m.allFinite() && c.delta_rotation_rad.allFinite() &&
                       std::isfinite(c.image_cycle_s);
-  if (!finite || !(c.image_cycle_s > 0)) {
+  if (!finite || (c.mode == Mode::servo && !(c.image_cycle_s > 0))) {
     ++out_.commands_refused;
     raise(Fault::invalid_command, c.sequence, "NaN, infinity or a non-positive cycle in a command");
     return;
@@ -118,9 +125,13 @@ void ServoCore::apply(const Command& c, std::int64_t now_ns,
   }
   // Disabled or faulted: only an enable helps. Stopping for a fault: only another
   // stop. Stopping otherwise (watchdog, hold): anything, a servo resumes smoothly.
+  // A STOP in progress is not cancelled by the next servo packet either: only an
+  // ENABLE after it ends moves the arm again.
   const bool fault_stop = out_.state == State::stopping && out_.fault != Fault::none;
-  const bool allowed = out_.state == State::holding || out_.state == State::servoing ||
-                       (out_.state == State::stopping && (!fault_stop || c.mode == Mode::stop));
+  const bool stop_requested = out_.state == State::stopping && after_stop_ == State::disabled;
+  const bool allowed =
+      out_.state == State::holding || out_.state == State::servoing ||
+      (out_.state == State::stopping && (!(fault_stop || stop_requested) || c.mode == Mode::stop));
   if (!allowed) {
     ++out_.commands_refused;
     return;
@@ -176,14 +187,16 @@ const kin::Joints& ServoCore::tick(std::int64_t now_ns, const drives::DriveFeedb
                                    const Command* fresh) noexcept {
   ++out_.ticks;
   now_ns_ = now_ns;
-  out_.q_measured = fb.position_rad;
-  if (fb.status == drives::DriveStatus::fault || fb.status == drives::DriveStatus::bus_lost) {
-    if (out_.state != State::disabled && out_.state != State::fault) {
-      raise(
-          Fault::drive, 0,
-          fb.status == drives::DriveStatus::fault ? "a drive reported a fault" : "drive bus lost");
-      set_state(State::fault);  // the drives are not following: nothing to decelerate
-    }
+  const bool feedback_finite = fb.position_rad.allFinite();
+  if (feedback_finite) out_.q_measured = fb.position_rad;
+  const bool driving = out_.state != State::disabled && out_.state != State::fault;
+  if (driving && (fb.status != drives::DriveStatus::ok || !feedback_finite)) {
+    raise(Fault::drive, 0,
+          !feedback_finite                             ? "non-finite position from the drives"
+          : fb.status == drives::DriveStatus::fault    ? "a drive reported a fault"
+          : fb.status == drives::DriveStatus::bus_lost ? "drive bus lost"
+                                                       : "a drive left operation while enabled");
+    set_state(State::fault);  // the drives are not following: nothing to decelerate
   }
   if (fresh != nullptr) apply(*fresh, now_ns, fb);
 
@@ -235,10 +248,14 @@ const kin::Joints& ServoCore::tick(std::int64_t now_ns, const drives::DriveFeedb
       if (out_.state == State::stopping && otg_.at_rest()) set_state(after_stop_);
     }
   }
-  if (out_.state == State::disabled || out_.state == State::fault) {
-    // Not driving: the set-point follows the arm, so enabling starts where it is.
-    out_.q_command = fb.position_rad;
+  if (out_.state == State::disabled ||
+      (out_.state == State::fault && fb.status != drives::DriveStatus::ok)) {
+    // Not driving (disabled, or the drives themselves out): the set-point follows
+    // the arm, so enabling starts where it is. A finite value only, ever.
+    if (feedback_finite) out_.q_command = fb.position_rad;
     out_.qd_command.setZero();
+  } else if (out_.state == State::fault) {
+    out_.qd_command.setZero();  // faulted with powered drives: hold where the stop ended
   }
   q_prev_ = out_.q_command;
   const Eigen::Isometry3d hand = kin::fk_tool(model_, out_.q_command);

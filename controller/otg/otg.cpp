@@ -36,7 +36,10 @@ void track_velocity(Vector3d& v, Vector3d& a, const Vector3d& goal, double v_max
   Vector3d a_goal = Vector3d::Zero();
   if (en > 0) a_goal = e / en * std::min({a_max, std::sqrt(2 * j_max * en), en / dt});
   const Vector3d a_next = a + clamp_norm(a_goal - a, j_max * dt);
-  v = clamp_norm(v + 0.5 * (a + a_next) * dt, v_max);
+  // The speed limit caps growth only: a stop that starts above it (paper mode has
+  // no speed limit) brakes at the acceleration limit instead of stepping down.
+  const Vector3d v_next = v + 0.5 * (a + a_next) * dt;
+  v = clamp_norm(v_next, std::max(v_max, v.norm()));
   a = a_next;
 }
 

@@ -60,6 +60,7 @@ int main(int argc, char** argv) {
   try {
     std::vector<double> times;
     for (const auto& t : split(arrivals, ',')) times.push_back(std::stod(t) * 1e-3);
+    if (times.empty()) throw std::invalid_argument("--arrivals-ms needs at least one time");
     for (std::size_t i = 1; i < times.size(); ++i) {
       if (times[i] < times[i - 1]) throw std::invalid_argument("--arrivals-ms must not decrease");
     }
@@ -84,8 +85,9 @@ int main(int argc, char** argv) {
     const auto ticks = static_cast<long>(end_s / cfg.period_s + 0.5);
     for (long k = 0; k <= ticks; ++k) {
       const double t = static_cast<double>(k) * cfg.period_s;
-      // A packet is taken at the first tick at or after its arrival.
-      while (next < times.size() && times[next] <= t + 1e-12) {
+      // A packet is taken by the first tick that starts at or after its arrival:
+      // the step from t - Δt to t is the first of its segment.
+      while (k > 0 && next < times.size() && times[next] <= t - cfg.period_s + 1e-12) {
         vvs::otg::OtgPacket p;
         p.delta_position_m =
             (per_dp.empty() ? parse3(dp, "--dp-mm") : parse3(per_dp[next], "--packets-mm")) * 1e-3;
@@ -93,7 +95,7 @@ int main(int argc, char** argv) {
             (per_do.empty() ? parse3(dor, "--do-deg") : parse3(per_do[next], "--packets-deg")) *
             kDeg;
         p.image_cycle_s = cycle_ms * 1e-3;
-        otg.command(p, t);
+        otg.command(p, t - cfg.period_s);
         ++next;
       }
       const auto& s = k == 0 ? otg.state() : otg.step();

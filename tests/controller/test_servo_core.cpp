@@ -230,3 +230,83 @@ TEST(ServoCore, HostileSessionNeverExceedsALimit) {
 }
 
 }  // namespace
+
+namespace {
+
+using Eigen::Vector3d;
+using vvs::controller::Fault;
+using vvs::controller::Mode;
+using vvs::controller::State;
+
+TEST(ServoCoreReview, StopIsNotCancelledByTheNextServoPacket) {
+  vvs::test::CoreRig rig;
+  rig.send(Mode::enable);
+  for (int k = 0; k < 50; ++k) {
+    if (k % 10 == 0) {
+      rig.send(Mode::servo, Vector3d(0.001, 0, 0));
+    } else {
+      rig.tick();
+    }
+  }
+  rig.send(Mode::stop);
+  const auto refused = rig.core.state().commands_refused;
+  for (int k = 0; k < 500; ++k) {
+    if (k % 10 == 0) {
+      rig.send(Mode::servo, Vector3d(0.001, 0, 0));  // the vision server keeps sending
+    } else {
+      rig.tick();
+    }
+  }
+  EXPECT_EQ(rig.core.state().state, State::disabled);
+  EXPECT_EQ(rig.core.state().commands_refused, refused + 50);
+}
+
+TEST(ServoCoreReview, HoldAndStopNeedNoImageCycle) {
+  vvs::test::CoreRig rig;
+  rig.send(Mode::enable);
+  rig.send(Mode::hold, Vector3d::Zero(), Vector3d::Zero(), 0.0);  // protobuf default T = 0
+  EXPECT_EQ(rig.core.state().fault, Fault::none);
+}
+
+TEST(ServoCoreReview, NonFiniteDriveFeedbackFaultsAndNeverReachesTheSetPoint) {
+  vvs::test::CoreRig rig;
+  rig.send(Mode::enable);
+  vvs::drives::DriveFeedback bad;
+  bad.status = vvs::drives::DriveStatus::ok;
+  bad.position_rad = vvs::test::comfortable_joints();
+  bad.position_rad[2] = std::numeric_limits<double>::quiet_NaN();
+  const auto before = rig.core.state().q_command;
+  for (int k = 0; k < 10; ++k) {
+    const auto& q = rig.core.tick(rig.now_ns, bad, nullptr);
+    ASSERT_TRUE(q.allFinite());
+    EXPECT_EQ(q, before);
+  }
+  EXPECT_EQ(rig.core.state().fault, Fault::drive);
+  EXPECT_STREQ(rig.core.state().fault_detail, "non-finite position from the drives");
+}
+
+TEST(ServoCoreReview, EnableOutsideTheLimitsIsRefused) {
+  auto start = vvs::test::comfortable_joints();
+  start[1] = vvs::test::core_model().limits[1].max_rad + 0.01;  // arm stands beyond a limit
+  vvs::test::CoreRig rig({}, start);
+  rig.send(Mode::enable);
+  EXPECT_EQ(rig.core.state().state, State::disabled);
+  EXPECT_STREQ(rig.core.state().fault_detail, "enable refused: arm outside the joint limits");
+}
+
+TEST(ServoCoreReview, PaperStopFromAboveTheSpeedLimitBrakesSmoothly) {
+  vvs::otg::OtgConfig cfg;
+  vvs::otg::Otg otg(cfg);
+  otg.reset(Eigen::Isometry3d::Identity(), Vector3d(0.6, 0, 0));  // above the 0.25 m/s limit
+  otg.stop();
+  Vector3d v_prev = otg.state().velocity_m_s;
+  for (int k = 0; k < 2000 && !otg.at_rest(); ++k) {
+    otg.step();
+    EXPECT_LE((otg.state().velocity_m_s - v_prev).norm(),
+              cfg.limits.max_acceleration_m_s2 * cfg.period_s * (1 + 1e-9));
+    v_prev = otg.state().velocity_m_s;
+  }
+  EXPECT_TRUE(otg.at_rest());
+}
+
+}  // namespace

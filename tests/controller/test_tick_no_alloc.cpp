@@ -4,55 +4,11 @@
 #define EIGEN_RUNTIME_NO_MALLOC
 #include <gtest/gtest.h>
 
-// The replacement operators below pair malloc/free by design.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
 #include "controller/core_fixture.hpp"
 #include "controller/rt/rt_loop.hpp"
 #include "controller/rt/spsc_queue.hpp"
 #include "controller/rt/triple_buffer.hpp"
-
-namespace {
-std::atomic<bool> g_armed{false};
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t n) {
-  if (g_armed.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) {
-  return operator new(n);
-}
-void* operator new(std::size_t n, std::align_val_t a) {
-  if (g_armed.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
-  const auto al = static_cast<std::size_t>(a);
-  if (void* p = std::aligned_alloc(al, (n + al - 1) & ~(al - 1))) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p, std::size_t) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::align_val_t) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept {
-  std::free(p);
-}
+#include "support/counting_allocator.hpp"
 
 namespace {
 
@@ -86,7 +42,7 @@ TEST(TickNoAllocation, AWholeSessionAllocatesNothing) {
     vvs::drives::DriveFeedback fb;
     vvs::controller::Command c;
 
-    g_armed = true;
+    alloc_count::armed = true;
     Eigen::internal::set_is_malloc_allowed(false);
     vvs::rt::run_loop(clock, 1'000'000, stop, stats, [&](std::int64_t deadline) noexcept {
       // The "network": a command every 10 ms; after the NaN, a pause to finish the stop.
@@ -102,8 +58,8 @@ TEST(TickNoAllocation, AWholeSessionAllocatesNothing) {
       if (stats.ticks == 3000) stop = true;
     });
     Eigen::internal::set_is_malloc_allowed(true);
-    g_armed = false;
-    EXPECT_EQ(g_allocations.exchange(0), 0) << "allocations during the session";
+    alloc_count::armed = false;
+    EXPECT_EQ(alloc_count::allocations.exchange(0), 0) << "allocations during the session";
     // It did real work: moved, faulted on the NaN, re-enabled and held.
     EXPECT_GE(rig.core.state().commands_applied, 140u);
     EXPECT_EQ(rig.core.state().state, vvs::controller::State::holding);
@@ -112,11 +68,11 @@ TEST(TickNoAllocation, AWholeSessionAllocatesNothing) {
     EXPECT_EQ(next, script.size());
   }
   // The counter itself works.
-  g_armed = true;
+  alloc_count::armed = true;
   auto* probe = new int(3);
-  g_armed = false;
+  alloc_count::armed = false;
   delete probe;
-  EXPECT_EQ(g_allocations.load(), 1);
+  EXPECT_EQ(alloc_count::allocations.load(), 1);
 }
 
 }  // namespace

@@ -251,15 +251,15 @@ TEST(IkTracking, SmoothPathsNeverJump) {
   EXPECT_EQ(solved + refused, steps);
 }
 
-TEST(IkTracking, PassesThroughTheWristSingularity) {
-  // θ6 sweeps through zero: the continuous motion crosses into the other wrist branch.
+// Sweeps joint `joint` from +0.05 to -0.05 rad at 0.5 rad/s (never exactly 0)
+// through its singularity; tracking must follow within every joint's speed limit
+// and end in the other branch.
+void sweep_through_zero(int joint, const Joints& q) {
   const auto& m = vvs::test::iiwa14();
-  Joints q;
-  q << 0.2, 0.6, -0.3, -1.2, 0.4, 0.05, 0.3;
   Joints prev = q;
   for (int k = 1; k <= 200; ++k) {
     Joints qt = q;
-    qt[5] = 0.05 - 0.0005 * k;  // 0.05 -> -0.05 rad at 0.5 rad/s
+    qt[joint] = 0.05025 - 0.0005 * k;
     const auto s = track_ik(m, fk_tool(m, qt), prev);
     ASSERT_TRUE(has_solution(s.status)) << k << " " << to_string(s.status);
     for (int i = 0; i < kJoints; ++i) {
@@ -269,28 +269,21 @@ TEST(IkTracking, PassesThroughTheWristSingularity) {
     }
     prev = s.q;
   }
-  EXPECT_LT(prev[5], 0.0);
-  EXPECT_EQ(branch_of(m, prev).wrist, -1);
+  EXPECT_LT(prev[joint], 0.0);
+  const Branch b = branch_of(m, prev);
+  EXPECT_EQ(joint == 1 ? b.shoulder : b.wrist, -1);
+}
+
+TEST(IkTracking, PassesThroughTheWristSingularity) {
+  Joints q;
+  q << 0.2, 0.6, -0.3, -1.2, 0.4, 0.05, 0.3;
+  sweep_through_zero(5, q);
 }
 
 TEST(IkTracking, PassesThroughTheShoulderSingularity) {
-  const auto& m = vvs::test::iiwa14();
   Joints q;
   q << 0.2, 0.05, -0.3, -1.2, 0.4, 0.8, 0.3;
-  Joints prev = q;
-  for (int k = 1; k <= 200; ++k) {
-    Joints qt = q;
-    qt[1] = 0.05025 - 0.0005 * k;  // θ2: 0.05 -> -0.05 rad at 0.5 rad/s, never exactly 0
-    const auto s = track_ik(m, fk_tool(m, qt), prev);
-    ASSERT_TRUE(has_solution(s.status)) << k << " " << to_string(s.status);
-    for (int i = 0; i < kJoints; ++i) {
-      ASSERT_LE(std::abs(s.q[i] - prev[i]),
-                m.limits[static_cast<std::size_t>(i)].max_velocity_rad_s * 1e-3)
-          << "step " << k << " joint " << i;
-    }
-    prev = s.q;
-  }
-  EXPECT_EQ(branch_of(m, prev).shoulder, -1);
+  sweep_through_zero(1, q);
 }
 
 TEST(IkSpecial, ExactSingularConfigurationsRoundTrip) {

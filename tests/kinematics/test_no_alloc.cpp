@@ -2,45 +2,14 @@
 // Global operator new is replaced for this binary and counts while armed.
 // Eigen's run-time guard: any heap allocation by Eigen while disallowed asserts.
 #define EIGEN_RUNTIME_NO_MALLOC
-#include <gtest/gtest.h>
-
-// The replacement operators below pair malloc/free by design.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-
-#include <atomic>
-#include <cstdlib>
-#include <new>
 #include <vector>
+
+#include <gtest/gtest.h>
 
 #include "controller/kinematics/forward_kinematics.hpp"
 #include "controller/kinematics/srs_ik.hpp"
 #include "kinematics/kin_fixtures.hpp"
-
-namespace {
-std::atomic<bool> g_armed{false};
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t n) {
-  if (g_armed.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) {
-  return operator new(n);
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p, std::size_t) noexcept {
-  std::free(p);
-}
+#include "support/counting_allocator.hpp"
 
 namespace {
 
@@ -56,11 +25,11 @@ TEST(KinematicsNoAllocation, KernelsDoNotAllocate) {
     poses.push_back(fk_tool(m, qs.back()));
   }
   // Prove the counter works before trusting a zero.
-  g_armed = true;
+  alloc_count::armed = true;
   auto* probe = new int(1);
-  g_armed = false;
+  alloc_count::armed = false;
   delete probe;
-  ASSERT_EQ(g_allocations.exchange(0), 1);
+  ASSERT_EQ(alloc_count::allocations.exchange(0), 1);
 
   // Tracking along a smooth path (the normal, fast path of the tick).
   const auto path = vvs::test::random_path(m, rng);
@@ -69,7 +38,7 @@ TEST(KinematicsNoAllocation, KernelsDoNotAllocate) {
 
   double sink = 0;
   int tracked = 0;
-  g_armed = true;
+  alloc_count::armed = true;
   Eigen::internal::set_is_malloc_allowed(false);  // Eigen's own allocations assert too
   Joints prev = path.at(0);
   for (std::size_t k = 1; k < along.size(); ++k) {
@@ -90,9 +59,9 @@ TEST(KinematicsNoAllocation, KernelsDoNotAllocate) {
     sink += solve_ik(m, poses[i], 0.1, branch_of(m, q), &q).q[3];
   }
   Eigen::internal::set_is_malloc_allowed(true);
-  g_armed = false;
+  alloc_count::armed = false;
   EXPECT_GT(tracked, 990);
-  EXPECT_EQ(g_allocations.load(), 0);
+  EXPECT_EQ(alloc_count::allocations.load(), 0);
   EXPECT_TRUE(std::isfinite(sink));
 }
 
