@@ -368,3 +368,75 @@ TEST(IkTracking, RequestedArmAngleAndJointLimits) {
 }
 
 }  // namespace
+
+namespace {
+
+using namespace vvs::kin;
+
+// Straight lines with slerped orientation, as a Cartesian planner would send
+// them; one of them runs out of reach and must say so rather than jump.
+TEST(IkTracking, CartesianLinesAndSlerpNeverJump) {
+  const auto& m = vvs::test::iiwa14();
+  std::mt19937_64 rng(41);
+  std::uniform_real_distribution<double> u(-1, 1);
+  int solved = 0, refused = 0, steps = 0;
+  for (int path = 0; path < 20; ++path) {
+    const Joints q0 = vvs::test::random_joints(m, rng, 0.4);
+    const Eigen::Isometry3d start = fk_tool(m, q0);
+    const Eigen::Vector3d dir = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
+    const Eigen::Quaterniond r0(start.linear());
+    const Eigen::Quaterniond r1 =
+        r0 * Eigen::Quaterniond(
+                 Eigen::AngleAxisd(0.3, Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized()));
+    Joints prev = q0;
+    for (int k = 1; k <= 2000; ++k) {  // 2 s, 0.1 m/s, 0.15 rad/s
+      const double s = k / 2000.0;
+      Eigen::Isometry3d target = Eigen::Isometry3d::Identity();
+      target.translation() = start.translation() + 0.2 * s * dir;
+      target.linear() = r0.slerp(s, r1).toRotationMatrix();
+      const auto r = track_ik(m, target, prev);
+      ++steps;
+      if (has_solution(r.status)) {
+        ++solved;
+        for (int i = 0; i < kJoints; ++i) {
+          ASSERT_LE(std::abs(r.q[i] - prev[i]),
+                    m.limits[static_cast<std::size_t>(i)].max_velocity_rad_s * 1e-3 * (1 + 1e-9));
+        }
+        ASSERT_LT((fk_tool(m, r.q).translation() - target.translation()).norm(), 1e-9);
+        prev = r.q;
+      } else {
+        ++refused;
+        ASSERT_EQ(r.q, prev);  // a status, and the joints held
+        break;                 // the line left what this branch can follow
+      }
+    }
+  }
+  EXPECT_GT(solved, steps * 9 / 10);
+  RecordProperty("refused_paths", refused);
+
+  // Straight out of reach: unreachable, the joints held, never NaN.
+  Joints q;
+  q << 0.0, 0.9, 0.0, -0.5, 0.0, 0.6, 0.0;
+  const Eigen::Isometry3d start = fk_tool(m, q);
+  const Eigen::Vector3d out = (start.translation() - Eigen::Vector3d(0, 0, 0.36)).normalized();
+  Joints prev = q;
+  bool said = false;
+  for (int k = 1; k <= 3000 && !said; ++k) {
+    Eigen::Isometry3d target = start;
+    target.translation() += out * (k * 1e-4);  // 0.1 m/s outwards
+    const auto r = track_ik(m, target, prev);
+    if (has_solution(r.status)) {
+      prev = r.q;
+    } else {
+      said = true;
+      EXPECT_TRUE(r.status == IkStatus::unreachable || r.status == IkStatus::step_limit ||
+                  r.status == IkStatus::joint_limit)
+          << to_string(r.status);
+      EXPECT_EQ(r.q, prev);
+      EXPECT_TRUE(r.q.allFinite());
+    }
+  }
+  EXPECT_TRUE(said);
+}
+
+}  // namespace
