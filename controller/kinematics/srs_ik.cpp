@@ -152,7 +152,8 @@ Extracted extract(const ArmAngleForm& f, double psi, Branch br,
   // accurate near zero, where acos loses half the digits and the singularity test
   // would never fire.
   const double g2 = br.shoulder;
-  const double s2 = std::sqrt(r(0, 1) * r(0, 1) + r(1, 1) * r(1, 1));  // entries <= 1: no hypot needed
+  const double s2 =
+      std::sqrt(r(0, 1) * r(0, 1) + r(1, 1) * r(1, 1));  // entries <= 1: no hypot needed
   e.theta[1] = std::atan2(g2 * s2, r(2, 1));
   if (!(e.within_limits = joint_ok(limits, e.theta, 1))) return e;
   e.shoulder_singular = s2 < kSingular;
