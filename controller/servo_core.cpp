@@ -225,8 +225,24 @@ const kin::Joints& ServoCore::tick(std::int64_t now_ns, const drives::DriveFeedb
     target.linear() = h.rotation;
     target.translation() = h.position_m;
     kin::IkSolution s;
+    // Where a Cartesian stop begun now would end, at the stop's acceleration and
+    // jerk limits (with one period of margin): reaching the box's edge there
+    // starts that stop, so the hand stays inside.
+    const auto& lim = config_.otg.limits;
+    const double v = h.velocity_m_s.norm();
+    const double braking =
+        v * v / (2 * lim.max_acceleration_m_s2) +
+        v * (lim.max_acceleration_m_s2 / lim.max_jerk_m_s3 + config_.otg.period_s);
+    const Eigen::Vector3d ahead =
+        v > 0 ? Eigen::Vector3d(h.position_m + h.velocity_m_s / v * braking) : h.position_m;
+    bool abandon = false;
     if (!config_.workspace.contains(h.position_m)) {
       raise(Fault::workspace, out_.last_sequence, "the hand would leave the workspace box");
+      abandon = true;
+    } else if (!config_.workspace.contains(ahead) && out_.state != State::stopping) {
+      raise(Fault::workspace, out_.last_sequence, "braking at the workspace box's edge");
+    }
+    if (abandon) {
     } else if (s = kin::track_ik(model_, target, q_prev_, {.dt_s = config_.otg.period_s});
                !kin::has_solution(s.status)) {
       raise(s.status == kin::IkStatus::joint_limit ? Fault::joint_limit : Fault::ik_failed,
@@ -237,8 +253,7 @@ const kin::Joints& ServoCore::tick(std::int64_t now_ns, const drives::DriveFeedb
             : s.status == kin::IkStatus::unreachable ? "the target is out of reach"
                                                      : "invalid IK input");
     }
-    if (out_.fault != Fault::none &&
-        (out_.fault == Fault::workspace || !kin::has_solution(s.status))) {
+    if (abandon || !kin::has_solution(s.status)) {
       // The Cartesian path is abandoned: decelerate the joints from where they go.
       joint_stopping_ = true;
       joint_stop_step();

@@ -165,24 +165,31 @@ TEST(ServoCore, DriveFaultIsReported) {
   EXPECT_EQ(rig.core.state().state, State::holding);
 }
 
-TEST(ServoCore, WorkspaceBoxStopsTheHand) {
+TEST(ServoCore, WorkspaceBoxStopsTheHandInside) {
   vvs::controller::CoreConfig cfg;
-  vvs::test::CoreRig probe;
   const Vector3d p =
       vvs::kin::fk_tool(vvs::test::core_model(), vvs::test::comfortable_joints()).translation();
-  cfg.workspace = Eigen::AlignedBox3d(p - Vector3d(0.2, 0.2, 0.2), p + Vector3d(0.01, 0.2, 0.2));
-  vvs::test::CoreRig rig(cfg);
-  rig.send(Mode::enable);
-  auto prev = rig.core.state().q_command;
-  for (int k = 0; k < 2000; ++k) {
-    const auto& s =
-        k % 10 == 0 && k < 300 ? rig.send(Mode::servo, Vector3d(0.002, 0, 0)) : rig.tick();
-    expect_safe(rig.core.model(), s.q_command, prev, cfg.otg.period_s, k);
-    prev = s.q_command;
+  const double edge = p.x() + 0.01;
+  cfg.workspace =
+      Eigen::AlignedBox3d(p - Vector3d(0.2, 0.2, 0.2), Vector3d(edge, p.y() + 0.2, p.z() + 0.2));
+  for (double step : {0.001, 0.002}) {  // 0.1 and 0.2 m/s towards the edge
+    vvs::test::CoreRig rig(cfg);
+    rig.send(Mode::enable);
+    auto prev = rig.core.state().q_command;
+    double x_max = -1;
+    for (int k = 0; k < 2000; ++k) {
+      const auto& s =
+          k % 10 == 0 && k < 300 ? rig.send(Mode::servo, Vector3d(step, 0, 0)) : rig.tick();
+      expect_safe(rig.core.model(), s.q_command, prev, cfg.otg.period_s, k);
+      prev = s.q_command;
+      x_max = std::max(x_max, s.hand_position_m.x());
+    }
+    EXPECT_EQ(rig.core.state().fault, Fault::workspace);
+    EXPECT_EQ(rig.core.state().state, State::fault);
+    EXPECT_STREQ(rig.core.state().fault_detail, "braking at the workspace box's edge");
+    EXPECT_LE(x_max, edge) << "the hand left the box by " << (x_max - edge) * 1e3 << " mm";
+    EXPECT_GT(x_max, edge - 0.01);  // and it did get close
   }
-  EXPECT_EQ(rig.core.state().fault, Fault::workspace);
-  EXPECT_EQ(rig.core.state().state, State::fault);
-  EXPECT_LT(rig.core.state().hand_position_m.x(), p.x() + 0.03);
 }
 
 // 10 000 packets of everything an attacker with the key, or a broken vision
