@@ -1,2 +1,9 @@
-# Hardware and its stand-ins (CAN transports, CANopen/CiA 402, Modbus, simulated
-# drives, fakecan-hub, cell-sim) and data files land here in later issues.
+# Hardware and its stand-ins. So far: the CAN frame, the socketcand protocol
+# codec and fakecan-hub (a socketcand-protocol bus on loopback). The CANopen /
+# CiA 402 master, Modbus, simulated drives and cell-sim follow.
+add_library(vvs_can can/socketcand_codec.cpp)
+target_include_directories(vvs_can PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(vvs_can PRIVATE vvs_warnings)
+
+add_executable(fakecan-hub fakecan/fakecan_hub_main.cpp)
+target_link_libraries(fakecan-hub PRIVATE vvs_can vvs_common CLI11::CLI11 vvs_warnings)

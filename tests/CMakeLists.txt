@@ -73,3 +73,10 @@ if(VVS_BUILD_CONTROLLER)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/kin_cli_test.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
   set_tests_properties(vvs_kin_cli PROPERTIES LABELS kinematics)
 endif()
+
+# Drives: the socketcand codec and fakecan-hub (more with the CANopen master).
+vvs_add_gtest(test_drives LABEL drives
+  SOURCES drives/test_socketcand_codec.cpp drives/test_fakecan_hub.cpp
+  LIBS vvs_can)
+target_compile_definitions(test_drives PRIVATE VVS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+add_dependencies(test_drives fakecan-hub)

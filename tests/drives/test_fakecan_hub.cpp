@@ -1,0 +1,156 @@
+// fakecan-hub as a separate process, spoken to over real TCP sockets with the
+// socketcand protocol, as any socketcand client would.
+#include <chrono>
+#include <cstdio>
+#include <string>
+
+#include <arpa/inet.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "hw/can/socketcand_codec.hpp"
+
+extern char** environ;
+
+namespace {
+
+class Hub {
+ public:
+  Hub() {
+    int out[2];
+    if (::pipe(out) != 0) std::abort();
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_adddup2(&fa, out[1], 1);
+    posix_spawn_file_actions_addclose(&fa, out[0]);
+    const std::string exe = VVS_BIN_DIR "/fakecan-hub";
+    char* argv[] = {const_cast<char*>(exe.c_str()), const_cast<char*>("--port"),
+                    const_cast<char*>("0"),         const_cast<char*>("--bus"),
+                    const_cast<char*>("can0"),      const_cast<char*>("--bus"),
+                    const_cast<char*>("can1"),      nullptr};
+    if (posix_spawn(&pid_, exe.c_str(), &fa, nullptr, argv, environ) != 0) std::abort();
+    posix_spawn_file_actions_destroy(&fa);
+    ::close(out[1]);
+    FILE* f = ::fdopen(out[0], "r");
+    char line[256] = {};
+    if (std::fgets(line, sizeof line, f) == nullptr) std::abort();
+    const std::string s(line);
+    port_ = std::stoi(s.substr(s.rfind(':') + 1));
+    out_ = f;
+  }
+  ~Hub() {
+    ::kill(pid_, SIGTERM);
+    int status = 0;
+    ::waitpid(pid_, &status, 0);
+    std::fclose(out_);
+  }
+  int port() const { return port_; }
+
+ private:
+  pid_t pid_ = -1;
+  int port_ = 0;
+  FILE* out_ = nullptr;
+};
+
+class Client {
+ public:
+  explicit Client(int port) {
+    fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in sa{};
+    sa.sin_family = AF_INET;
+    sa.sin_port = htons(static_cast<std::uint16_t>(port));
+    ::inet_pton(AF_INET, "127.0.0.1", &sa.sin_addr);
+    if (::connect(fd_, reinterpret_cast<sockaddr*>(&sa), sizeof sa) != 0) std::abort();
+  }
+  ~Client() { ::close(fd_); }
+  void say(const std::string& text) { ::send(fd_, text.data(), text.size(), MSG_NOSIGNAL); }
+  // The next message, or "" after `timeout_ms` without one.
+  std::string next(int timeout_ms = 2000) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+    for (;;) {
+      if (auto m = framer_.next()) return *m;
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+                            end - std::chrono::steady_clock::now())
+                            .count();
+      if (left <= 0) return "";
+      pollfd p{fd_, POLLIN, 0};
+      if (::poll(&p, 1, static_cast<int>(left)) <= 0) return "";
+      char buf[1024];
+      const ssize_t n = ::recv(fd_, buf, sizeof buf, 0);
+      if (n <= 0) return "";
+      framer_.feed(std::string_view(buf, static_cast<std::size_t>(n)));
+    }
+  }
+  void open_raw(const std::string& bus) {
+    EXPECT_EQ(next(), "hi");
+    say("< open " + bus + " >");
+    EXPECT_EQ(next(), "ok");
+    say("< rawmode >");
+    EXPECT_EQ(next(), "ok");
+  }
+
+ private:
+  int fd_ = -1;
+  vvs::can::SocketcandFramer framer_;
+};
+
+TEST(FakecanHub, FramesGoToEveryOtherClientOfTheBusOnly) {
+  Hub hub;
+  Client a(hub.port()), b(hub.port()), c(hub.port());
+  a.open_raw("can0");
+  b.open_raw("can0");
+  c.open_raw("can1");
+  a.say("< send 181 3 11 22 33 >");
+  const auto got = b.next();
+  vvs::can::CanFrame f;
+  ASSERT_FALSE(vvs::can::parse_frame(got, f)) << got;
+  EXPECT_EQ(f.id, 0x181u);
+  EXPECT_EQ(f.length, 3);
+  EXPECT_EQ(f.data[2], 0x33);
+  EXPECT_GT(f.timestamp_ns, 1'600'000'000'000'000'000);  // stamped by the hub, wall time
+  EXPECT_EQ(c.next(200), "");                            // other bus: nothing
+  EXPECT_EQ(a.next(200), "");                            // the sender does not hear itself
+  // Many frames keep their order.
+  for (int i = 0; i < 200; ++i)
+    a.say(vvs::can::format_send([&] {
+      vvs::can::CanFrame x;
+      x.id = 0x200;
+      x.length = 1;
+      x.data[0] = static_cast<std::uint8_t>(i);
+      return x;
+    }()));
+  for (int i = 0; i < 200; ++i) {
+    ASSERT_FALSE(vvs::can::parse_frame(b.next(), f));
+    ASSERT_EQ(f.data[0], static_cast<std::uint8_t>(i));
+  }
+}
+
+TEST(FakecanHub, ProtocolErrorsAreAnsweredNotFatal) {
+  Hub hub;
+  Client a(hub.port());
+  EXPECT_EQ(a.next(), "hi");
+  a.say("< rawmode >");
+  EXPECT_EQ(a.next(), "error open a bus first");
+  a.say("< open can9 >");
+  EXPECT_EQ(a.next(), "error no such bus can9");
+  a.say("< open can0 >");
+  EXPECT_EQ(a.next(), "ok");
+  a.say("< send 123 1 00 >");
+  EXPECT_EQ(a.next(), "error not in raw mode");
+  a.say("< rawmode >");
+  EXPECT_EQ(a.next(), "ok");
+  a.say("< send 999 1 00 >");
+  EXPECT_EQ(a.next(), "error standard CAN id above 0x7FF");
+  a.say("garbage < echo >");
+  EXPECT_EQ(a.next(), "echo");
+  a.say("< dance >");
+  EXPECT_EQ(a.next(), "error unknown command");
+}
+
+}  // namespace
