@@ -14,49 +14,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "drives/hub_process.hpp"
 #include "hw/can/socketcand_codec.hpp"
 
-extern char** environ;
-
 namespace {
-
-class Hub {
- public:
-  Hub() {
-    int out[2];
-    if (::pipe(out) != 0) std::abort();
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_adddup2(&fa, out[1], 1);
-    posix_spawn_file_actions_addclose(&fa, out[0]);
-    const std::string exe = VVS_BIN_DIR "/fakecan-hub";
-    char* argv[] = {const_cast<char*>(exe.c_str()), const_cast<char*>("--port"),
-                    const_cast<char*>("0"),         const_cast<char*>("--bus"),
-                    const_cast<char*>("can0"),      const_cast<char*>("--bus"),
-                    const_cast<char*>("can1"),      nullptr};
-    if (posix_spawn(&pid_, exe.c_str(), &fa, nullptr, argv, environ) != 0) std::abort();
-    posix_spawn_file_actions_destroy(&fa);
-    ::close(out[1]);
-    FILE* f = ::fdopen(out[0], "r");
-    char line[256] = {};
-    if (std::fgets(line, sizeof line, f) == nullptr) std::abort();
-    const std::string s(line);
-    port_ = std::stoi(s.substr(s.rfind(':') + 1));
-    out_ = f;
-  }
-  ~Hub() {
-    ::kill(pid_, SIGTERM);
-    int status = 0;
-    ::waitpid(pid_, &status, 0);
-    std::fclose(out_);
-  }
-  int port() const { return port_; }
-
- private:
-  pid_t pid_ = -1;
-  int port_ = 0;
-  FILE* out_ = nullptr;
-};
 
 class Client {
  public:
@@ -101,7 +62,7 @@ class Client {
 };
 
 TEST(FakecanHub, FramesGoToEveryOtherClientOfTheBusOnly) {
-  Hub hub;
+  vvs::test::HubProcess hub({"--bus", "can0", "--bus", "can1"});
   Client a(hub.port()), b(hub.port()), c(hub.port());
   a.open_raw("can0");
   b.open_raw("can0");
@@ -132,7 +93,7 @@ TEST(FakecanHub, FramesGoToEveryOtherClientOfTheBusOnly) {
 }
 
 TEST(FakecanHub, ProtocolErrorsAreAnsweredNotFatal) {
-  Hub hub;
+  vvs::test::HubProcess hub({"--bus", "can0", "--bus", "can1"});
   Client a(hub.port());
   EXPECT_EQ(a.next(), "hi");
   a.say("< rawmode >");

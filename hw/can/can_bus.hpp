@@ -1,0 +1,32 @@
+#pragma once
+// A CAN bus as the CANopen master sees it. Backends: SocketCAN (kernels with
+// AF_CAN), a socketcand client over TCP (a socketcand daemon or fakecan-hub),
+// and SimBus (in-process, virtual time, for unit tests).
+//   open()     not real-time: connect, set up filters
+//   send()     non-blocking; a full queue is a status, not a wait
+//   receive()  non-blocking; false when nothing is pending
+// (each backend says whether it also avoids allocation: SimBus does, the
+// socketcand client does not yet)
+// Errors come back as status; bus state (error passive, bus-off, lost) too.
+
+#include <cstdint>
+#include <string>
+
+#include "hw/can/can_frame.hpp"
+
+namespace vvs::can {
+
+enum class BusState : std::uint8_t { active, error_passive, bus_off, disconnected };
+enum class SendStatus : std::uint8_t { ok, queue_full, bus_off, disconnected, invalid };
+
+class CanBus {
+ public:
+  virtual ~CanBus() = default;
+  virtual void open() = 0;  // throws with a message naming the bus
+  virtual SendStatus send(const CanFrame& f) noexcept = 0;
+  virtual bool receive(CanFrame& out) noexcept = 0;
+  virtual BusState state() const noexcept = 0;
+  virtual std::string name() const = 0;
+};
+
+}  // namespace vvs::can

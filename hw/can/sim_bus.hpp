@@ -1,0 +1,74 @@
+#pragma once
+// An in-process CAN bus for unit tests: every frame one node sends is queued for
+// every other node, in order, with the bus's virtual time. No threads, no I/O;
+// fault injection (drop every n-th frame, bus-off) for the CANopen tests.
+
+#include <deque>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "hw/can/can_bus.hpp"
+
+namespace vvs::can {
+
+class SimBus {
+ public:
+  class Node final : public CanBus {
+   public:
+    void open() override {}
+    SendStatus send(const CanFrame& f) noexcept override { return bus_->deliver(this, f); }
+    bool receive(CanFrame& out) noexcept override {
+      if (inbox_.empty()) return false;
+      out = inbox_.front();
+      inbox_.pop_front();
+      return true;
+    }
+    BusState state() const noexcept override { return bus_->state_; }
+    std::string name() const override { return bus_->name_; }
+
+   private:
+    friend class SimBus;
+    explicit Node(SimBus* bus) : bus_(bus) {}
+    SimBus* bus_;
+    std::deque<CanFrame> inbox_;
+  };
+
+  explicit SimBus(std::string name = "sim0") : name_(std::move(name)) {}
+  Node& add_node() {
+    nodes_.push_back(std::unique_ptr<Node>(new Node(this)));
+    return *nodes_.back();
+  }
+  void set_time_ns(std::int64_t t) { now_ns_ = t; }
+  void drop_every(unsigned n) { drop_every_ = n; }
+  void set_state(BusState s) { state_ = s; }
+  std::uint64_t delivered() const { return delivered_; }
+  std::uint64_t dropped() const { return dropped_; }
+
+ private:
+  SendStatus deliver(const Node* from, CanFrame f) noexcept {
+    if (state_ == BusState::bus_off) return SendStatus::bus_off;
+    if (state_ == BusState::disconnected) return SendStatus::disconnected;
+    if (f.length > (f.fd ? 64 : 8)) return SendStatus::invalid;
+    if (drop_every_ != 0 && ++counter_ % drop_every_ == 0) {
+      ++dropped_;
+      return SendStatus::ok;  // lost on the wire: the sender cannot tell
+    }
+    f.timestamp_ns = now_ns_;
+    for (auto& n : nodes_) {
+      if (n.get() != from) n->inbox_.push_back(f);
+    }
+    ++delivered_;
+    return SendStatus::ok;
+  }
+
+  std::string name_;
+  std::vector<std::unique_ptr<Node>> nodes_;
+  BusState state_ = BusState::active;
+  std::int64_t now_ns_ = 0;
+  unsigned drop_every_ = 0;
+  unsigned counter_ = 0;
+  std::uint64_t delivered_ = 0, dropped_ = 0;
+};
+
+}  // namespace vvs::can
