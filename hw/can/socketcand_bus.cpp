@@ -31,19 +31,11 @@ SocketcandBus::~SocketcandBus() {
 }
 
 std::string SocketcandBus::expect_reply(int timeout_ms) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
-  for (;;) {
-    if (auto m = framer_.next()) return *m;
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-                          end - std::chrono::steady_clock::now())
-                          .count();
-    pollfd p{fd_, POLLIN, 0};
-    if (left <= 0 || ::poll(&p, 1, static_cast<int>(left)) <= 0) {
-      throw std::runtime_error(name() + ": no answer from the socketcand server within " +
-                               std::to_string(timeout_ms) + " ms");
-    }
-    if (!pump()) throw std::runtime_error(name() + ": the socketcand server closed the connection");
-  }
+  bool closed = false;
+  if (auto m = read_message(fd_, framer_, timeout_ms, &closed)) return *m;
+  throw std::runtime_error(name() + (closed ? ": the socketcand server closed the connection"
+                                            : ": no answer from the socketcand server within " +
+                                                  std::to_string(timeout_ms) + " ms"));
 }
 
 void SocketcandBus::open() {

@@ -1,8 +1,13 @@
 #include "hw/can/socketcand_codec.hpp"
 
+#include <cerrno>
 #include <charconv>
+#include <chrono>
 #include <cstdio>
 #include <vector>
+
+#include <poll.h>
+#include <sys/socket.h>
 
 namespace vvs::can {
 namespace {
@@ -76,6 +81,27 @@ std::optional<std::string> SocketcandFramer::next() {
     const auto e = body.find_last_not_of(' ');
     if (b == std::string::npos) continue;  // "< >": nothing
     return body.substr(b, e - b + 1);
+  }
+}
+
+std::optional<std::string> read_message(int fd, SocketcandFramer& framer, int timeout_ms,
+                                        bool* closed) {
+  if (closed != nullptr) *closed = false;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+  for (;;) {
+    if (auto m = framer.next()) return m;
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+                          end - std::chrono::steady_clock::now())
+                          .count();
+    pollfd p{fd, POLLIN, 0};
+    if (left <= 0 || ::poll(&p, 1, static_cast<int>(left)) <= 0) return std::nullopt;
+    char buf[4096];
+    const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+    if (n == 0 || (n < 0 && errno != EAGAIN && errno != EINTR)) {
+      if (closed != nullptr) *closed = true;
+      return std::nullopt;
+    }
+    if (n > 0) framer.feed(std::string_view(buf, static_cast<std::size_t>(n)));
   }
 }
 

@@ -34,6 +34,12 @@ class SocketcandFramer {
   std::size_t dropped_ = 0;
 };
 
+// Blocking read of the next message from socket `fd` (not real-time: set-up and
+// tests): waits up to timeout_ms. nullopt on time-out or when the peer closed
+// (`closed` says which).
+std::optional<std::string> read_message(int fd, SocketcandFramer& framer, int timeout_ms,
+                                        bool* closed = nullptr);
+
 std::string format_send(const CanFrame& f);   // "< send ... >"
 std::string format_frame(const CanFrame& f);  // "< frame ... >"
 

@@ -33,20 +33,7 @@ class Client {
   void say(const std::string& text) { ::send(fd_, text.data(), text.size(), MSG_NOSIGNAL); }
   // The next message, or "" after `timeout_ms` without one.
   std::string next(int timeout_ms = 2000) {
-    const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
-    for (;;) {
-      if (auto m = framer_.next()) return *m;
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-                            end - std::chrono::steady_clock::now())
-                            .count();
-      if (left <= 0) return "";
-      pollfd p{fd_, POLLIN, 0};
-      if (::poll(&p, 1, static_cast<int>(left)) <= 0) return "";
-      char buf[1024];
-      const ssize_t n = ::recv(fd_, buf, sizeof buf, 0);
-      if (n <= 0) return "";
-      framer_.feed(std::string_view(buf, static_cast<std::size_t>(n)));
-    }
+    return vvs::can::read_message(fd_, framer_, timeout_ms).value_or("");
   }
   void open_raw(const std::string& bus) {
     EXPECT_EQ(next(), "hi");
