@@ -8,7 +8,8 @@ target_link_libraries(vvs_can PRIVATE vvs_warnings)
 add_executable(fakecan-hub fakecan/fakecan_hub_main.cpp)
 target_link_libraries(fakecan-hub PRIVATE vvs_can vvs_common CLI11::CLI11 vvs_warnings)
 
-# What every drive backend shares: joint scaling (angle <-> counts).
-add_library(vvs_drive_base drives/joint_scaling.cpp)
+# What every drive backend shares: joint scaling (angle <-> counts), the CiA 402
+# profile, and the simulated CiA 402 axis the simulated drives wrap.
+add_library(vvs_drive_base drives/joint_scaling.cpp drives/cia402.cpp drives/sim_axis.cpp)
 target_include_directories(vvs_drive_base PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vvs_drive_base PUBLIC vvs_common PRIVATE vvs_warnings)

@@ -12,11 +12,11 @@ void JointScaling::validate_range(double min_rad, double max_rad, const char* wh
   for (double a : {min_rad, max_rad}) {
     const double c = (a - offset_rad) * counts_per_rad();
     if (!(std::abs(c) < lim)) {
-      throw std::invalid_argument(std::string(what) + ": joint limit " +
-                                  std::to_string(a * 180 / std::numbers::pi) +
-                                  " deg is outside the drive's 32-bit position range (" +
-                                  std::to_string(c) + " counts); lower counts_per_rev or "
-                                  "gear_ratio, or move offset_deg");
+      throw std::invalid_argument(
+          std::string(what) + ": joint limit " + std::to_string(a * 180 / std::numbers::pi) +
+          " deg is outside the drive's 32-bit position range (" + std::to_string(c) +
+          " counts); lower counts_per_rev or "
+          "gear_ratio, or move offset_deg");
     }
   }
 }
