@@ -199,19 +199,45 @@ double ConfigSection::number(std::string_view key, double min, double max, doubl
   return has(key) ? number(key, min, max) : fallback;
 }
 
-std::int64_t ConfigSection::integer(std::string_view key, std::int64_t min, std::int64_t max) {
-  const YAML::Node value = take(key);
-  const std::string range = "[" + std::to_string(min) + ", " + std::to_string(max) + "]";
-  // Base 10 only: yaml-cpp would read 0700 as octal and 0x10 as hex.
+namespace {
+// Base 10 only: yaml-cpp would read 0700 as octal and 0x10 as hex.
+std::optional<std::int64_t> plain_integer(const YAML::Node& value) {
+  if (!plain_scalar(value)) return std::nullopt;
   std::int64_t v = 0;
   const std::string& t = value.Scalar();
   const char* first = t.data() + (t.size() > 1 && t[0] == '+' ? 1 : 0);
   const auto [end, ec] = std::from_chars(first, t.data() + t.size(), v);
-  if (!plain_scalar(value) || t.empty() || ec != std::errc() || end != t.data() + t.size()) {
-    fail(key, "expected an integer in " + range + ", got " + describe(value));
-  }
-  if (v < min || v > max) fail(key, "expected an integer in " + range + ", got " + value.Scalar());
+  if (t.empty() || ec != std::errc() || end != t.data() + t.size()) return std::nullopt;
   return v;
+}
+}  // namespace
+
+std::int64_t ConfigSection::integer(std::string_view key, std::int64_t min, std::int64_t max) {
+  const YAML::Node value = take(key);
+  const std::string range = "[" + std::to_string(min) + ", " + std::to_string(max) + "]";
+  const auto v = plain_integer(value);
+  if (!v) fail(key, "expected an integer in " + range + ", got " + describe(value));
+  if (*v < min || *v > max)
+    fail(key, "expected an integer in " + range + ", got " + value.Scalar());
+  return *v;
+}
+
+std::vector<std::int64_t> ConfigSection::integers(std::string_view key, std::int64_t min,
+                                                  std::int64_t max, std::size_t max_items) {
+  const YAML::Node value = take(key);
+  const std::string what = "expected a list of 1 to " + std::to_string(max_items) +
+                           " integers in [" + std::to_string(min) + ", " + std::to_string(max) +
+                           "]";
+  if (!value.IsSequence() || value.size() == 0 || value.size() > max_items)
+    fail(key, what + ", got " + describe(value));
+  std::vector<std::int64_t> out;
+  for (std::size_t i = 0; i < value.size(); ++i) {
+    const auto v = plain_integer(value[i]);
+    if (!v || *v < min || *v > max)
+      fail(key, what + ", element " + std::to_string(i) + " is " + describe(value[i]));
+    out.push_back(*v);
+  }
+  return out;
 }
 
 std::int64_t ConfigSection::integer(std::string_view key, std::int64_t min, std::int64_t max,

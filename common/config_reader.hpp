@@ -66,6 +66,9 @@ class ConfigSection {
   std::int64_t integer(std::string_view key, std::int64_t min, std::int64_t max);
   std::int64_t integer(std::string_view key, std::int64_t min, std::int64_t max,
                        std::int64_t fallback);
+  // A list of 1..max_items integers, each in [min, max] (base 10).
+  std::vector<std::int64_t> integers(std::string_view key, std::int64_t min, std::int64_t max,
+                                     std::size_t max_items);
   // A list of exactly N numbers, each in [min, max].
   template <std::size_t N>
   std::array<double, N> numbers(std::string_view key, double min, double max) {

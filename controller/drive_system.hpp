@@ -4,9 +4,12 @@
 //   activate()   not real-time: power the drives up, holding the measured position
 //   read()       real-time safe: measured positions and the drives' status
 //   write()      real-time safe: the position set-point of each joint
+//   request_enable() real-time safe: clear a latched fault and power the drives
+//                up again over the next read/write cycles (non-blocking); read()
+//                reports ok once every drive follows, holding where it stands
 //   deactivate() not real-time: controlled power-down
-// read()/write() return status codes and never throw. CiA 402 and Modbus
-// implementations come with the drives issue; LoopbackDrives stands in.
+// read()/write() return status codes and never throw. Implementations:
+// hw/canopen (CiA 402 over CAN), hw/modbus, and LoopbackDrives (--dry-run).
 
 #include <algorithm>
 #include <array>
@@ -37,6 +40,7 @@ class DriveSystem {
   virtual void activate() = 0;   // throws
   virtual DriveStatus read(DriveFeedback& out) noexcept = 0;
   virtual DriveStatus write(const kin::Joints& position_rad) noexcept = 0;
+  virtual void request_enable() noexcept = 0;
   virtual void deactivate() noexcept = 0;
   // Human-readable cause of the last fault (not real-time: copy it off the tick).
   virtual std::string fault_text() const = 0;
@@ -67,6 +71,11 @@ class LoopbackDrives final : public DriveSystem {
     measured_ += k * (target_ - measured_);
     velocity_ = (measured_ - before) / period_s_;
     return DriveStatus::ok;
+  }
+  // An injected fault is cleared by a re-enable, as a drive's fault reset would.
+  void request_enable() noexcept override {
+    active_ = true;
+    faulted_ = false;
   }
   void deactivate() noexcept override { active_ = false; }
   std::string fault_text() const override { return faulted_ ? "injected drive fault" : ""; }

@@ -13,3 +13,14 @@ target_link_libraries(fakecan-hub PRIVATE vvs_can vvs_common CLI11::CLI11 vvs_wa
 add_library(vvs_drive_base drives/joint_scaling.cpp drives/cia402.cpp drives/sim_axis.cpp)
 target_include_directories(vvs_drive_base PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vvs_drive_base PUBLIC vvs_common PRIVATE vvs_warnings)
+
+# CANopen master for CiA 402 drives, and the simulated drives (controller side only:
+# it needs the kinematics types of DriveSystem).
+if(VVS_BUILD_CONTROLLER)
+  add_library(vvs_canopen canopen/canopen.cpp canopen/sdo_client.cpp canopen/bus_load.cpp
+                          canopen/canopen_config.cpp canopen/cia402_master.cpp)
+  target_link_libraries(vvs_canopen PUBLIC vvs_can vvs_drive_base vvs_kinematics
+                        PRIVATE vvs_warnings)
+  add_library(vvs_sim_drives canopen/sim_cia402_drive.cpp)
+  target_link_libraries(vvs_sim_drives PUBLIC vvs_canopen PRIVATE vvs_warnings)
+endif()

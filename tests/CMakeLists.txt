@@ -80,3 +80,8 @@ vvs_add_gtest(test_drives LABEL drives
   LIBS vvs_can)
 target_compile_definitions(test_drives PRIVATE VVS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 add_dependencies(test_drives fakecan-hub)
+if(VVS_BUILD_CONTROLLER)
+  vvs_add_gtest(test_canopen LABEL drives
+    SOURCES drives/test_canopen.cpp drives/test_sim_axis.cpp
+    LIBS vvs_sim_drives)
+endif()

@@ -1,7 +1,7 @@
 #pragma once
 // An in-process CAN bus for unit tests: every frame one node sends is queued for
 // every other node, in order, with the bus's virtual time. No threads, no I/O;
-// fault injection (drop every n-th frame, bus-off) for the CANopen tests.
+// fault injection (drop every n-th frame or at random, bus-off) for the CANopen tests.
 
 #include <deque>
 #include <memory>
@@ -41,6 +41,11 @@ class SimBus {
   }
   void set_time_ns(std::int64_t t) { now_ns_ = t; }
   void drop_every(unsigned n) { drop_every_ = n; }
+  // Each frame is lost with probability p (seeded, reproducible).
+  void drop_probability(double p, std::uint64_t seed) {
+    drop_p_ = p;
+    rng_ = seed | 1;
+  }
   void set_state(BusState s) { state_ = s; }
   std::uint64_t delivered() const { return delivered_; }
   std::uint64_t dropped() const { return dropped_; }
@@ -53,6 +58,15 @@ class SimBus {
     if (drop_every_ != 0 && ++counter_ % drop_every_ == 0) {
       ++dropped_;
       return SendStatus::ok;  // lost on the wire: the sender cannot tell
+    }
+    if (drop_p_ > 0) {
+      rng_ ^= rng_ << 13;  // xorshift64
+      rng_ ^= rng_ >> 7;
+      rng_ ^= rng_ << 17;
+      if (static_cast<double>(rng_ >> 11) * 0x1p-53 < drop_p_) {
+        ++dropped_;
+        return SendStatus::ok;
+      }
     }
     f.timestamp_ns = now_ns_;
     for (auto& n : nodes_) {
@@ -67,6 +81,8 @@ class SimBus {
   BusState state_ = BusState::active;
   std::int64_t now_ns_ = 0;
   unsigned drop_every_ = 0;
+  double drop_p_ = 0;
+  std::uint64_t rng_ = 1;
   unsigned counter_ = 0;
   std::uint64_t delivered_ = 0, dropped_ = 0;
 };

@@ -34,6 +34,7 @@ class SimAxis {
   void set_target(std::int32_t counts) noexcept;
   void set_interpolation_period(double s) noexcept;
   void set_mode(std::int8_t mode) noexcept { mode_ = mode; }
+  void set_following_window(double counts) noexcept { p_.following_window = counts; }
   // Advances the axis by dt seconds.
   void step(double dt) noexcept;
 
