@@ -118,17 +118,23 @@ void SimAxis::brake(double dt, double decel) noexcept {
 
 void SimAxis::follow(double dt) noexcept {
   ramp_t_ = std::min(ramp_t_ + dt, p_.interpolation_period_s);
+  const double before = demand_;
   demand_ = ramp_from_ + (ramp_to_ - ramp_from_) * (ramp_t_ / p_.interpolation_period_s);
-  // First-order position loop, its velocity clamped, its change of velocity too.
-  double v = (demand_ - actual_) / std::max(p_.lag_s, dt);
-  v = std::clamp(v, -p_.max_velocity, p_.max_velocity);
+  // Position loop: the demand's velocity fed forward plus a first-order
+  // correction, the correction capped so the axis can still stop within the
+  // error (no overshoot under the acceleration limit); then the limits.
+  const double err = demand_ - actual_;
+  const double v_ff = (demand_ - before) / dt;
+  const double v_stop = std::sqrt(2 * p_.max_acceleration * std::abs(err));
+  const double v_fb = std::clamp(err / std::max(p_.lag_s, dt), -v_stop, v_stop);
+  double v = std::clamp(v_ff + v_fb, -p_.max_velocity, p_.max_velocity);
   const double dv = p_.max_acceleration * dt;
   v = std::clamp(v, velocity_ - dv, velocity_ + dv);
   velocity_ = v;
   actual_ += velocity_ * dt;
-  const double err = std::abs(demand_ - actual_);
-  max_following_error_ = std::max(max_following_error_, err);
-  if (p_.following_window > 0 && err > p_.following_window) {
+  const double lag = std::abs(demand_ - actual_);
+  max_following_error_ = std::max(max_following_error_, lag);
+  if (p_.following_window > 0 && lag > p_.following_window) {
     over_window_s_ += dt;
     if (over_window_s_ >= p_.following_timeout_s) {
       following_error_ = true;
