@@ -80,6 +80,9 @@ ControllerConfig load_controller_config(const std::filesystem::path& file) {
     c.dry_run.lag_s = d->number("lag_ms", 0.0, 1000.0, 5.0) * 1e-3;
   }
 
+  if (auto d = root.optional_section("drives"))
+    c.drives = read_drives_config(*d, c.robot, c.core.otg.period_s);
+
   c.telemetry_rate_hz = root.section("telemetry").number("rate_hz", 1.0, 1000.0);
   c.log_level = root.choice("log_level", {"trace", "debug", "info", "warn", "error"}, "info");
   doc.finish();

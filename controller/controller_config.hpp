@@ -4,8 +4,10 @@
 // SI units inside; the file speaks mm, degrees and ms. Set-up only.
 
 #include <filesystem>
+#include <optional>
 #include <string>
 
+#include "controller/drives_config.hpp"
 #include "controller/kinematics/robot_model.hpp"
 #include "controller/rt/rt_loop.hpp"
 #include "controller/servo_core.hpp"
@@ -36,6 +38,7 @@ struct ControllerConfig {
   CoreConfig core;  // core.otg.period_s is the control period Δt
   rt::RealtimeOptions realtime;
   DryRunConfig dry_run;
+  std::optional<DrivesConfig> drives;  // absent: only --dry-run can run
   double telemetry_rate_hz = 50.0;
   std::string log_level = "info";
 };

@@ -5,7 +5,8 @@
 //   control (SCHED_FIFO when granted): the 1 ms loop — read drives, take the
 //     queued commands, supervisor + OTG + IK + limits (ServoCore), write drives,
 //     publish state. Hand-offs are wait-free (SPSC queue in, triple buffer out).
-// Until the CAN / Modbus drives exist, --dry-run runs the loop on loopback drives.
+// The drives come from the config's drives: section (CANopen); --dry-run runs
+// the loop on loopback drives instead.
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -105,15 +106,17 @@ void fill_fault(vvs::v1::Fault& f, vvs::v1::FaultCode code, const std::string& r
   f.set_command_sequence(sequence);
 }
 
-int run_dry(const ControllerConfig& cfg, const vvs::proto::Link& link) {
+// The drives are configured and activated (holding) before the loop starts;
+// a re-enable after a fault is requested from the tick (real-time safe).
+int run(const ControllerConfig& cfg, const vvs::proto::Link& link,
+        vvs::drives::DriveSystem& drives) {
   auto endpoint = link.open(vvs::proto::PeerRole::controller, vvs::proto::PeerRole::host);
-  std::printf("servo-controller: listening on %s\n", endpoint->local_address().to_string().c_str());
-  std::fflush(stdout);
-
-  vvs::drives::LoopbackDrives drives(cfg.dry_run.start_rad, cfg.core.otg.period_s,
-                                     cfg.dry_run.lag_s);
   drives.configure();
   drives.activate();
+  vvs::drives::DriveFeedback first;
+  drives.read(first);
+  std::printf("servo-controller: listening on %s\n", endpoint->local_address().to_string().c_str());
+  std::fflush(stdout);
   ServoCore core(cfg.robot, cfg.core);
   vvs::rt::SpscQueue<Command, 64> commands;
   vvs::rt::TripleBuffer<Published> published;
@@ -131,12 +134,33 @@ int run_dry(const ControllerConfig& cfg, const vvs::proto::Link& link) {
     vvs::rt::LoopStats stats;
     vvs::drives::DriveFeedback fb;
     Command c;
+    // An ENABLE while the drives are out (after a fault) asks them to power up
+    // again and waits, at most enable_wait_ns, for them before the core sees it.
+    Command enable;
+    bool enable_pending = false;
+    std::int64_t enable_since_ns = 0;
+    constexpr std::int64_t enable_wait_ns = 5'000'000'000;
     std::uint64_t samples = 0;  // quantiles refreshed at 10 Hz, published every tick
     std::int64_t median_ns = 0, p99_ns = 0, max_ns = 0;
     vvs::rt::run_loop(clock, std::llround(cfg.core.otg.period_s * 1e9), stop, stats,
                       [&](std::int64_t deadline) noexcept {
                         drives.read(fb);
-                        while (commands.pop(c)) core.receive(c, deadline, fb);
+                        while (commands.pop(c)) {
+                          if (c.mode == Mode::enable &&
+                              fb.status != vvs::drives::DriveStatus::ok) {
+                            drives.request_enable();
+                            enable = c;
+                            enable_pending = true;
+                            enable_since_ns = deadline;
+                            continue;
+                          }
+                          core.receive(c, deadline, fb);
+                        }
+                        if (enable_pending && (fb.status == vvs::drives::DriveStatus::ok ||
+                                               deadline - enable_since_ns > enable_wait_ns)) {
+                          core.receive(enable, deadline, fb);  // refused if still not ok
+                          enable_pending = false;
+                        }
                         drives.write(core.tick(deadline, fb, nullptr));
                         auto& p = published.back();
                         p.core = core.state();
@@ -174,7 +198,7 @@ int run_dry(const ControllerConfig& cfg, const vvs::proto::Link& link) {
   Fault reported_fault = Fault::none;
   std::uint64_t reported_fault_sequence = 0;
   std::uint64_t reported_watchdog = 0;
-  Eigen::Vector3d start_hand = vvs::kin::fk_tool(cfg.robot, cfg.dry_run.start_rad).translation();
+  Eigen::Vector3d start_hand = vvs::kin::fk_tool(cfg.robot, first.position_rad).translation();
   Published latest;
 
   while (!vvs::stop_requested()) {
@@ -201,8 +225,10 @@ int run_dry(const ControllerConfig& cfg, const vvs::proto::Link& link) {
     auto& t = *out.mutable_telemetry();
     if (s.fault != reported_fault || s.fault_sequence != reported_fault_sequence) {
       if (s.fault != Fault::none) {
-        fill_fault(*t.add_faults(), to_proto(s.fault), s.fault_detail, s.fault_sequence);
-        spdlog::error("fault {}: {}", to_string(s.fault), s.fault_detail);
+        std::string reason = s.fault_detail;
+        if (s.fault == Fault::drive) reason += ": " + drives.fault_text();
+        fill_fault(*t.add_faults(), to_proto(s.fault), reason, s.fault_sequence);
+        spdlog::error("fault {}: {}", to_string(s.fault), reason);
       }
       reported_fault = s.fault;
       reported_fault_sequence = s.fault_sequence;
@@ -231,7 +257,10 @@ int run_dry(const ControllerConfig& cfg, const vvs::proto::Link& link) {
     loop.set_max_ns(latest.max_ns);
     loop.set_overruns(latest.overruns);
     if (s.state == State::fault)
-      fill_fault(*t.mutable_active_fault(), to_proto(s.fault), s.fault_detail, s.fault_sequence);
+      fill_fault(*t.mutable_active_fault(), to_proto(s.fault),
+                 s.fault == Fault::drive ? std::string(s.fault_detail) + ": " + drives.fault_text()
+                                         : std::string(s.fault_detail),
+                 s.fault_sequence);
     endpoint->receiver().fill(*t.mutable_rejected());
     t.set_commands_accepted(accepted);
     t.set_commands_refused(refused + s.commands_refused);
@@ -300,16 +329,25 @@ int main(int argc, char** argv) {
         link->peer.to_string().c_str());
     return 0;
   }
-  if (!dry_run) {
+  if (!dry_run && !cfg.drives) {
     std::fprintf(stderr,
-                 "servo-controller: no drive backend is configured in this build; run with "
-                 "--dry-run\n");
+                 "servo-controller: %s has no drives: section; add one (CANopen) or run with "
+                 "--dry-run\n",
+                 config_file.c_str());
     return 2;
   }
   vvs::set_log_level(cfg.log_level);
   vvs::install_stop_signals();
   try {
-    return run_dry(cfg, *link);
+    vvs::rt::MonotonicClock clock;
+    std::unique_ptr<vvs::drives::DriveSystem> drives;
+    if (dry_run)
+      drives = std::make_unique<vvs::drives::LoopbackDrives>(
+          cfg.dry_run.start_rad, cfg.core.otg.period_s, cfg.dry_run.lag_s);
+    else
+      drives = vvs::controller::make_drive_system(*cfg.drives, cfg.robot, clock,
+                                                  cfg.core.otg.period_s);
+    return run(cfg, *link, *drives);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "servo-controller: %s\n", e.what());
     return 1;

@@ -1,0 +1,38 @@
+#pragma once
+// Which drive backend servo-controller runs, and its settings: the `drives:`
+// section (CANopen CiA 402 over SocketCAN or socketcand, or Modbus), the
+// per-joint scaling shared by both. make_drive_system() builds it (set-up
+// only; the result is configured and activated by the caller).
+
+#include <array>
+#include <memory>
+#include <optional>
+
+#include "controller/drive_system.hpp"
+#include "controller/rt/clock.hpp"
+#include "hw/canopen/canopen_config.hpp"
+#include "hw/drives/joint_scaling.hpp"
+
+namespace vvs {
+class ConfigSection;
+}
+
+namespace vvs::controller {
+
+enum class DriveBackend { canopen };
+
+struct DrivesConfig {
+  DriveBackend backend = DriveBackend::canopen;
+  std::array<drives::JointScaling, kin::kJoints> scaling{};
+  canopen::CanopenConfig canopen;
+};
+
+// Reads and validates a `drives:` section against the robot and control period.
+DrivesConfig read_drives_config(ConfigSection& s, const kin::RobotModel& robot,
+                                double control_period_s);
+
+std::unique_ptr<drives::DriveSystem> make_drive_system(const DrivesConfig& c,
+                                                       const kin::RobotModel& robot,
+                                                       rt::Clock& clock, double control_period_s);
+
+}  // namespace vvs::controller
