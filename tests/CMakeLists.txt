@@ -80,3 +80,10 @@ vvs_add_gtest(test_drives LABEL drives
   LIBS vvs_can)
 target_compile_definitions(test_drives PRIVATE VVS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 add_dependencies(test_drives fakecan-hub)
+# Its own binary: it replaces the global operator new to count allocations.
+vvs_add_gtest(test_drives_no_alloc LABEL drives
+  SOURCES drives/test_can_no_alloc.cpp
+  LIBS vvs_can)
+target_compile_definitions(test_drives_no_alloc PRIVATE
+  VVS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+add_dependencies(test_drives_no_alloc fakecan-hub)

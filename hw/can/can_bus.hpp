@@ -5,8 +5,9 @@
 //   open()     not real-time: connect, set up filters
 //   send()     non-blocking; a full queue is a status, not a wait
 //   receive()  non-blocking; false when nothing is pending
-// (each backend says whether it also avoids allocation: SimBus does, the
-// socketcand client does not yet)
+// SocketcandBus and SocketCanBus also allocate nothing in send()/receive()
+// after open() (tests prove it); SimBus, for unit tests only, queues in a
+// std::deque and may allocate.
 // Errors come back as status; bus state (error passive, bus-off, lost) too.
 
 #include <cstdint>

@@ -14,10 +14,9 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include "hw/can/can_error.hpp"
+
 namespace vvs::can {
-namespace {
-constexpr std::size_t kMaxPendingOutput = 64 * 1024;
-}
 
 SocketcandBus::SocketcandBus(std::string host, std::uint16_t port, std::string bus,
                              int open_timeout_ms)
@@ -39,6 +38,15 @@ std::string SocketcandBus::expect_reply(int timeout_ms) {
 }
 
 void SocketcandBus::open() {
+  if (fd_ >= 0) {
+    ::close(fd_);
+    fd_ = -1;
+  }
+  state_ = BusState::disconnected;
+  framer_ = SocketcandFramer{};
+  out_begin_ = out_end_ = 0;
+  if (!out_) out_ = std::make_unique<char[]>(kMaxPendingOutput);
+
   addrinfo hints{};
   hints.ai_family = AF_UNSPEC;
   hints.ai_socktype = SOCK_STREAM;
@@ -75,48 +83,95 @@ void SocketcandBus::open() {
   state_ = BusState::active;
 }
 
-bool SocketcandBus::pump() noexcept {
-  char buf[4096];
+bool SocketcandBus::read_some() noexcept {
+  const auto room = framer_.prepare();  // never empty once next() ran dry
   for (;;) {
-    const ssize_t n = ::recv(fd_, buf, sizeof buf, MSG_DONTWAIT);
+    const ssize_t n = ::recv(fd_, room.data(), room.size(), MSG_DONTWAIT);
     if (n > 0) {
-      framer_.feed(std::string_view(buf, static_cast<std::size_t>(n)));
+      framer_.commit(static_cast<std::size_t>(n));
+      return true;
+    }
+    if (n < 0 && errno == EINTR) continue;
+    if (n == 0 || (errno != EAGAIN && errno != EWOULDBLOCK)) state_ = BusState::disconnected;
+    return false;
+  }
+}
+
+bool SocketcandBus::flush() noexcept {
+  while (out_begin_ < out_end_) {
+    const ssize_t n =
+        ::send(fd_, out_.get() + out_begin_, out_end_ - out_begin_, MSG_NOSIGNAL | MSG_DONTWAIT);
+    if (n > 0) {
+      out_begin_ += static_cast<std::size_t>(n);
       continue;
     }
-    if (n == 0) return false;
-    return errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR;
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) break;
+    state_ = BusState::disconnected;
+    return false;
   }
+  if (out_begin_ == out_end_) out_begin_ = out_end_ = 0;
+  return true;
 }
 
 SendStatus SocketcandBus::send(const CanFrame& f) noexcept {
   if (state_ == BusState::disconnected) return SendStatus::disconnected;
-  if (f.length > 8 || f.fd) return SendStatus::invalid;  // raw mode carries classic frames
-  pending_out_ += format_send(f);
-  const ssize_t n =
-      ::send(fd_, pending_out_.data(), pending_out_.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
-  if (n > 0) pending_out_.erase(0, static_cast<std::size_t>(n));
-  if (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) {
-    state_ = BusState::disconnected;
-    return SendStatus::disconnected;
+  char text[kMaxFormatted];
+  const std::size_t len = format_send(f, text, sizeof text);
+  if (len == 0) return SendStatus::invalid;
+  if (state_ == BusState::bus_off) return SendStatus::bus_off;
+  if (!flush()) return SendStatus::disconnected;
+  std::size_t sent = 0;
+  if (out_begin_ == out_end_) {  // nothing queued: straight to the socket
+    for (;;) {
+      const ssize_t n = ::send(fd_, text, len, MSG_NOSIGNAL | MSG_DONTWAIT);
+      if (n >= 0) {
+        sent = static_cast<std::size_t>(n);
+        break;
+      }
+      if (errno == EINTR) continue;
+      if (errno == EAGAIN || errno == EWOULDBLOCK) break;
+      state_ = BusState::disconnected;
+      return SendStatus::disconnected;
+    }
+    if (sent == len) return SendStatus::ok;
   }
-  if (pending_out_.size() > kMaxPendingOutput) {
-    pending_out_.clear();
-    return SendStatus::queue_full;
+  const std::size_t rest = len - sent;
+  if (out_end_ + rest > kMaxPendingOutput) {
+    if (out_end_ - out_begin_ + rest > kMaxPendingOutput) {
+      // Only a frame nothing of which left yet may be refused; a partly sent one
+      // always has room (the buffer is empty then).
+      return SendStatus::queue_full;
+    }
+    std::memmove(out_.get(), out_.get() + out_begin_, out_end_ - out_begin_);
+    out_end_ -= out_begin_;
+    out_begin_ = 0;
   }
+  std::memcpy(out_.get() + out_end_, text + sent, rest);
+  out_end_ += rest;
   return SendStatus::ok;
 }
 
 bool SocketcandBus::receive(CanFrame& out) noexcept {
   if (state_ == BusState::disconnected) return false;
-  if (!pump()) state_ = BusState::disconnected;
-  while (auto m = framer_.next()) {
-    if (m->rfind("frame ", 0) == 0) {
-      if (!parse_frame(*m, out)) return true;
-      ++malformed_;
+  for (;;) {
+    while (const auto m = framer_.next()) {
+      switch (classify_incoming(*m, out)) {
+        case Incoming::frame:
+          state_ = next_bus_state(state_, out);
+          return true;
+        case Incoming::malformed:
+          ++malformed_;
+          break;
+        case Incoming::reply:
+          // "< ok >", "< echo >" and the like are not frames; "< error ... >" is
+          // the server refusing something we sent.
+          if (m->substr(0, 6) == "error ") ++server_errors_;
+          break;
+      }
     }
-    // "< ok >", "< error ... >" and other replies are not frames.
+    if (!read_some()) return false;
   }
-  return false;
 }
 
 }  // namespace vvs::can

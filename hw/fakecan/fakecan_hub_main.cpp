@@ -49,11 +49,12 @@ void queue(Client& c, const std::string& text) {
   c.out += text;
 }
 
-void handle(Client& c, const std::string& msg, const std::set<std::string>& buses,
+void handle(Client& c, std::string_view msg, const std::set<std::string>& buses,
             std::vector<std::unique_ptr<Client>>& all, std::uint64_t& frames) {
+  const auto starts = [&](std::string_view p) { return msg.substr(0, p.size()) == p; };
   if (msg == "echo") return queue(c, "< echo >");
-  if (msg.rfind("open ", 0) == 0) {
-    const std::string bus = msg.substr(5);
+  if (starts("open ")) {
+    const std::string bus(msg.substr(5));
     if (!c.bus.empty()) return queue(c, "< error a bus is already open >");
     if (!buses.contains(bus)) return queue(c, "< error no such bus " + bus + " >");
     c.bus = bus;
@@ -64,7 +65,7 @@ void handle(Client& c, const std::string& msg, const std::set<std::string>& buse
     c.raw = true;
     return queue(c, "< ok >");
   }
-  if (msg.rfind("send ", 0) == 0) {
+  if (starts("send ") || starts("sendrtr ") || starts("fdsend ")) {
     if (!c.raw) return queue(c, "< error not in raw mode >");
     vvs::can::CanFrame f;
     if (auto err = vvs::can::parse_send(msg, f)) return queue(c, "< error " + *err + " >");
@@ -139,15 +140,15 @@ int main(int argc, char** argv) {
     for (std::size_t i = 1; i < fds.size(); ++i) {
       Client& c = *clients[i - 1];
       if (fds[i].revents & (POLLIN | POLLHUP | POLLERR)) {
-        char buf[4096];
-        const ssize_t n = ::recv(c.fd, buf, sizeof buf, 0);
+        const auto room = c.in.prepare();
+        const ssize_t n = ::recv(c.fd, room.data(), room.size(), 0);
         if (n <= 0 && !(n < 0 && (errno == EAGAIN || errno == EINTR))) {
           ::close(c.fd);
           c.fd = -1;
           continue;
         }
         if (n > 0) {
-          c.in.feed(std::string_view(buf, static_cast<std::size_t>(n)));
+          c.in.commit(static_cast<std::size_t>(n));
           while (auto msg = c.in.next()) handle(c, *msg, buses, clients, frames);
         }
       }

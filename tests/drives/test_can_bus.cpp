@@ -5,7 +5,11 @@
 #include <string>
 #include <thread>
 
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include "drives/hub_process.hpp"
 #include "hw/can/sim_bus.hpp"
@@ -108,6 +112,105 @@ TEST(SocketcandBus, OpenFailsWithTheReason) {
   hub.stop();
   SocketcandBus none("127.0.0.1", hub.port(), "can0");
   EXPECT_THROW(none.open(), std::runtime_error);
+}
+
+// A one-connection socketcand server run by the test: greets, says ok to
+// "open" and "rawmode", then writes what the test tells it to.
+class ScriptServer {
+ public:
+  ScriptServer() {
+    listener_ = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in sa{};
+    sa.sin_family = AF_INET;
+    ::inet_pton(AF_INET, "127.0.0.1", &sa.sin_addr);
+    socklen_t len = sizeof sa;
+    if (::bind(listener_, reinterpret_cast<sockaddr*>(&sa), sizeof sa) != 0 ||
+        ::listen(listener_, 1) != 0 ||
+        ::getsockname(listener_, reinterpret_cast<sockaddr*>(&sa), &len) != 0) {
+      std::abort();
+    }
+    port_ = ntohs(sa.sin_port);
+    greeter_ = std::thread([this] {
+      peer_ = ::accept(listener_, nullptr, nullptr);
+      say("< hi >< ok >< ok >");  // the client reads them one reply at a time
+    });
+  }
+  ~ScriptServer() {
+    if (greeter_.joinable()) greeter_.join();
+    if (peer_ >= 0) ::close(peer_);
+    ::close(listener_);
+  }
+  std::uint16_t port() const { return port_; }
+  void connected() { greeter_.join(); }
+  void say(const std::string& text) { ::send(peer_, text.data(), text.size(), MSG_NOSIGNAL); }
+
+ private:
+  int listener_ = -1, peer_ = -1;
+  std::uint16_t port_ = 0;
+  std::thread greeter_;
+};
+
+TEST(SocketcandBus, ErrorFramesMoveTheStateAndArriveAsFrames) {
+  ScriptServer server;
+  SocketcandBus bus("127.0.0.1", server.port(), "can0");
+  bus.open();
+  server.connected();
+  CanFrame f;
+  // Controller error passive (CAN_ERR_CRTL, tx passive in data[1]), as fakecan-hub writes it.
+  server.say("< error 004 1.000000 0020000000000000 >");
+  ASSERT_TRUE(receive_within(bus, f, 2000));
+  EXPECT_TRUE(f.error);
+  EXPECT_EQ(f.id, 0x004u);
+  EXPECT_EQ(f.data[1], 0x20);
+  EXPECT_EQ(bus.state(), BusState::error_passive);
+  // Back below passive (warning is still error active).
+  server.say("< error 004 1.100000 0008000000000000 >");
+  ASSERT_TRUE(receive_within(bus, f, 2000));
+  EXPECT_EQ(bus.state(), BusState::active);
+  // Bus-off as the socketcand daemon writes it (class and time only).
+  server.say("< error 040 2.000000 >");
+  ASSERT_TRUE(receive_within(bus, f, 2000));
+  EXPECT_TRUE(f.error);
+  EXPECT_EQ(f.id, 0x040u);
+  EXPECT_EQ(f.length, 8);
+  EXPECT_EQ(bus.state(), BusState::bus_off);
+  EXPECT_EQ(bus.send(frame(0x181, 1)), SendStatus::bus_off);
+  // A reply and a broken frame are neither frames nor state changes.
+  server.say("< error unknown command >< frame 123 x 00 >");
+  // Restarted, as an error flag in a frame's id.
+  server.say("< frame 20000100 3.000000 0000000000000000 >");
+  ASSERT_TRUE(receive_within(bus, f, 2000));
+  EXPECT_TRUE(f.error);
+  EXPECT_EQ(f.id, 0x100u);
+  EXPECT_EQ(bus.state(), BusState::active);
+  EXPECT_EQ(bus.server_errors(), 1u);
+  EXPECT_EQ(bus.malformed(), 1u);
+  EXPECT_EQ(bus.send(frame(0x181, 1)), SendStatus::ok);
+  // Bus-off whose RESTARTED never came: a data frame heard means on the bus again.
+  server.say("< error 040 4.000000 >< frame 181 4.100000 01 >");
+  ASSERT_TRUE(receive_within(bus, f, 2000));
+  EXPECT_EQ(bus.state(), BusState::bus_off);
+  ASSERT_TRUE(receive_within(bus, f, 2000));
+  EXPECT_FALSE(f.error);
+  EXPECT_EQ(bus.state(), BusState::active);
+}
+
+TEST(SocketcandBus, RefusesFramesNoBusCarries) {
+  vvs::test::HubProcess hub;
+  SocketcandBus bus("127.0.0.1", hub.port(), "can0");
+  bus.open();
+  CanFrame f = frame(0x800, 0);  // above 11 bits
+  EXPECT_EQ(bus.send(f), SendStatus::invalid);
+  f = frame(0x100, 0);
+  f.length = 9;
+  EXPECT_EQ(bus.send(f), SendStatus::invalid);
+  f.fd = true;  // 9 is not a CAN FD length either
+  EXPECT_EQ(bus.send(f), SendStatus::invalid);
+  f.length = 12;
+  EXPECT_EQ(bus.send(f), SendStatus::ok);
+  f = frame(0x100, 0);
+  f.error = true;
+  EXPECT_EQ(bus.send(f), SendStatus::invalid);
 }
 
 }  // namespace
