@@ -1,7 +1,8 @@
-# Hardware and its stand-ins. So far: the CAN frame, the socketcand protocol
-# codec and fakecan-hub (a socketcand-protocol bus on loopback). The CANopen /
-# CiA 402 master, Modbus, simulated drives and cell-sim follow.
-add_library(vvs_can can/socketcand_codec.cpp can/socketcand_bus.cpp)
+# Hardware and its stand-ins. So far: the CAN frame and the CanBus backends
+# (vvs_can: socketcand client, SocketCAN, in-process SimBus), the socketcand
+# protocol codec and fakecan-hub (a socketcand-protocol bus on loopback). The
+# CANopen / CiA 402 master, Modbus, simulated drives and cell-sim follow.
+add_library(vvs_can can/socketcand_codec.cpp can/socketcand_bus.cpp can/socketcan_bus.cpp)
 target_include_directories(vvs_can PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vvs_can PRIVATE vvs_warnings)
 

@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "drives/hub_process.hpp"
+#include "hw/can/can_error.hpp"
 #include "hw/can/sim_bus.hpp"
 #include "hw/can/socketcand_bus.hpp"
 
@@ -62,6 +63,27 @@ TEST(SimBus, FaultsAreStatuses) {
   too_long.length = 9;
   bus.set_state(BusState::active);
   EXPECT_EQ(a.send(too_long), SendStatus::invalid);
+}
+
+TEST(CanError, ErrorFramesMoveTheBusState) {
+  auto crtl = [](std::uint8_t bits) {
+    CanFrame f = error_frame(kCanErrCrtl);
+    f.data[1] = bits;
+    return f;
+  };
+  using S = BusState;
+  EXPECT_EQ(next_bus_state(S::active, error_frame(kCanErrBusOff)), S::bus_off);
+  EXPECT_EQ(next_bus_state(S::bus_off, error_frame(kCanErrRestarted)), S::active);
+  EXPECT_EQ(next_bus_state(S::active, crtl(kCanErrCrtlRxPassive)), S::error_passive);
+  EXPECT_EQ(next_bus_state(S::active, crtl(kCanErrCrtlTxPassive)), S::error_passive);
+  EXPECT_EQ(next_bus_state(S::error_passive, crtl(kCanErrCrtlTxWarning)), S::active);
+  EXPECT_EQ(next_bus_state(S::error_passive, crtl(kCanErrCrtlActive)), S::active);
+  EXPECT_EQ(next_bus_state(S::error_passive, crtl(0x01)), S::error_passive);  // overflow only
+  EXPECT_EQ(next_bus_state(S::error_passive, error_frame(kCanErrProt)), S::error_passive);
+  EXPECT_EQ(next_bus_state(S::bus_off, frame(0x181, 0)), S::active);  // heard a frame: on the bus
+  EXPECT_EQ(next_bus_state(S::error_passive, frame(0x181, 0)), S::error_passive);
+  EXPECT_EQ(next_bus_state(S::disconnected, error_frame(kCanErrRestarted)), S::disconnected);
+  EXPECT_EQ(next_bus_state(S::active, error_frame(kCanErrBusOff | kCanErrRestarted)), S::bus_off);
 }
 
 bool receive_within(CanBus& bus, CanFrame& f, int ms) {

@@ -1,12 +1,20 @@
-// SocketcandBus after open(): sending and receiving many frames of every kind
-// through the real fakecan-hub allocates nothing (global operator new is
-// replaced for this binary and counts while armed).
+// SocketcandBus and SocketCanBus after open(): sending and receiving many
+// frames of every kind (through the real fakecan-hub; on vcan0 where the kernel
+// has one) allocates nothing. Global operator new is replaced for this binary
+// and counts while armed.
 #include <chrono>
+#include <cstring>
 
 #include <gtest/gtest.h>
+#include <linux/can.h>
+#include <net/if.h>
 #include <poll.h>
+#include <sys/ioctl.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include "drives/hub_process.hpp"
+#include "hw/can/socketcan_bus.hpp"
 #include "hw/can/socketcand_bus.hpp"
 #include "support/counting_allocator.hpp"
 
@@ -105,6 +113,47 @@ TEST(SocketcandBusNoAlloc, SendAndReceiveAllocateNothingAfterOpen) {
   EXPECT_EQ(refused, 0);
   EXPECT_EQ(a.malformed() + b.malformed() + a.server_errors() + b.server_errors(), 0u);
   EXPECT_EQ(a.state(), BusState::active);
+}
+
+bool vcan0_up() {
+  const int s = ::socket(PF_CAN, SOCK_RAW, CAN_RAW);
+  if (s < 0) return false;
+  ifreq ifr{};
+  std::strcpy(ifr.ifr_name, "vcan0");
+  const bool up = ::ioctl(s, SIOCGIFFLAGS, &ifr) == 0 && (ifr.ifr_flags & IFF_UP);
+  ::close(s);
+  return up;
+}
+
+TEST(SocketCanBusNoAlloc, SendAndReceiveAllocateNothingAfterOpen) {
+  if (!vcan0_up()) GTEST_SKIP() << "kernel has no AF_CAN / no vcan0: SocketCAN test skipped";
+  SocketCanBus a("vcan0"), b("vcan0");
+  a.open();
+  b.open();
+  constexpr int kFrames = 2000;
+  int sent = 0, got = 0, wrong = 0;
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  alloc_count::allocations = 0;
+  alloc_count::armed = true;
+  CanFrame f;
+  while (got < kFrames && std::chrono::steady_clock::now() < give_up) {
+    // Classic frames only: vcan0 may have MTU 16.
+    CanFrame next = make(sent);
+    next.fd = false;
+    if (next.length > 8) next.length = 8;
+    if (sent < kFrames && a.send(next) == SendStatus::ok) ++sent;
+    while (b.receive(f)) {
+      CanFrame want = make(got++);
+      want.fd = false;
+      want.fd_flags = 0;
+      if (want.length > 8) want.length = 8;
+      if (!same(f, want)) ++wrong;
+    }
+  }
+  alloc_count::armed = false;
+  EXPECT_EQ(alloc_count::allocations.load(), 0);
+  EXPECT_EQ(got, kFrames);
+  EXPECT_EQ(wrong, 0);
 }
 
 }  // namespace
