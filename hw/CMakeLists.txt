@@ -2,7 +2,8 @@
 # (vvs_can: socketcand client, SocketCAN, in-process SimBus), the socketcand
 # protocol codec and fakecan-hub (a socketcand-protocol bus on loopback). The
 # CANopen / CiA 402 master, Modbus, simulated drives and cell-sim follow.
-add_library(vvs_can can/socketcand_codec.cpp can/socketcand_bus.cpp can/socketcan_bus.cpp)
+add_library(vvs_can can/socketcand_codec.cpp can/socketcand_bus.cpp can/socketcan_bus.cpp
+                    can/open_bus.cpp)
 target_include_directories(vvs_can PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vvs_can PRIVATE vvs_warnings)
 

@@ -77,7 +77,7 @@ endif()
 # Drives: the socketcand codec and fakecan-hub (more with the CANopen master).
 vvs_add_gtest(test_drives LABEL drives
   SOURCES drives/test_socketcand_codec.cpp drives/test_fakecan_hub.cpp drives/test_can_bus.cpp
-          drives/test_socketcan_bus.cpp
+          drives/test_socketcan_bus.cpp drives/test_open_bus.cpp
   LIBS vvs_can)
 target_compile_definitions(test_drives PRIVATE VVS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 add_dependencies(test_drives fakecan-hub)
