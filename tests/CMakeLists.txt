@@ -77,6 +77,7 @@ endif()
 # Drives: the socketcand codec and fakecan-hub (more with the CANopen master).
 vvs_add_gtest(test_drives LABEL drives
   SOURCES drives/test_socketcand_codec.cpp drives/test_fakecan_hub.cpp drives/test_can_bus.cpp
+          drives/test_socketcan_bus.cpp drives/test_open_bus.cpp
   LIBS vvs_can)
 target_compile_definitions(test_drives PRIVATE VVS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 add_dependencies(test_drives fakecan-hub)
@@ -85,3 +86,10 @@ if(VVS_BUILD_CONTROLLER)
     SOURCES drives/test_canopen.cpp drives/test_sim_axis.cpp
     LIBS vvs_sim_drives)
 endif()
+# Its own binary: it replaces the global operator new to count allocations.
+vvs_add_gtest(test_drives_no_alloc LABEL drives
+  SOURCES drives/test_can_no_alloc.cpp
+  LIBS vvs_can)
+target_compile_definitions(test_drives_no_alloc PRIVATE
+  VVS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+add_dependencies(test_drives_no_alloc fakecan-hub)
