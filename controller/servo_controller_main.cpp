@@ -146,8 +146,7 @@ int run(const ControllerConfig& cfg, const vvs::proto::Link& link,
                       [&](std::int64_t deadline) noexcept {
                         drives.read(fb);
                         while (commands.pop(c)) {
-                          if (c.mode == Mode::enable &&
-                              fb.status != vvs::drives::DriveStatus::ok) {
+                          if (c.mode == Mode::enable && fb.status != vvs::drives::DriveStatus::ok) {
                             drives.request_enable();
                             enable = c;
                             enable_pending = true;
@@ -345,8 +344,8 @@ int main(int argc, char** argv) {
       drives = std::make_unique<vvs::drives::LoopbackDrives>(
           cfg.dry_run.start_rad, cfg.core.otg.period_s, cfg.dry_run.lag_s);
     else
-      drives = vvs::controller::make_drive_system(*cfg.drives, cfg.robot, clock,
-                                                  cfg.core.otg.period_s);
+      drives =
+          vvs::controller::make_drive_system(*cfg.drives, cfg.robot, clock, cfg.core.otg.period_s);
     return run(cfg, *link, *drives);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "servo-controller: %s\n", e.what());

@@ -53,6 +53,27 @@ bool drain_telemetry(vvs::proto::SecureEndpoint& endpoint, std::int64_t until_ns
   return view.faulted || vvs::stop_requested();
 }
 
+// After the ENABLE: waits until the controller reports itself enabled. A fault
+// it still reports from before (the reason it needed an ENABLE) is not this
+// stream's; one after the enable is.
+bool wait_enabled(vvs::proto::SecureEndpoint& endpoint, double timeout_s, ControllerView& view) {
+  const auto deadline = vvs::monotonic_ns() + static_cast<std::int64_t>(timeout_s * 1e9);
+  while (!vvs::stop_requested() && vvs::monotonic_ns() < deadline) {
+    drain_telemetry(endpoint, std::min(deadline, vvs::monotonic_ns() + 20'000'000), view);
+    const auto st = view.latest.state();
+    if (view.seen && view.latest.last_command_sequence() == 1 &&
+        (st == vvs::v1::SUPERVISOR_STATE_HOLDING || st == vvs::v1::SUPERVISOR_STATE_SERVOING ||
+         st == vvs::v1::SUPERVISOR_STATE_ENABLING)) {
+      view.faulted = false;  // what this batch said before the enable is old news
+      return true;
+    }
+    view.faulted = false;
+  }
+  spdlog::error("the controller did not report itself enabled within {:.0f} ms", timeout_s * 1e3);
+  view.faulted = true;
+  return false;
+}
+
 // Sequence 1 enables the controller, the last one holds, the rest servo.
 void make_command(const TestStreamConfig& s, std::uint64_t seq, bool last, double cycle_s,
                   vvs::v1::Envelope& env) {
@@ -100,6 +121,14 @@ int run_test_stream(const TestStreamConfig& s, const vvs::proto::Link& link) {
     make_command(s, seq, seq == total, cycle.seconds(), env);
     if (endpoint->send(env, link.peer)) ++sent;
     next_ns += static_cast<std::int64_t>(s.cycle_s * (1.0 + jitter(rng)) * 1e9);
+    // Starved (a loaded machine): skip ahead instead of a burst of near-zero cycles.
+    next_ns = std::max(next_ns, vvs::monotonic_ns());
+    if (seq == 1) {
+      if (!wait_enabled(*endpoint, s.ack_timeout_s, view)) break;
+      // The stream's clock starts once the controller is enabled (no burst to catch up).
+      cycle = vvs::host::CycleAverage(10, s.cycle_s);
+      next_ns = vvs::monotonic_ns() + static_cast<std::int64_t>(s.cycle_s * 1e9);
+    }
   }
 
   // Acknowledged once telemetry reports the final hold applied and the arm at rest.

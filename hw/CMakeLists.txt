@@ -26,3 +26,8 @@ if(VVS_BUILD_CONTROLLER)
   add_library(vvs_sim_drives canopen/sim_cia402_drive.cpp)
   target_link_libraries(vvs_sim_drives PUBLIC vvs_canopen PRIVATE vvs_warnings)
 endif()
+
+if(VVS_BUILD_CONTROLLER)
+  add_executable(sim-drives canopen/sim_drives_main.cpp)
+  target_link_libraries(sim-drives PRIVATE vvs_sim_drives vvs_controller CLI11::CLI11 vvs_warnings)
+endif()

@@ -52,6 +52,11 @@ if(VVS_BUILD_HOST AND VVS_BUILD_CONTROLLER)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/cli_test.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
   set_tests_properties(command_lines PROPERTIES LABELS bringup)
   # Both real binaries over loopback: commands flow, forged and replayed ones are refused.
+  # Hardware in the loop over CANopen: fakecan-hub + sim-drives + servo-controller + vision-server.
+  add_test(NAME canopen_cell
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/canopen_cell_test.sh
+                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+  set_tests_properties(canopen_cell PROPERTIES LABELS "bringup;drives" TIMEOUT 120)
   add_test(NAME loopback_link
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/loopback_link_test.sh
                    ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})

@@ -32,6 +32,20 @@ realtime:
   priority: 80                # SCHED_FIFO; 0 = do not ask. Not granted: warning + telemetry flag
   cpu: -1                     # pin the control thread to this CPU; -1 = no pinning
   lock_memory: true
+drives:                       # the joint drives (not used with --dry-run)
+  backend: canopen            # CiA 402 drives in cyclic synchronous position mode
+  canopen:
+    sync_period_ms: 2         # bus cycle, a multiple of period_ms; drives interpolate (0x60C2)
+    heartbeat_ms: 50          # drives' heartbeat (0x1017); lost after 2.5 periods
+    max_bus_load: 0.70        # worst-case load ceiling per bus (bit stuffing included)
+    # 7 drives at 2 ms need two 1 Mbit/s buses (one bus: 83 %); see docs/protocol.md
+    buses:
+      - uri: socketcand://127.0.0.1:29536/can0   # or socketcan:can0 on a CAN interface
+        bitrate: 1000000
+        joints: [1, 2, 3, 4]  # node id = joint number unless node_ids: is given
+      - uri: socketcand://127.0.0.1:29536/can1
+        bitrate: 1000000
+        joints: [5, 6, 7]
 dry_run:                      # --dry-run: loopback drives (measured = set-point after a lag)
   start_joints_deg: [0, 30, 0, -75, 0, 45, 0]
   lag_ms: 5

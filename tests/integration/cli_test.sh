@@ -39,6 +39,16 @@ for exe in servo-controller vision-server; do
   check "$exe refuses broken YAML" 2 "not valid YAML" -- \
     "$bin/$exe" --config "$work/broken-$exe.yaml" --check-config
 done
-check "servo-controller without --dry-run has no drives yet" 2 "run with --dry-run" -- \
-  "$bin/servo-controller" --config "$work/servo-controller.yaml"
+# Drives: a configuration without a drives: section can only run --dry-run; a bus
+# nobody serves is named; a bus-load budget the bus cannot carry is refused up front.
+sed '/^drives:/,/^dry_run:/{/^dry_run:/!d}' "$work/servo-controller.yaml" > "$work/no-drives.yaml"
+check "servo-controller without a drives: section" 2 "has no drives: section" -- \
+  "$bin/servo-controller" --config "$work/no-drives.yaml"
+sed "s|127.0.0.1:29536|127.0.0.1:9|" "$work/servo-controller.yaml" > "$work/no-hub.yaml"
+check "servo-controller names the CAN bus it cannot reach" 1 "can0.*127.0.0.1:9" -- \
+  "$bin/servo-controller" --config "$work/no-hub.yaml"
+sed -e 's|joints: \[1, 2, 3, 4\]|joints: [1, 2, 3, 4, 5, 6, 7]|' -e '/\/can1$/,/joints: \[5, 6, 7\]/d' \
+  "$work/servo-controller.yaml" > "$work/one-bus.yaml"
+check "servo-controller refuses 7 drives at 2 ms on one bus" 2 "above the 70 % ceiling.*a second bus" -- \
+  "$bin/servo-controller" --config "$work/one-bus.yaml" --check-config
 exit $fail

@@ -1,0 +1,94 @@
+#!/usr/bin/env bash
+# Hardware in the loop, CANopen: fakecan-hub (two buses), sim-drives (seven
+# CiA 402 drives, each its own socketcand client), servo-controller on its
+# CANopen backend and vision-server --test-stream, all separate processes on
+# their real interfaces. Checks: the drives are enabled and every joint moves
+# as the controller asks; an injected drive fault (EMCY) stops the arm with
+# its decoded reason in the controller's telemetry/log; a new ENABLE resets
+# the drives and servoing resumes; every drive ends where the controller left it.
+set -euo pipefail
+bin=${1:?usage: canopen_cell_test.sh BIN_DIR}
+src=$(cd "$(dirname "$0")/../.." && pwd)
+work=$(mktemp -d /tmp/vvs-canopen-cell.XXXXXX)
+pids=()
+cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; rm -rf "$work"; }
+trap cleanup EXIT
+fail=0
+wait_for() {  # wait_for FILE PATTERN
+  for _ in $(seq 150); do grep -q "$2" "$1" 2>/dev/null && return 0; sleep 0.1; done
+  echo "FAIL: timed out waiting for '$2' in $1"; cat "$1"; return 1
+}
+
+"$bin/fakecan-hub" --port 0 > "$work/hub.out" 2>&1 &
+pids+=($!)
+wait_for "$work/hub.out" "listening on"
+hub_port=$(grep -o 'listening on [^,]*' "$work/hub.out" | sed 's/.*://')
+base=$((20000 + RANDOM % 20000))
+link() { printf 'link:\n  bind_port: %s\n  peer_port: %s\n  key_file: link.key\n' "$1" "$2"; }
+{ link "$base" "$((base + 1))"
+  printf 'robot: %s/hw/robots/iiwa14.yaml\n' "$src"
+  printf 'control: {period_ms: 1.0, max_step_mm: 20, max_step_deg: 5}\ntelemetry: {rate_hz: 100}\n'
+  printf 'realtime: {priority: %s, cpu: -1, lock_memory: true}\n' "${VVS_RT_PRIORITY:-50}"
+  cat <<YAML
+drives:
+  backend: canopen
+  canopen:
+    sync_period_ms: 2
+    heartbeat_ms: 50
+    buses:
+      - uri: socketcand://127.0.0.1:$hub_port/can0
+        joints: [1, 2, 3, 4]
+      - uri: socketcand://127.0.0.1:$hub_port/can1
+        joints: [5, 6, 7]
+YAML
+} > "$work/servo-controller.yaml"
+{ link "$((base + 1))" "$base"
+  echo 'test_stream: {commands: 150, cycle_ms: 10, jitter_percent: 20, step_mm: [0.1, -0.05, 0.05], step_deg: [0.02, 0.02, 0.05]}'
+} > "$work/vision-server.yaml"
+"$bin/vvs-keygen" --force "$work/link.key" > /dev/null
+
+start_deg="5,30,-10,-75,10,45,-5"
+"$bin/sim-drives" --config "$work/servo-controller.yaml" --start-deg "$start_deg" \
+  --fault 5:0x7305:300 --faults-on-sigusr1 > "$work/drives.out" 2>&1 &
+drives_pid=$!; pids+=("$drives_pid")
+wait_for "$work/drives.out" "ready"
+"$bin/servo-controller" --config "$work/servo-controller.yaml" \
+  > "$work/controller.out" 2> "$work/controller.log" &
+ctl_pid=$!; pids+=("$ctl_pid")
+wait_for "$work/controller.out" "listening on" || { cat "$work/controller.log"; exit 1; }
+echo "ok: servo-controller configured and enabled 7 CiA 402 drives over fakecan-hub"
+
+# 1. Servo: every joint moves.
+"$bin/vision-server" --config "$work/vision-server.yaml" --test-stream > "$work/vs1.out" 2>&1 ||
+  { echo "FAIL: first stream"; cat "$work/vs1.out" "$work/controller.log"; fail=1; }
+grep -q " acknowledged=yes" "$work/vs1.out" && echo "ok: first stream acknowledged" ||
+  { echo "FAIL: first stream not acknowledged"; fail=1; }
+
+# 2. A drive fault: joint 5 raises EMCY 0x7305 (encoder) 300 ms after SIGUSR1.
+kill -USR1 "$drives_pid"
+for _ in $(seq 100); do grep -q "EMCY 0x7305" "$work/controller.log" && break; sleep 0.1; done
+if grep -q "fault drive: a drive reported a fault: joint 5 (node 5 on can1@127.0.0.1:$hub_port): EMCY 0x7305 position encoder error" "$work/controller.log"; then
+  echo "ok: drive fault reported with its decoded EMCY code"
+else echo "FAIL: no decoded drive fault in the controller log"; fail=1; fi
+
+# 3. Re-enable after the fault: the stream's ENABLE resets the drives; servoing resumes.
+"$bin/vision-server" --config "$work/vision-server.yaml" --test-stream > "$work/vs2.out" 2>&1 ||
+  { echo "FAIL: second stream"; cat "$work/vs2.out"; fail=1; }
+grep -q " acknowledged=yes" "$work/vs2.out" && echo "ok: re-enabled after the fault" ||
+  { echo "FAIL: not re-enabled after the fault"; fail=1; }
+
+kill -TERM "$ctl_pid"; wait "$ctl_pid" || { echo "FAIL: servo-controller exit status"; fail=1; }
+kill -TERM "$drives_pid"; wait "$drives_pid" || true
+grep summary "$work/controller.out" "$work/drives.out" | sed 's/^/   /'
+grep -q " state=holding" "$work/controller.out" || { echo "FAIL: controller not holding at the end"; fail=1; }
+final=$(grep -o 'final_joints_deg=\[[^]]*\]' "$work/drives.out" | tr -d '[]' | cut -d= -f2)
+if awk -v f="$final" -v s="$start_deg" 'BEGIN { n = split(f, a, ", "); split(s, b, ",");
+    if (n != 7) exit 1; for (i = 1; i <= 7; i++) { d = a[i] - b[i]; if (d < 0) d = -d;
+    if (d < 0.01) { print "joint " i " moved only " d " deg"; exit 1 } } }'; then
+  echo "ok: every joint moved (final $final, start $start_deg)"
+else echo "FAIL: not every joint moved: $final"; fail=1; fi
+follow=$(grep -o 'max_following_error_deg=[^ ]*' "$work/drives.out" | cut -d= -f2)
+awk -v e="$follow" 'BEGIN { exit !(e < 0.5) }' && echo "ok: largest following error $follow deg" ||
+  { echo "FAIL: following error $follow deg"; fail=1; }
+[ $fail -eq 0 ] || { echo "--- controller log"; tail -30 "$work/controller.log"; echo "--- drives"; cat "$work/drives.out"; exit 1; }
+echo "canopen cell: all checks passed"
