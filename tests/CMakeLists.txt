@@ -90,6 +90,9 @@ if(VVS_BUILD_CONTROLLER)
   vvs_add_gtest(test_canopen LABEL drives
     SOURCES drives/test_canopen.cpp drives/test_sim_axis.cpp
     LIBS vvs_sim_drives)
+  vvs_add_gtest(test_canopen_no_alloc LABEL drives
+    SOURCES drives/test_canopen_no_alloc.cpp
+    LIBS vvs_sim_drives)
 endif()
 # Its own binary: it replaces the global operator new to count allocations.
 vvs_add_gtest(test_drives_no_alloc LABEL drives

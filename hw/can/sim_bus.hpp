@@ -1,9 +1,9 @@
 #pragma once
 // An in-process CAN bus for unit tests: every frame one node sends is queued for
-// every other node, in order, with the bus's virtual time. No threads, no I/O;
+// every other node, in order, with the bus's virtual time. No threads, no I/O,
+// no allocation after add_node();
 // fault injection (drop every n-th frame or at random, bus-off) for the CANopen tests.
 
-#include <deque>
 #include <memory>
 #include <string>
 #include <vector>
@@ -19,9 +19,9 @@ class SimBus {
     void open() override {}
     SendStatus send(const CanFrame& f) noexcept override { return bus_->deliver(this, f); }
     bool receive(CanFrame& out) noexcept override {
-      if (inbox_.empty()) return false;
-      out = inbox_.front();
-      inbox_.pop_front();
+      if (head_ == tail_) return false;
+      out = inbox_[head_ % inbox_.size()];
+      ++head_;
       return true;
     }
     BusState state() const noexcept override { return bus_->state_; }
@@ -29,9 +29,19 @@ class SimBus {
 
    private:
     friend class SimBus;
-    explicit Node(SimBus* bus) : bus_(bus) {}
+    explicit Node(SimBus* bus) : bus_(bus), inbox_(kInbox) {}
+    // A fixed ring: delivering never allocates; a full inbox loses the frame
+    // (an overrun, as a controller's receive FIFO would).
+    bool push(const CanFrame& f) noexcept {
+      if (tail_ - head_ == inbox_.size()) return false;
+      inbox_[tail_ % inbox_.size()] = f;
+      ++tail_;
+      return true;
+    }
+    static constexpr std::size_t kInbox = 4096;
     SimBus* bus_;
-    std::deque<CanFrame> inbox_;
+    std::vector<CanFrame> inbox_;
+    std::size_t head_ = 0, tail_ = 0;
   };
 
   explicit SimBus(std::string name = "sim0") : name_(std::move(name)) {}
@@ -49,6 +59,7 @@ class SimBus {
   void set_state(BusState s) { state_ = s; }
   std::uint64_t delivered() const { return delivered_; }
   std::uint64_t dropped() const { return dropped_; }
+  std::uint64_t overruns() const { return overruns_; }
 
  private:
   SendStatus deliver(const Node* from, CanFrame f) noexcept {
@@ -70,7 +81,7 @@ class SimBus {
     }
     f.timestamp_ns = now_ns_;
     for (auto& n : nodes_) {
-      if (n.get() != from) n->inbox_.push_back(f);
+      if (n.get() != from && !n->push(f)) ++overruns_;
     }
     ++delivered_;
     return SendStatus::ok;
@@ -84,7 +95,7 @@ class SimBus {
   double drop_p_ = 0;
   std::uint64_t rng_ = 1;
   unsigned counter_ = 0;
-  std::uint64_t delivered_ = 0, dropped_ = 0;
+  std::uint64_t delivered_ = 0, dropped_ = 0, overruns_ = 0;
 };
 
 }  // namespace vvs::can
