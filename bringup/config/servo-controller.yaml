@@ -38,7 +38,7 @@ drives:                       # the joint drives (not used with --dry-run)
     sync_period_ms: 2         # bus cycle, a multiple of period_ms; drives interpolate (0x60C2)
     heartbeat_ms: 50          # drives' heartbeat (0x1017); lost after 2.5 periods
     max_bus_load: 0.70        # worst-case load ceiling per bus (bit stuffing included)
-    # 7 drives at 2 ms need two 1 Mbit/s buses (one bus: 83 %); see docs/protocol.md
+    # 7 drives at 2 ms need two 1 Mbit/s buses (one bus: 84 %); see docs/protocol.md
     buses:
       - uri: socketcand://127.0.0.1:29536/can0   # or socketcan:can0 on a CAN interface
         bitrate: 1000000
