@@ -54,8 +54,7 @@ class CanopenCell {
   explicit CanopenCell(const kin::Joints& start = kin::Joints::Zero(),
                        canopen::CanopenConfig config = default_canopen_config())
       : clock(*this), config_(std::move(config)) {
-    buses_.push_back(std::make_unique<can::SimBus>("can0"));
-    buses_.push_back(std::make_unique<can::SimBus>("can1"));
+    for (const auto& b : config_.buses) buses_.push_back(std::make_unique<can::SimBus>(b.uri));
     std::vector<std::unique_ptr<can::CanBus>> master_buses;
     for (auto& b : buses_) master_buses.push_back(std::make_unique<SimBusRef>(b->add_node()));
     const auto& robot = iiwa14();
