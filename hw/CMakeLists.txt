@@ -1,7 +1,7 @@
-# Hardware and its stand-ins. So far: the CAN frame and the CanBus backends
-# (vvs_can: socketcand client, SocketCAN, in-process SimBus), the socketcand
-# protocol codec and fakecan-hub (a socketcand-protocol bus on loopback). The
-# CANopen / CiA 402 master, Modbus, simulated drives and cell-sim follow.
+# Hardware and its stand-ins: the CanBus backends (vvs_can: socketcand client,
+# SocketCAN, in-process SimBus), fakecan-hub, what the drive backends share
+# (vvs_drive_base), the CANopen / CiA 402 master (vvs_canopen) and the simulated
+# drives (vvs_sim_drives, sim-drives). cell-sim follows.
 add_library(vvs_can can/socketcand_codec.cpp can/socketcand_bus.cpp can/socketcan_bus.cpp
                     can/open_bus.cpp)
 target_include_directories(vvs_can PUBLIC ${PROJECT_SOURCE_DIR})
