@@ -7,8 +7,14 @@ add_library(vvs_can can/socketcand_codec.cpp can/socketcand_bus.cpp can/socketca
 target_include_directories(vvs_can PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vvs_can PRIVATE vvs_warnings)
 
+# fakecan-hub and its fault injection; fakecan-fault sends it one fault command.
+add_library(vvs_fakecan fakecan/hub.cpp fakecan/fault_command.cpp)
+target_include_directories(vvs_fakecan PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(vvs_fakecan PUBLIC vvs_can vvs_common PRIVATE vvs_warnings)
 add_executable(fakecan-hub fakecan/fakecan_hub_main.cpp)
-target_link_libraries(fakecan-hub PRIVATE vvs_can vvs_common CLI11::CLI11 vvs_warnings)
+target_link_libraries(fakecan-hub PRIVATE vvs_fakecan CLI11::CLI11 vvs_warnings)
+add_executable(fakecan-fault fakecan/fakecan_fault_main.cpp)
+target_link_libraries(fakecan-fault PRIVATE vvs_can CLI11::CLI11 vvs_warnings)
 
 # What every drive backend shares: joint scaling (angle <-> counts).
 add_library(vvs_drive_base drives/joint_scaling.cpp)
