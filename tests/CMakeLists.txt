@@ -74,13 +74,15 @@ if(VVS_BUILD_CONTROLLER)
   set_tests_properties(vvs_kin_cli PROPERTIES LABELS kinematics)
 endif()
 
-# Drives: the socketcand codec and fakecan-hub (more with the CANopen master).
+# Drives: CAN backends and codecs, fakecan-hub with its faults, fakecan-fault and
+# vvs-candump (spawned as processes; more with the CANopen master).
 vvs_add_gtest(test_drives LABEL drives
   SOURCES drives/test_socketcand_codec.cpp drives/test_fakecan_hub.cpp drives/test_can_bus.cpp
-          drives/test_socketcan_bus.cpp drives/test_open_bus.cpp
-  LIBS vvs_can)
+          drives/test_socketcan_bus.cpp drives/test_open_bus.cpp drives/test_fakecan_faults.cpp
+          drives/test_candump.cpp
+  LIBS vvs_can vvs_fakecan)
 target_compile_definitions(test_drives PRIVATE VVS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
-add_dependencies(test_drives fakecan-hub)
+add_dependencies(test_drives fakecan-hub fakecan-fault vvs-candump)
 # Its own binary: it replaces the global operator new to count allocations.
 vvs_add_gtest(test_drives_no_alloc LABEL drives
   SOURCES drives/test_can_no_alloc.cpp

@@ -1,6 +1,7 @@
 #pragma once
 // fakecan-hub started as its own process on a kernel-chosen port, stopped with
-// SIGTERM: for the tests that talk to it over real TCP sockets.
+// SIGTERM: for the tests that talk to it over real TCP sockets. Extra
+// command-line options (buses, faults, seed) go in `args`.
 
 #include <cstdio>
 #include <cstdlib>
@@ -52,12 +53,18 @@ class HubProcess {
   HubProcess(const HubProcess&) = delete;
   HubProcess& operator=(const HubProcess&) = delete;
 
-  void stop() {
-    if (pid_ <= 0) return;
+  // Stops the hub (SIGTERM) and returns what it printed after its first line:
+  // the counters of its buses.
+  std::string stop() {
+    if (pid_ <= 0) return {};
     ::kill(pid_, SIGTERM);
     int status = 0;
     ::waitpid(pid_, &status, 0);
     pid_ = -1;
+    std::string rest;
+    char line[512];
+    while (std::fgets(line, sizeof line, out_) != nullptr) rest += line;
+    return rest;
   }
   std::uint16_t port() const { return port_; }
 

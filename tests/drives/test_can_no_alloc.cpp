@@ -14,6 +14,8 @@
 #include <unistd.h>
 
 #include "drives/hub_process.hpp"
+#include "drives/socketcand_client.hpp"
+#include "hw/can/can_error.hpp"
 #include "hw/can/socketcan_bus.hpp"
 #include "hw/can/socketcand_bus.hpp"
 #include "support/counting_allocator.hpp"
@@ -64,6 +66,8 @@ TEST(SocketcandBusNoAlloc, SendAndReceiveAllocateNothingAfterOpen) {
   SocketcandBus a("127.0.0.1", hub.port(), "can0"), b("127.0.0.1", hub.port(), "can0");
   a.open();
   b.open();
+  vvs::test::SocketcandClient control(hub.port());  // for fault commands, before rawmode
+  ASSERT_EQ(control.next(), "hi");
   constexpr int kFrames = 3000;
   int sent_ab = 0, sent_ba = 0, got_ab = 0, got_ba = 0, wrong = 0, refused = 0;
   const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
@@ -104,9 +108,38 @@ TEST(SocketcandBusNoAlloc, SendAndReceiveAllocateNothingAfterOpen) {
       ::poll(p, 2, 1);
     }
   }
+  // Error frames and the state changes they bring, still armed: the fault
+  // commands go out of a fixed string on a control connection opened before.
+  int error_frames = 0;
+  bool saw_passive = false, saw_bus_off = false, refused_in_bus_off = false, saw_active = false;
+  for (const char* command : {"< vvs-fault can0 error-frame 004 0020000000000000 >",
+                              "< vvs-fault can0 bus-off-ms 600000 >", "< vvs-fault can0 clear >"}) {
+    ::send(control.fd(), command, std::strlen(command), MSG_NOSIGNAL);
+    bool got = false;
+    while (!got && std::chrono::steady_clock::now() < give_up) {
+      while (b.receive(f)) {
+        if (!f.error) continue;
+        ++error_frames;
+        got = true;
+        saw_passive |= b.state() == BusState::error_passive;
+        if (b.state() == BusState::bus_off) {
+          saw_bus_off = true;
+          refused_in_bus_off = b.send(make(1)) == SendStatus::bus_off;
+        }
+        saw_active |= f.id == kCanErrRestarted && b.state() == BusState::active;
+      }
+      pollfd p{b.native_handle(), POLLIN, 0};
+      ::poll(&p, 1, 1);
+    }
+  }
   alloc_count::armed = false;
 
   EXPECT_EQ(alloc_count::allocations.load(), 0);
+  EXPECT_EQ(error_frames, 3);
+  EXPECT_TRUE(saw_passive);
+  EXPECT_TRUE(saw_bus_off);
+  EXPECT_TRUE(refused_in_bus_off);
+  EXPECT_TRUE(saw_active);
   EXPECT_EQ(got_ab, kFrames);
   EXPECT_EQ(got_ba, kFrames);
   EXPECT_EQ(wrong, 0);

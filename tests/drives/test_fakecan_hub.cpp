@@ -15,38 +15,12 @@
 #include <unistd.h>
 
 #include "drives/hub_process.hpp"
+#include "drives/socketcand_client.hpp"
 #include "hw/can/socketcand_codec.hpp"
 
 namespace {
 
-class Client {
- public:
-  explicit Client(int port) {
-    fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in sa{};
-    sa.sin_family = AF_INET;
-    sa.sin_port = htons(static_cast<std::uint16_t>(port));
-    ::inet_pton(AF_INET, "127.0.0.1", &sa.sin_addr);
-    if (::connect(fd_, reinterpret_cast<sockaddr*>(&sa), sizeof sa) != 0) std::abort();
-  }
-  ~Client() { ::close(fd_); }
-  void say(const std::string& text) { ::send(fd_, text.data(), text.size(), MSG_NOSIGNAL); }
-  // The next message, or "" after `timeout_ms` without one.
-  std::string next(int timeout_ms = 2000) {
-    return vvs::can::read_message(fd_, framer_, timeout_ms).value_or("");
-  }
-  void open_raw(const std::string& bus) {
-    EXPECT_EQ(next(), "hi");
-    say("< open " + bus + " >");
-    EXPECT_EQ(next(), "ok");
-    say("< rawmode >");
-    EXPECT_EQ(next(), "ok");
-  }
-
- private:
-  int fd_ = -1;
-  vvs::can::SocketcandFramer framer_;
-};
+using Client = vvs::test::SocketcandClient;
 
 TEST(FakecanHub, FramesGoToEveryOtherClientOfTheBusOnly) {
   vvs::test::HubProcess hub({"--bus", "can0", "--bus", "can1"});
