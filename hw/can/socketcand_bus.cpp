@@ -154,6 +154,8 @@ SendStatus SocketcandBus::send(const CanFrame& f) noexcept {
 
 bool SocketcandBus::receive(CanFrame& out) noexcept {
   if (state_ == BusState::disconnected) return false;
+  // Output left over from a burst goes out even when nothing more is sent.
+  if (out_begin_ != out_end_ && !flush()) return false;
   for (;;) {
     while (const auto m = framer_.next()) {
       switch (classify_incoming(*m, out)) {

@@ -5,10 +5,11 @@
 // resolves, connects, allocates its buffers and may throw).
 // After open(), send() and receive() are fit for the 1 ms tick: non-blocking,
 // no allocation (text is formatted and parsed in fixed buffers), no exceptions,
-// no syscall but send/recv on the socket. A closed connection turns the state
-// to disconnected. Error frames (socketcand's "< error ... >", or a frame whose
-// id has the error flag) move state() as next_bus_state() says, and are handed
-// to receive() as frames with error = true.
+// no syscall but send/recv on the socket (text the socket could not take at
+// once waits in a fixed buffer, sent on by the next send() or receive()). A
+// closed connection turns the state to disconnected. Error frames (socketcand's
+// "< error ... >", or a frame whose id has the error flag) move state() as
+// next_bus_state() says, and are handed to receive() as frames with error = true.
 // Extended RTR frames go out as the daemon passes them on (flag in the id);
 // standard-id RTR ("sendrtr") and CAN FD ("fdsend") need a server that has them
 // (fakecan-hub does; the daemon has fdsend in raw mode on FD interfaces).
