@@ -115,7 +115,9 @@ int run_test_stream(const TestStreamConfig& s, const vvs::proto::Link& link) {
   std::uint64_t sent = 0;
   auto next_ns = vvs::monotonic_ns();
   for (std::uint64_t seq = 1; seq <= total; ++seq) {
-    if (drain_telemetry(*endpoint, next_ns, view)) break;
+    drain_telemetry(*endpoint, next_ns, view);
+    if (seq == 1) view.faulted = false;  // a fault from before is why we enable
+    if (view.faulted || vvs::stop_requested()) break;
     cycle.tick(vvs::monotonic_ns());
     env.Clear();
     make_command(s, seq, seq == total, cycle.seconds(), env);

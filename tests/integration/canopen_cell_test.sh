@@ -5,7 +5,8 @@
 # their real interfaces. Checks: the drives are enabled and every joint moves
 # as the controller asks; an injected drive fault (EMCY) stops the arm with
 # its decoded reason in the controller's telemetry/log; a new ENABLE resets
-# the drives and servoing resumes; every drive ends where the controller left it.
+# the drives and servoing resumes; a bus-off (injected by fakecan-fault) stops the
+# arm with that reason and is recovered from the same way.
 set -euo pipefail
 bin=${1:?usage: canopen_cell_test.sh BIN_DIR}
 src=$(cd "$(dirname "$0")/../.." && pwd)
@@ -76,6 +77,21 @@ else echo "FAIL: no decoded drive fault in the controller log"; fail=1; fi
   { echo "FAIL: second stream"; cat "$work/vs2.out"; fail=1; }
 grep -q " acknowledged=yes" "$work/vs2.out" && echo "ok: re-enabled after the fault" ||
   { echo "FAIL: not re-enabled after the fault"; fail=1; }
+
+# 4. Bus-off on can1 for 300 ms (fakecan-hub fault injection): bus lost, the
+#    arm stops (can0's drives by quick stop, can1's by their heartbeat consumer);
+#    after the bus recovers, an ENABLE brings every drive back.
+"$bin/fakecan-fault" --port "$hub_port" can1 bus-off-ms 300 > "$work/fault.out" 2>&1 ||
+  { echo "FAIL: fakecan-fault"; cat "$work/fault.out"; fail=1; }
+for _ in $(seq 100); do grep -q "bus-off" "$work/controller.log" && break; sleep 0.1; done
+if grep -q "fault drive: drive bus lost: bus can1@127.0.0.1:$hub_port: bus-off" "$work/controller.log"; then
+  echo "ok: bus-off reported as the fault's reason"
+else echo "FAIL: no bus-off fault in the controller log"; fail=1; fi
+sleep 0.5
+"$bin/vision-server" --config "$work/vision-server.yaml" --test-stream > "$work/vs3.out" 2>&1 ||
+  { echo "FAIL: third stream"; cat "$work/vs3.out"; fail=1; }
+grep -q " acknowledged=yes" "$work/vs3.out" && echo "ok: re-enabled after the bus-off" ||
+  { echo "FAIL: not re-enabled after the bus-off"; fail=1; }
 
 kill -TERM "$ctl_pid"; wait "$ctl_pid" || { echo "FAIL: servo-controller exit status"; fail=1; }
 kill -TERM "$drives_pid"; wait "$drives_pid" || true
