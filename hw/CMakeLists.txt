@@ -13,3 +13,16 @@ target_link_libraries(fakecan-hub PRIVATE vvs_can vvs_common CLI11::CLI11 vvs_wa
 add_library(vvs_drive_base drives/joint_scaling.cpp drives/cia402.cpp drives/sim_axis.cpp)
 target_include_directories(vvs_drive_base PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vvs_drive_base PUBLIC vvs_common PRIVATE vvs_warnings)
+
+# Modbus drives: the gateway's register map, the link budget, the `modbus:`
+# config and ModbusDrives (a DriveSystem, hence the controller's headers), and
+# sim-modbus-drives, the simulated 7-axis gateway the tests and the demo use.
+if(VVS_BUILD_CONTROLLER)
+  find_package(Threads REQUIRED)
+  pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET GLOBAL libmodbus>=3.1.6)
+  add_library(vvs_modbus modbus/register_map.cpp modbus/link_budget.cpp
+                         modbus/modbus_config.cpp)
+  target_include_directories(vvs_modbus PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(vvs_modbus PUBLIC vvs_drive_base vvs_kinematics vvs_common
+                                   PRIVATE PkgConfig::MODBUS Threads::Threads vvs_warnings)
+endif()

@@ -80,3 +80,13 @@ vvs_add_gtest(test_drives LABEL drives
   LIBS vvs_can)
 target_compile_definitions(test_drives PRIVATE VVS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 add_dependencies(test_drives fakecan-hub)
+
+# Modbus drives: register map, link budget, config, and ModbusDrives against the
+# real sim-modbus-drives process (TCP, and RTU over a socat pseudo-terminal pair).
+if(VVS_BUILD_CONTROLLER)
+  vvs_add_gtest(test_modbus LABEL drives
+    SOURCES drives/test_modbus_register_map.cpp drives/test_modbus_budget.cpp
+            drives/test_modbus_config.cpp
+    LIBS vvs_modbus)
+  target_compile_definitions(test_modbus PRIVATE VVS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+endif()
