@@ -25,4 +25,8 @@ if(VVS_BUILD_CONTROLLER)
   target_include_directories(vvs_modbus PUBLIC ${PROJECT_SOURCE_DIR})
   target_link_libraries(vvs_modbus PUBLIC vvs_drive_base vvs_kinematics vvs_common
                                    PRIVATE PkgConfig::MODBUS Threads::Threads vvs_warnings)
+
+  add_executable(sim-modbus-drives modbus/sim_modbus_drives_main.cpp)
+  target_link_libraries(sim-modbus-drives PRIVATE vvs_modbus PkgConfig::MODBUS CLI11::CLI11
+                                                  vvs_warnings)
 endif()
