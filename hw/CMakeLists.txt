@@ -21,7 +21,7 @@ if(VVS_BUILD_CONTROLLER)
   find_package(Threads REQUIRED)
   pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET GLOBAL libmodbus>=3.1.6)
   add_library(vvs_modbus modbus/register_map.cpp modbus/link_budget.cpp
-                         modbus/modbus_config.cpp)
+                         modbus/modbus_config.cpp modbus/modbus_drives.cpp)
   target_include_directories(vvs_modbus PUBLIC ${PROJECT_SOURCE_DIR})
   target_link_libraries(vvs_modbus PUBLIC vvs_drive_base vvs_kinematics vvs_common
                                    PRIVATE PkgConfig::MODBUS Threads::Threads vvs_warnings)

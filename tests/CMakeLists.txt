@@ -87,7 +87,15 @@ if(VVS_BUILD_CONTROLLER)
   vvs_add_gtest(test_modbus LABEL drives
     SOURCES drives/test_modbus_register_map.cpp drives/test_modbus_budget.cpp
             drives/test_modbus_config.cpp drives/test_sim_modbus_drives.cpp
+            drives/test_modbus_drives.cpp
     LIBS vvs_modbus PkgConfig::MODBUS)
   target_compile_definitions(test_modbus PRIVATE VVS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
   add_dependencies(test_modbus sim-modbus-drives)
+  # read()/write() allocate nothing (counting operator new: a binary of its own).
+  vvs_add_gtest(test_modbus_no_alloc LABEL drives
+    SOURCES drives/test_modbus_no_alloc.cpp
+    LIBS vvs_modbus)
+  target_compile_definitions(test_modbus_no_alloc PRIVATE
+                             VVS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+  add_dependencies(test_modbus_no_alloc sim-modbus-drives)
 endif()

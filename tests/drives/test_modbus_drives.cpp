@@ -1,0 +1,379 @@
+// ModbusDrives against the real sim-modbus-drives process, over Modbus TCP on
+// loopback and Modbus RTU over a socat pseudo-terminal pair: configure checks,
+// the enable sequence, CSP following, injected faults and their reset, link
+// loss (SIGSTOP, SIGKILL + restart) and reconnection without re-enabling.
+// Timeouts are failure guards, never timing assertions.
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "drives/modbus_rig.hpp"
+#include "drives/sim_modbus_process.hpp"
+#include "hw/drives/cia402.hpp"
+
+namespace {
+
+namespace mb = vvs::modbus;
+namespace cia402 = vvs::drives::cia402;
+using cia402::State;
+using vvs::drives::DriveFeedback;
+using vvs::drives::DriveStatus;
+using vvs::test::SimModbusProcess;
+
+constexpr double kDeg = std::numbers::pi / 180;
+
+bool all_in(const std::array<State, 7>& s, std::initializer_list<State> allowed) {
+  return std::all_of(s.begin(), s.end(), [&](State x) {
+    return std::find(allowed.begin(), allowed.end(), x) != allowed.end();
+  });
+}
+
+std::string states_text(const std::array<State, 7>& s) {
+  std::string t;
+  for (State x : s) t += std::string(cia402::state_name(x)) + "; ";
+  return t;
+}
+
+struct Follow {
+  int samples = 0;
+  int not_ok = 0;
+  int within_2cm = 0;  // within 0.02 rad of the last target
+  double max_error = 0;
+  double max_speed = 0;
+  double final_error = 0;
+  double final_speed = 0;
+};
+
+// Joint j follows q0_j ± A·sin²(πt/T) (alternating signs) for T, then holds for
+// `hold_s`; the error is each joint's measured position against the target
+// written the tick before.
+Follow follow_path(mb::ModbusDrives& d, const vvs::kin::Joints& q0, double amplitude, double T,
+                   double period_s, double hold_s) {
+  Follow f;
+  vvs::kin::Joints target = q0;
+  bool first = true;
+  vvs::test::run_ticks(d, period_s, T + hold_s, [&](double t, const DriveFeedback& fb) {
+    if (fb.status != DriveStatus::ok) ++f.not_ok;
+    if (!first) {
+      const double e = (fb.position_rad - target).cwiseAbs().maxCoeff();
+      f.max_error = std::max(f.max_error, e);
+      f.within_2cm += e < 0.02;
+      f.max_speed = std::max(f.max_speed, fb.velocity_rad_s.cwiseAbs().maxCoeff());
+      f.final_error = e;
+      f.final_speed = fb.velocity_rad_s.cwiseAbs().maxCoeff();
+      ++f.samples;
+    }
+    first = false;
+    const double s = std::sin(std::numbers::pi * std::min(t, T) / T);
+    for (int j = 0; j < 7; ++j) target[j] = q0[j] + (j % 2 ? -1 : 1) * amplitude * s * s;
+    d.write(target);
+    return true;
+  });
+  return f;
+}
+
+void expect_followed(const Follow& f, const char* what) {
+  SCOPED_TRACE(what);
+  ASSERT_GT(f.samples, 100);
+  EXPECT_EQ(f.not_ok, 0);
+  EXPECT_LT(f.max_error, 0.15);                 // ~9 deg: a guard against runaway only
+  EXPECT_GT(f.within_2cm, f.samples * 9 / 10);  // close to the path nearly always
+  EXPECT_GT(f.max_speed, 0.2);                  // it moved (peak 0.63 rad/s)
+  EXPECT_LT(f.final_error, 1e-3);               // and settled on the final target
+  EXPECT_LT(f.final_speed, 1e-3);
+}
+
+TEST(ModbusDrives, ConfigureNamesTheAxisThatDoesNotAnswer) {
+  SimModbusProcess sim({"--axes", "6"});
+  ASSERT_TRUE(sim.ready());
+  mb::ModbusDrives d(vvs::test::tcp_config(sim.port()), vvs::test::default_scaling(),
+                     vvs::test::cell_robot());
+  try {
+    d.configure();
+    FAIL() << "configured against a 6-axis gateway";
+  } catch (const std::runtime_error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("axis 7 (joint 7) does not answer"), std::string::npos) << m;
+    EXPECT_NE(m.find("registers 18..20"), std::string::npos) << m;
+    EXPECT_NE(m.find("Illegal data address"), std::string::npos) << m;  // libmodbus's text
+  }
+}
+
+TEST(ModbusDrives, ConfigureWithoutGatewayNamesTheUri) {
+  int port = 0;
+  {
+    SimModbusProcess sim;  // a port that was free a moment ago, and is again
+    ASSERT_TRUE(sim.ready());
+    port = sim.port();
+  }
+  mb::ModbusDrives d(vvs::test::tcp_config(port), vvs::test::default_scaling(),
+                     vvs::test::cell_robot());
+  try {
+    d.configure();
+    FAIL() << "configured without a gateway";
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()), "ModbusDrives::configure: cannot connect to tcp://127.0.0.1:" +
+                                         std::to_string(port) + ": Connection refused");
+  }
+  DriveFeedback fb;
+  EXPECT_EQ(d.read(fb), DriveStatus::not_active);
+  EXPECT_THROW(d.activate(), std::logic_error);
+}
+
+TEST(ModbusDrives, ConfigureChecksTheScalingAgainstTheJointLimits) {
+  SimModbusProcess sim;
+  ASSERT_TRUE(sim.ready());
+  auto scaling = vvs::test::default_scaling();
+  scaling[1].gear_ratio = 20000;  // ±120 deg at 2^20 counts per motor turn: beyond int32
+  mb::ModbusDrives d(vvs::test::tcp_config(sim.port()), scaling, vvs::test::cell_robot());
+  try {
+    d.configure();
+    FAIL() << "accepted a scaling that overflows the drive's position";
+  } catch (const std::invalid_argument& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("joint 2"), std::string::npos) << m;
+    EXPECT_NE(m.find("32-bit position range"), std::string::npos) << m;
+  }
+}
+
+TEST(ModbusDrives, ConstructorRefusesAConfigTheBudgetRefuses) {
+  mb::ModbusConfig c;
+  c.uri = "rtu:/dev/ttyUSB0";
+  c.cycle_s = 0.001;
+  EXPECT_THROW(mb::ModbusDrives(c, vvs::test::default_scaling(), vvs::test::cell_robot()),
+               std::invalid_argument);
+}
+
+TEST(ModbusDrives, EnablesSevenAxesFollowsAPathAndPowersDown) {
+  // Low word first and an address offset on both sides; negative start angles.
+  SimModbusProcess sim({"--word-order", "low_first", "--address-offset", "1000", "--start-deg",
+                        "10,-20,30,-40,50,-60,70", "--watchdog-ms", "500"});
+  ASSERT_TRUE(sim.ready());
+  auto cfg = vvs::test::tcp_config(sim.port());
+  cfg.word_order = mb::WordOrder::low_first;
+  cfg.address_offset = 1000;
+  mb::ModbusDrives d(cfg, vvs::test::default_scaling(), vvs::test::cell_robot());
+  d.configure();
+
+  DriveFeedback fb;
+  EXPECT_EQ(d.read(fb), DriveStatus::not_active);
+  const double start[] = {10, -20, 30, -40, 50, -60, 70};
+  for (int j = 0; j < 7; ++j) EXPECT_NEAR(fb.position_rad[j], start[j] * kDeg, 1e-6) << j;
+  EXPECT_EQ(d.write(fb.position_rad), DriveStatus::not_active);  // nothing is sent
+  EXPECT_TRUE(all_in(d.axis_states(), {State::switch_on_disabled})) << states_text(d.axis_states());
+
+  d.activate();
+  EXPECT_EQ(d.read(fb), DriveStatus::ok);
+  EXPECT_TRUE(all_in(d.axis_states(), {State::operation_enabled})) << states_text(d.axis_states());
+  for (int j = 0; j < 7; ++j) EXPECT_NEAR(fb.position_rad[j], start[j] * kDeg, 1e-6) << j;
+  EXPECT_EQ(d.fault_text(), "");
+
+  expect_followed(follow_path(d, fb.position_rad, 0.3, 1.5, 0.002, 0.6), "TCP, 2 ms");
+
+  d.deactivate();
+  EXPECT_EQ(d.read(fb), DriveStatus::not_active);
+  EXPECT_TRUE(all_in(d.axis_states(), {State::ready_to_switch_on})) << states_text(d.axis_states());
+  EXPECT_EQ(d.write(fb.position_rad), DriveStatus::not_active);
+  // Powered down where it stopped: the path ended where it began.
+  for (int j = 0; j < 7; ++j) EXPECT_NEAR(fb.position_rad[j], start[j] * kDeg, 1e-3) << j;
+  const auto c = d.counters();
+  EXPECT_GT(c.cycles, 500u);
+}
+
+TEST(ModbusDrives, InjectedFaultIsReportedWithItsCodeAndResetByActivate) {
+  SimModbusProcess sim({"--fault-axis", "3", "--fault-code", "0x7305", "--fault-after-ms", "300",
+                        "--watchdog-ms", "500"});
+  ASSERT_TRUE(sim.ready());
+  mb::ModbusDrives d(vvs::test::tcp_config(sim.port()), vvs::test::default_scaling(),
+                     vvs::test::cell_robot());
+  d.configure();
+  d.activate();
+  DriveFeedback fb;
+  d.read(fb);
+  const vvs::kin::Joints hold = fb.position_rad;
+  bool faulted = false;
+  vvs::test::run_ticks(d, 0.002, 10, [&](double, const DriveFeedback& f) {
+    faulted = f.status == DriveStatus::fault;
+    if (!faulted) d.write(hold);
+    return !faulted;
+  });
+  ASSERT_TRUE(faulted) << "no fault reported";
+  EXPECT_TRUE(sim.child().wait_for("axis 3: fault 0x7305", 5));
+  // Wait for the fault reaction to end in the fault state.
+  vvs::test::run_ticks(d, 0.002, 5, [&](double, const DriveFeedback&) {
+    return d.axis_states()[2] != State::fault;
+  });
+  EXPECT_EQ(d.axis_states()[2], State::fault);
+  const std::string text = d.fault_text();
+  EXPECT_NE(text.find("axis 3 (joint 3): fault 0x7305 position encoder error"), std::string::npos)
+      << text;
+  EXPECT_EQ(d.write(hold), DriveStatus::fault);
+  // The other axes stay enabled, holding.
+  for (int a : {0, 1, 3, 4, 5, 6}) EXPECT_EQ(d.axis_states()[a], State::operation_enabled) << a;
+
+  d.activate();  // fault reset (rising edge of bit 7), then the power state machine
+  EXPECT_EQ(d.read(fb), DriveStatus::ok);
+  EXPECT_TRUE(all_in(d.axis_states(), {State::operation_enabled})) << states_text(d.axis_states());
+  EXPECT_EQ(d.fault_text(), "");
+  int not_ok = 0;
+  vvs::test::run_ticks(d, 0.002, 0.5, [&](double, const DriveFeedback& f) {
+    not_ok += f.status != DriveStatus::ok;
+    d.write(f.position_rad);
+    return true;
+  });
+  EXPECT_EQ(not_ok, 0);  // the fault was injected once
+}
+
+TEST(ModbusDrives, StoppedGatewayIsBusLostAndTheLinkComesBackDisabled) {
+  SimModbusProcess sim({"--watchdog-ms", "300"});
+  ASSERT_TRUE(sim.ready());
+  mb::ModbusDrives d(vvs::test::tcp_config(sim.port()), vvs::test::default_scaling(),
+                     vvs::test::cell_robot());
+  d.configure();
+  d.activate();
+  DriveFeedback fb;
+  d.read(fb);
+  const vvs::kin::Joints hold = fb.position_rad;
+
+  sim.signal(SIGSTOP);
+  bool lost = false;
+  vvs::test::run_ticks(d, 0.002, 10, [&](double, const DriveFeedback& f) {
+    lost = f.status == DriveStatus::bus_lost;
+    if (!lost) d.write(hold);
+    return !lost;
+  });
+  ASSERT_TRUE(lost);
+  EXPECT_EQ(d.write(hold), DriveStatus::bus_lost);
+  const std::string text = d.fault_text();
+  EXPECT_NE(text.find("Modbus link to tcp://127.0.0.1:" + std::to_string(sim.port()) + " lost"),
+            std::string::npos)
+      << text;
+  EXPECT_THROW(d.activate(), std::runtime_error);  // not while the link is down
+  // Stopped for longer than the gateway's watchdog.
+  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  sim.signal(SIGCONT);
+
+  // The link comes back, the axes do not: the gateway stopped them, the master
+  // does not enable them on its own.
+  ASSERT_TRUE(vvs::test::wait_status(d, DriveStatus::not_active, 10)) << d.fault_text();
+  EXPECT_TRUE(
+      sim.child().wait_for("watchdog: no command for 300 ms: quick stop of axes 1 2 3 4 5 6 7", 5));
+  vvs::test::run_ticks(d, 0.002, 1.0, [&](double, const DriveFeedback& f) {
+    EXPECT_EQ(f.status, DriveStatus::not_active);
+    EXPECT_EQ(d.write(hold), DriveStatus::not_active);
+    return true;
+  });
+  EXPECT_TRUE(all_in(d.axis_states(), {State::switch_on_disabled})) << states_text(d.axis_states());
+  EXPECT_NE(d.fault_text().find("was lost"), std::string::npos) << d.fault_text();
+  EXPECT_GE(d.counters().reconnects, 1u);
+
+  d.activate();
+  EXPECT_EQ(d.read(fb), DriveStatus::ok);
+  EXPECT_EQ(d.fault_text(), "");
+}
+
+TEST(ModbusDrives, GatewayRestartedOnTheSamePortIsReconnectedNotEnabled) {
+  auto sim = std::make_unique<SimModbusProcess>(std::vector<std::string>{"--watchdog-ms", "500"});
+  ASSERT_TRUE(sim->ready());
+  const int port = sim->port();
+  mb::ModbusDrives d(vvs::test::tcp_config(port), vvs::test::default_scaling(),
+                     vvs::test::cell_robot());
+  d.configure();
+  d.activate();
+  DriveFeedback fb;
+  d.read(fb);
+  const vvs::kin::Joints start = fb.position_rad;
+  expect_followed(follow_path(d, start, 0.1, 0.5, 0.002, 0.3), "before the restart");
+
+  sim->stop(SIGKILL);  // the gateway is gone: power cut, cable pulled
+  ASSERT_TRUE(vvs::test::wait_status(d, DriveStatus::bus_lost, 10));
+  EXPECT_EQ(d.write(start), DriveStatus::bus_lost);
+
+  sim = std::make_unique<SimModbusProcess>(
+      std::vector<std::string>{"--port", std::to_string(port), "--watchdog-ms", "500"});
+  ASSERT_TRUE(sim->ready());
+  ASSERT_TRUE(vvs::test::wait_status(d, DriveStatus::not_active, 10)) << d.fault_text();
+  EXPECT_TRUE(sim->child().wait_for("client connected", 5));
+  vvs::test::run_ticks(d, 0.002, 0.5, [&](double, const DriveFeedback& f) {
+    EXPECT_EQ(f.status, DriveStatus::not_active);
+    return true;
+  });
+  EXPECT_TRUE(all_in(d.axis_states(), {State::switch_on_disabled})) << states_text(d.axis_states());
+  EXPECT_GE(d.counters().reconnects, 1u);
+
+  d.activate();
+  d.read(fb);
+  EXPECT_EQ(fb.status, DriveStatus::ok);
+  expect_followed(follow_path(d, fb.position_rad, 0.1, 0.5, 0.002, 0.3), "after the restart");
+}
+
+TEST(ModbusDrives, FollowsOverRtuOnAPseudoTerminalPair) {
+  if (!vvs::test::SocatPtys::available())
+    GTEST_SKIP()
+        << "socat is not installed (apt-get install socat; bringup/packages-controller.txt "
+           "lists it): Modbus RTU over a pseudo-terminal pair not tested";
+  vvs::test::SocatPtys pty;
+  ASSERT_TRUE(pty.ready()) << "socat gave no pseudo-terminal pair";
+  SimModbusProcess sim(
+      {"--rtu", pty.a(), "--baud", "921600", "--slave-id", "5", "--watchdog-ms", "500"});
+  ASSERT_TRUE(sim.ready());
+
+  // 921600 baud 8E1, 7 axes: 4.9 ms busy per FC23; a 10 ms cycle is 49 % load.
+  mb::ModbusConfig cfg;
+  cfg.uri = "rtu:" + pty.b();
+  cfg.baud = 921600;
+  cfg.slave_id = 5;
+  cfg.cycle_s = 0.010;
+  cfg.response_timeout_s = 0.1;
+  cfg.byte_timeout_s = 0.02;
+  cfg.link_lost_s = 0.4;
+  cfg.activate_timeout_s = 5;
+  EXPECT_EQ(mb::find_problem(cfg, 7).key, "") << mb::find_problem(cfg, 7).what;
+  mb::ModbusDrives d(cfg, vvs::test::default_scaling(), vvs::test::cell_robot());
+  d.configure();
+  d.activate();
+  DriveFeedback fb;
+  EXPECT_EQ(d.read(fb), DriveStatus::ok);
+  EXPECT_TRUE(all_in(d.axis_states(), {State::operation_enabled})) << states_text(d.axis_states());
+  expect_followed(follow_path(d, fb.position_rad, 0.3, 1.5, 0.010, 0.6), "RTU, 10 ms");
+  d.deactivate();
+  EXPECT_TRUE(all_in(d.axis_states(), {State::ready_to_switch_on})) << states_text(d.axis_states());
+}
+
+TEST(ModbusDrives, ActivateNamesTheAxisStuckInFault) {
+  // Axis 3 faults 100 ms after enabling, and a reset does not clear it.
+  SimModbusProcess sim({"--fault-axis", "3", "--fault-code", "0x7305", "--fault-after-ms", "100",
+                        "--fault-persistent", "--watchdog-ms", "500"});
+  ASSERT_TRUE(sim.ready());
+  auto cfg = vvs::test::tcp_config(sim.port());
+  cfg.activate_timeout_s = 1.0;
+  mb::ModbusDrives d(cfg, vvs::test::default_scaling(), vvs::test::cell_robot());
+  d.configure();
+  d.activate();
+  ASSERT_TRUE(vvs::test::wait_status(d, DriveStatus::fault, 10));
+  try {
+    d.activate();
+    FAIL() << "activated with an axis that cannot be reset";
+  } catch (const std::runtime_error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("not every axis reached operation enabled within 1000 ms: axis 3 (joint 3) "
+                     "is stuck in 'fault"),
+              std::string::npos)
+        << m;
+    EXPECT_NE(m.find("0x7305 position encoder error"), std::string::npos) << m;
+  }
+  // Nothing is left half-enabled: the master quick-stops every axis.
+  vvs::test::run_ticks(d, 0.002, 5, [&](double, const DriveFeedback&) {
+    return !all_in(d.axis_states(),
+                   {State::switch_on_disabled, State::fault, State::fault_reaction_active});
+  });
+  EXPECT_TRUE(all_in(d.axis_states(),
+                     {State::switch_on_disabled, State::fault, State::fault_reaction_active}))
+      << states_text(d.axis_states());
+}
+
+}  // namespace
