@@ -10,7 +10,7 @@ add_library(vvs_controller
   servo_core.cpp
 )
 find_package(Threads REQUIRED)
-target_link_libraries(vvs_controller PUBLIC vvs_transport vvs_kinematics vvs_otg vvs_canopen Eigen3::Eigen
+target_link_libraries(vvs_controller PUBLIC vvs_transport vvs_kinematics vvs_otg vvs_canopen vvs_modbus Eigen3::Eigen
                                             Threads::Threads PRIVATE vvs_warnings)
 
 add_executable(servo-controller servo_controller_main.cpp)

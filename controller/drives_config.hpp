@@ -1,6 +1,6 @@
 #pragma once
 // Which drive backend servo-controller runs, and its settings: the `drives:`
-// section (CANopen CiA 402 over SocketCAN or socketcand, or Modbus), the
+// section (CANopen CiA 402 over SocketCAN or socketcand, or Modbus TCP / RTU), the
 // per-joint scaling shared by both. make_drive_system() builds it (set-up
 // only; the result is configured and activated by the caller).
 
@@ -12,6 +12,7 @@
 #include "controller/rt/clock.hpp"
 #include "hw/canopen/canopen_config.hpp"
 #include "hw/drives/joint_scaling.hpp"
+#include "hw/modbus/modbus_config.hpp"
 
 namespace vvs {
 class ConfigSection;
@@ -19,12 +20,13 @@ class ConfigSection;
 
 namespace vvs::controller {
 
-enum class DriveBackend { canopen };
+enum class DriveBackend { canopen, modbus };
 
 struct DrivesConfig {
   DriveBackend backend = DriveBackend::canopen;
   std::array<drives::JointScaling, kin::kJoints> scaling{};
-  canopen::CanopenConfig canopen;
+  canopen::CanopenConfig canopen;  // backend: canopen
+  modbus::ModbusConfig modbus;     // backend: modbus
 };
 
 // Reads and validates a `drives:` section against the robot and control period.

@@ -329,10 +329,11 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (!dry_run && !cfg.drives) {
-    std::fprintf(stderr,
-                 "servo-controller: %s has no drives: section; add one (CANopen) or run with "
-                 "--dry-run\n",
-                 config_file.c_str());
+    std::fprintf(
+        stderr,
+        "servo-controller: %s has no drives: section; add one (CANopen or Modbus) or run with "
+        "--dry-run\n",
+        config_file.c_str());
     return 2;
   }
   vvs::set_log_level(cfg.log_level);

@@ -43,3 +43,20 @@ if(VVS_BUILD_CONTROLLER)
   add_executable(sim-drives canopen/sim_drives_main.cpp)
   target_link_libraries(sim-drives PRIVATE vvs_sim_drives vvs_controller CLI11::CLI11 vvs_warnings)
 endif()
+
+# Modbus drives: the gateway's register map, the link budget, the `modbus:`
+# config and ModbusDrives (a DriveSystem, hence the controller's headers), and
+# sim-modbus-drives, the simulated 7-axis gateway the tests and the demo use.
+if(VVS_BUILD_CONTROLLER)
+  find_package(Threads REQUIRED)
+  pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET GLOBAL libmodbus>=3.1.6)
+  add_library(vvs_modbus modbus/register_map.cpp modbus/link_budget.cpp
+                         modbus/modbus_config.cpp modbus/modbus_drives.cpp)
+  target_include_directories(vvs_modbus PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(vvs_modbus PUBLIC vvs_drive_base vvs_kinematics vvs_common
+                                   PRIVATE PkgConfig::MODBUS Threads::Threads vvs_warnings)
+
+  add_executable(sim-modbus-drives modbus/sim_modbus_drives_main.cpp)
+  target_link_libraries(sim-modbus-drives PRIVATE vvs_modbus PkgConfig::MODBUS CLI11::CLI11
+                                                  vvs_warnings)
+endif()

@@ -57,6 +57,10 @@ if(VVS_BUILD_HOST AND VVS_BUILD_CONTROLLER)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/canopen_cell_test.sh
                    ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
   set_tests_properties(canopen_cell PROPERTIES LABELS "bringup;drives" TIMEOUT 120)
+  add_test(NAME modbus_cell
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/modbus_cell_test.sh
+                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+  set_tests_properties(modbus_cell PROPERTIES LABELS "bringup;drives" TIMEOUT 120)
   add_test(NAME loopback_link
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/loopback_link_test.sh
                    ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
@@ -103,3 +107,22 @@ vvs_add_gtest(test_drives_no_alloc LABEL drives
 target_compile_definitions(test_drives_no_alloc PRIVATE
   VVS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 add_dependencies(test_drives_no_alloc fakecan-hub)
+
+# Modbus drives: register map, link budget, config, and ModbusDrives against the
+# real sim-modbus-drives process (TCP, and RTU over a socat pseudo-terminal pair).
+if(VVS_BUILD_CONTROLLER)
+  vvs_add_gtest(test_modbus LABEL drives
+    SOURCES drives/test_modbus_register_map.cpp drives/test_modbus_budget.cpp
+            drives/test_modbus_config.cpp drives/test_sim_modbus_drives.cpp
+            drives/test_modbus_drives.cpp
+    LIBS vvs_modbus PkgConfig::MODBUS)
+  target_compile_definitions(test_modbus PRIVATE VVS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+  add_dependencies(test_modbus sim-modbus-drives)
+  # read()/write() allocate nothing (counting operator new: a binary of its own).
+  vvs_add_gtest(test_modbus_no_alloc LABEL drives
+    SOURCES drives/test_modbus_no_alloc.cpp
+    LIBS vvs_modbus)
+  target_compile_definitions(test_modbus_no_alloc PRIVATE
+                             VVS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+  add_dependencies(test_modbus_no_alloc sim-modbus-drives)
+endif()
