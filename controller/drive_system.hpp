@@ -33,6 +33,16 @@ struct DriveFeedback {
   kin::Joints velocity_rad_s = kin::Joints::Zero();
 };
 
+// The bus's health as totals since start (telemetry); what each backend counts.
+struct DriveCounters {
+  std::uint64_t bus_cycles = 0;       // CANopen SYNC cycles / Modbus cyclic transactions
+  std::uint64_t missed_feedback = 0;  // feedback not there by the next cycle (tolerated)
+  std::uint64_t link_errors = 0;      // error frames, refused sends, failed transactions
+  std::uint64_t late_heartbeats = 0;
+  std::uint64_t emergencies = 0;
+  std::uint64_t reconnects = 0;
+};
+
 class DriveSystem {
  public:
   virtual ~DriveSystem() = default;
@@ -44,6 +54,8 @@ class DriveSystem {
   virtual void deactivate() noexcept = 0;
   // Human-readable cause of the last fault (not real-time: copy it off the tick).
   virtual std::string fault_text() const = 0;
+  // From any thread (atomics). Loopback drives have no bus: all zero.
+  virtual DriveCounters drive_counters() const noexcept { return {}; }
 };
 
 // --dry-run stand-in: each joint follows its set-point through a first-order lag

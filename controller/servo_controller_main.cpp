@@ -273,6 +273,14 @@ int run(const ControllerConfig& cfg, const vvs::proto::Link& link,
       spdlog::info("state {} -> {}", to_string(e.from), to_string(e.to));
     }
     t.set_state_changes_dropped(s.state_events_dropped);
+    const auto dc = drives.drive_counters();
+    auto& tdc = *t.mutable_drives();
+    tdc.set_bus_cycles(dc.bus_cycles);
+    tdc.set_missed_feedback(dc.missed_feedback);
+    tdc.set_link_errors(dc.link_errors);
+    tdc.set_late_heartbeats(dc.late_heartbeats);
+    tdc.set_emergencies(dc.emergencies);
+    tdc.set_reconnects(dc.reconnects);
     endpoint->send(out, link.peer);
     out.Clear();
     next_telemetry_ns += period_ns;
@@ -284,18 +292,24 @@ int run(const ControllerConfig& cfg, const vvs::proto::Link& link,
   if (published.update()) latest = published.front();
 
   const auto& s = latest.core;
+  const auto dcount = drives.drive_counters();
   const Eigen::Vector3d moved = (s.hand_position_m - start_hand) * 1e3;
   std::printf(
       "servo-controller: summary accepted=%llu refused=%llu last_sequence=%llu state=%s fault=%s "
       "ticks=%llu overruns=%llu wakeup_p99_us=%.1f wakeup_max_us=%.1f realtime=%d %s "
-      "hand_moved_mm=[%.3f, %.3f, %.3f]\n",
+      "hand_moved_mm=[%.3f, %.3f, %.3f] drive_cycles=%llu drive_missed_feedback=%llu "
+      "drive_link_errors=%llu drive_emergencies=%llu\n",
       static_cast<unsigned long long>(accepted),
       static_cast<unsigned long long>(refused + s.commands_refused),
       static_cast<unsigned long long>(s.last_sequence), to_string(s.state), to_string(s.fault),
       static_cast<unsigned long long>(latest.ticks),
       static_cast<unsigned long long>(latest.overruns), static_cast<double>(latest.p99_ns) * 1e-3,
       static_cast<double>(latest.max_ns) * 1e-3, realtime ? 1 : 0,
-      vvs::proto::reject_summary(endpoint->receiver()).c_str(), moved.x(), moved.y(), moved.z());
+      vvs::proto::reject_summary(endpoint->receiver()).c_str(), moved.x(), moved.y(), moved.z(),
+      static_cast<unsigned long long>(dcount.bus_cycles),
+      static_cast<unsigned long long>(dcount.missed_feedback),
+      static_cast<unsigned long long>(dcount.link_errors),
+      static_cast<unsigned long long>(dcount.emergencies));
   return 0;
 }
 

@@ -487,6 +487,17 @@ MasterStats Cia402Master::stats() const noexcept {
           error_frames_.load(), send_errors_.load()};
 }
 
+drives::DriveCounters Cia402Master::drive_counters() const noexcept {
+  const MasterStats s = stats();
+  drives::DriveCounters c;
+  c.bus_cycles = s.bus_cycles;
+  c.missed_feedback = s.missed_pdos;
+  c.link_errors = s.error_frames + s.send_errors;
+  c.late_heartbeats = s.late_heartbeats;
+  c.emergencies = s.emcy;
+  return c;
+}
+
 drives::cia402::State Cia402Master::drive_state(int joint) const noexcept {
   return cia402::decode_state(joints_[static_cast<std::size_t>(joint)].statusword);
 }

@@ -75,6 +75,7 @@ class Cia402Master final : public drives::DriveSystem {
   void request_enable() noexcept override;
   void deactivate() noexcept override;
   std::string fault_text() const override;
+  drives::DriveCounters drive_counters() const noexcept override;
 
   MasterStats stats() const noexcept;
   drives::cia402::State drive_state(int joint) const noexcept;

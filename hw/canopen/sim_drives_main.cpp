@@ -23,6 +23,7 @@
 #include "controller/drives_config.hpp"
 #include "controller/kinematics/robot_model.hpp"
 #include "controller/rt/clock.hpp"
+#include "controller/rt/rt_loop.hpp"
 #include "hw/can/open_bus.hpp"
 #include "hw/canopen/sim_cia402_drive.hpp"
 
@@ -30,7 +31,9 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180;
 std::atomic<bool> armed_by_signal{false};
-void on_usr1(int) { armed_by_signal = true; }
+void on_usr1(int) {
+  armed_by_signal = true;
+}
 
 struct Timed {
   int joint = 0;
@@ -61,6 +64,9 @@ int main(int argc, char** argv) {
   app.add_option("--silence", silences, "JOINT:AFTER_MS: the drive stops talking (repeatable)");
   app.add_option("--max-accel-deg-s2", accel_deg_s2, "drive acceleration limit");
   app.add_option("--lag-ms", lag_ms, "position-loop time constant");
+  int rt_priority = 40;
+  app.add_option("--rt-priority", rt_priority,
+                 "SCHED_FIFO priority of the simulation loop (0: none); below the controller's");
   bool on_signal = false;
   app.add_flag("--faults-on-sigusr1", on_signal,
                "count the --fault / --silence delays from SIGUSR1 instead of from the start");
@@ -113,6 +119,11 @@ int main(int argc, char** argv) {
       }
     }
     vvs::install_stop_signals();
+    // Simulated hardware keeps its own time: a starved simulator would look like
+    // lost PDOs to the master. Not granted (no privilege): it runs anyway.
+    const auto rt = vvs::rt::make_realtime({rt_priority, -1, true});
+    if (!rt.problems.empty())
+      std::fprintf(stderr, "sim-drives: not real-time: %s\n", rt.problems.c_str());
     vvs::rt::MonotonicClock clock;
     const std::int64_t t0 = clock.now_ns();
     for (auto& d : drives) d->power_on(t0);

@@ -3,7 +3,7 @@
 # CiA 402 drives, each its own socketcand client), servo-controller on its
 # CANopen backend and vision-server --test-stream, all separate processes on
 # their real interfaces. Checks: the drives are enabled and every joint moves
-# as the controller asks; an injected drive fault (EMCY) stops the arm with
+# as the controller asks, through 5 % random frame loss (tolerated, counted); an injected drive fault (EMCY) stops the arm with
 # its decoded reason in the controller's telemetry/log; a new ENABLE resets
 # the drives and servoing resumes; a bus-off (injected by fakecan-fault) stops the
 # arm with that reason and is recovered from the same way.
@@ -36,6 +36,7 @@ drives:
   canopen:
     sync_period_ms: 2
     heartbeat_ms: 50
+    pdo_loss_cycles: 25   # 50 ms: this shared VM stalls processes for tens of ms
     buses:
       - uri: socketcand://127.0.0.1:$hub_port/can0
         joints: [1, 2, 3, 4]
@@ -59,11 +60,17 @@ ctl_pid=$!; pids+=("$ctl_pid")
 wait_for "$work/controller.out" "listening on" || { cat "$work/controller.log"; exit 1; }
 echo "ok: servo-controller configured and enabled 7 CiA 402 drives over fakecan-hub"
 
-# 1. Servo: every joint moves.
+# 1. Servo with 5 % random frame loss on both buses (fakecan-hub): tolerated and counted.
+for b in can0 can1; do
+  "$bin/fakecan-fault" --port "$hub_port" $b drop 0.05 > /dev/null ||
+    { echo "FAIL: fakecan-fault $b drop"; fail=1; }
+done
 "$bin/vision-server" --config "$work/vision-server.yaml" --test-stream > "$work/vs1.out" 2>&1 ||
   { echo "FAIL: first stream"; cat "$work/vs1.out" "$work/controller.log"; fail=1; }
 grep -q " acknowledged=yes" "$work/vs1.out" && echo "ok: first stream acknowledged" ||
   { echo "FAIL: first stream not acknowledged"; fail=1; }
+
+for b in can0 can1; do "$bin/fakecan-fault" --port "$hub_port" $b clear > /dev/null; done
 
 # 2. A drive fault: joint 5 raises EMCY 0x7305 (encoder) 300 ms after SIGUSR1.
 kill -USR1 "$drives_pid"
@@ -97,6 +104,9 @@ kill -TERM "$ctl_pid"; wait "$ctl_pid" || { echo "FAIL: servo-controller exit st
 kill -TERM "$drives_pid"; wait "$drives_pid" || true
 grep summary "$work/controller.out" "$work/drives.out" | sed 's/^/   /'
 grep -q " state=holding" "$work/controller.out" || { echo "FAIL: controller not holding at the end"; fail=1; }
+missed=$(grep -o 'drive_missed_feedback=[0-9]*' "$work/controller.out" | cut -d= -f2)
+[ "${missed:-0}" -gt 0 ] && echo "ok: $missed lost PDOs tolerated and counted" ||
+  { echo "FAIL: no lost PDO counted under 5 % frame loss"; fail=1; }
 final=$(grep -o 'final_joints_deg=\[[^]]*\]' "$work/drives.out" | tr -d '[]' | cut -d= -f2)
 if awk -v f="$final" -v s="$start_deg" 'BEGIN { n = split(f, a, ", "); split(s, b, ",");
     if (n != 7) exit 1; for (i = 1; i <= 7; i++) { d = a[i] - b[i]; if (d < 0) d = -d;
