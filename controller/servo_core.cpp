@@ -263,14 +263,18 @@ const kin::Joints& ServoCore::tick(std::int64_t now_ns, const drives::DriveFeedb
       if (out_.state == State::stopping && otg_.at_rest()) set_state(after_stop_);
     }
   }
-  if (out_.state == State::disabled ||
-      (out_.state == State::fault && fb.status != drives::DriveStatus::ok)) {
-    // Not driving (disabled, or the drives themselves out): the set-point follows
-    // the arm, so enabling starts where it is. A finite value only, ever.
-    if (feedback_finite) out_.q_command = fb.position_rad;
+  if (out_.state == State::disabled || out_.state == State::fault) {
+    // Drives out: the set-point follows the arm, so enabling starts where it is.
+    // Drives powered: hold the set-point (where a stop ended, or the first
+    // measurement) and never chase the arm, which would leave it no stiffness.
+    // A finite value only, ever.
+    if (feedback_finite && (fb.status != drives::DriveStatus::ok || !have_setpoint_)) {
+      out_.q_command = fb.position_rad;
+      have_setpoint_ = true;
+    }
     out_.qd_command.setZero();
-  } else if (out_.state == State::fault) {
-    out_.qd_command.setZero();  // faulted with powered drives: hold where the stop ended
+  } else {
+    have_setpoint_ = true;
   }
   q_prev_ = out_.q_command;
   const Eigen::Isometry3d hand = kin::fk_tool(model_, out_.q_command);

@@ -120,6 +120,7 @@ class ServoCore {
   CoreState out_;
   kin::Joints q_prev_ = kin::Joints::Zero();
   bool joint_stopping_ = false;  // Cartesian path abandoned: decelerating joints
+  bool have_setpoint_ = false;   // q_command holds a real set-point (not the initial zero)
   State after_stop_ = State::holding;
   std::int64_t last_packet_ns_ = 0;
   double last_cycle_s_ = 0.01;

@@ -39,6 +39,22 @@ TEST(ServoCore, EnableStartsFromTheMeasuredPoseWithoutAJump) {
   EXPECT_EQ(rig.core.state().fault, Fault::none);
 }
 
+TEST(ServoCore, DisabledWithPoweredDrivesHoldsTheSetPointInsteadOfChasingTheArm) {
+  vvs::test::CoreRig rig;
+  const auto start = vvs::test::comfortable_joints();
+  rig.tick();
+  // The arm is pushed (or sags) while the drives are powered: the set-point
+  // stays, so the drives pull it back; it does not follow the push.
+  vvs::drives::DriveFeedback pushed = rig.feedback;
+  pushed.position_rad[1] += 0.01;
+  for (int k = 0; k < 10; ++k) rig.core.tick(rig.now_ns += 1'000'000, pushed, nullptr);
+  EXPECT_EQ(rig.core.state().q_command, start);
+  // Drives out (not ok): now the set-point follows, so an enable starts there.
+  pushed.status = vvs::drives::DriveStatus::not_active;
+  rig.core.tick(rig.now_ns += 1'000'000, pushed, nullptr);
+  EXPECT_EQ(rig.core.state().q_command, pushed.position_rad);
+}
+
 TEST(ServoCore, EveryStateChangeIsQueuedInOrder) {
   vvs::test::CoreRig rig;
   rig.send(Mode::enable);
