@@ -8,6 +8,7 @@
 // The drives come from the config's drives: section (CANopen); --dry-run runs
 // the loop on loopback drives instead.
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -106,29 +107,35 @@ void fill_fault(vvs::v1::Fault& f, vvs::v1::FaultCode code, const std::string& r
   f.set_command_sequence(sequence);
 }
 
-// The drives are configured and activated (holding) before the loop starts;
-// a re-enable after a fault is requested from the tick (real-time safe).
+// The control thread configures and activates the drives (holding) after it
+// became real-time and goes straight into the loop, so the bus cycle (SYNC,
+// heartbeat) never pauses between the two; a re-enable after a fault is
+// requested from the tick (real-time safe).
 int run(const ControllerConfig& cfg, const vvs::proto::Link& link,
         vvs::drives::DriveSystem& drives) {
   auto endpoint = link.open(vvs::proto::PeerRole::controller, vvs::proto::PeerRole::host);
-  drives.configure();
-  drives.activate();
-  vvs::drives::DriveFeedback first;
-  drives.read(first);
-  std::printf("servo-controller: listening on %s\n", endpoint->local_address().to_string().c_str());
-  std::fflush(stdout);
   ServoCore core(cfg.robot, cfg.core);
   vvs::rt::SpscQueue<Command, 64> commands;
   vvs::rt::TripleBuffer<Published> published;
   std::atomic<bool> stop{false};
   std::atomic<bool> realtime{false};
-  std::string rt_problems;
+  std::string rt_problems, drive_error;
   std::atomic<bool> rt_ready{false};
+  vvs::drives::DriveFeedback first;
 
   std::thread control([&] {
     const auto report = vvs::rt::make_realtime(cfg.realtime);
     realtime = report.fifo && report.memory_locked;
     rt_problems = report.problems;
+    try {
+      drives.configure();
+      drives.activate();
+      drives.read(first);
+    } catch (const std::exception& e) {
+      drive_error = e.what();
+      rt_ready = true;
+      return;
+    }
     rt_ready = true;
     vvs::rt::MonotonicClock clock;
     vvs::rt::LoopStats stats;
@@ -146,7 +153,11 @@ int run(const ControllerConfig& cfg, const vvs::proto::Link& link,
                       [&](std::int64_t deadline) noexcept {
                         drives.read(fb);
                         while (commands.pop(c)) {
-                          if (c.mode == Mode::enable && fb.status != vvs::drives::DriveStatus::ok) {
+                          // Only once the supervisor has seen the drives out (a
+                          // fault of this very tick is first reported, then reset).
+                          const auto st = core.state().state;
+                          if (c.mode == Mode::enable && fb.status != vvs::drives::DriveStatus::ok &&
+                              (st == State::fault || st == State::disabled)) {
                             drives.request_enable();
                             enable = c;
                             enable_pending = true;
@@ -179,7 +190,13 @@ int run(const ControllerConfig& cfg, const vvs::proto::Link& link,
                       });
     drives.deactivate();
   });
-  while (!rt_ready) std::this_thread::yield();
+  while (!rt_ready) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  if (!drive_error.empty()) {
+    control.join();
+    throw std::runtime_error(drive_error);
+  }
+  std::printf("servo-controller: listening on %s\n", endpoint->local_address().to_string().c_str());
+  std::fflush(stdout);
   if (!rt_problems.empty()) {
     spdlog::warn("NOT REAL-TIME: {}; the loop runs, telemetry says realtime=false", rt_problems);
   } else {

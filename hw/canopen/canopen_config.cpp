@@ -10,6 +10,18 @@
 
 namespace vvs::canopen {
 
+bool interpolation_period_code(double period_s, std::uint8_t& value, std::int8_t& exponent) {
+  for (int e = -6; e <= 0; ++e) {
+    const double v = period_s / std::pow(10.0, e);
+    if (v <= 255 && std::abs(v - std::round(v)) < 1e-6 * std::max(1.0, v)) {
+      value = static_cast<std::uint8_t>(std::lround(v));
+      exponent = static_cast<std::int8_t>(e);
+      return true;
+    }
+  }
+  return false;
+}
+
 void CanopenConfig::validate(double control_period_s, const kin::RobotModel& robot,
                              const std::array<drives::JointScaling, kin::kJoints>& scaling) const {
   if (buses.empty()) throw std::invalid_argument("canopen.buses: at least one bus is needed");
@@ -50,6 +62,16 @@ void CanopenConfig::validate(double control_period_s, const kin::RobotModel& rob
     throw std::invalid_argument(
         "canopen.sync_period_ms must be a whole multiple of the control "
         "period");
+  std::uint8_t v = 0;
+  std::int8_t e = 0;
+  if (!interpolation_period_code(sync_period_s, v, e))
+    throw std::invalid_argument(
+        "canopen.sync_period_ms: not expressible as the drives' "
+        "interpolation period (a byte times a power of ten seconds)");
+  if (heartbeat_period_s * heartbeat_timeout_periods * 1e3 > 65535)
+    throw std::invalid_argument(
+        "canopen: heartbeat_ms · heartbeat_timeout_periods must be at most "
+        "65535 ms (the drives' 16-bit consumer time)");
   if (heartbeat_period_s < sync_period_s)
     throw std::invalid_argument("canopen.heartbeat_ms must not be shorter than the SYNC period");
 }
@@ -63,7 +85,8 @@ CanopenConfig read_canopen_config(ConfigSection& s) {
   c.sdo_timeout_s = s.number("sdo_timeout_ms", 1, 10000, 100) / 1e3;
   c.sdo_retries = static_cast<int>(s.integer("sdo_retries", 0, 10, 2));
   c.boot_timeout_s = s.number("boot_timeout_ms", 10, 60000, 3000) / 1e3;
-  c.enable_timeout_s = s.number("enable_timeout_ms", 10, 60000, 2000) / 1e3;
+  // At most 4 s: servo-controller waits 5 s for the drives after an ENABLE.
+  c.enable_timeout_s = s.number("enable_timeout_ms", 10, 4000, 2000) / 1e3;
   c.pdo_loss_cycles = static_cast<int>(s.integer("pdo_loss_cycles", 1, 1000, 10));
   c.max_bus_load = s.number("max_bus_load", 0.05, 1.0, 0.70);
   c.following_error_rad = s.number("following_error_deg", 0.01, 90, 2.0) * std::numbers::pi / 180;

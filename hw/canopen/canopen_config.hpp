@@ -46,6 +46,10 @@ struct CanopenConfig {
                 const std::array<drives::JointScaling, kin::kJoints>& scaling) const;
 };
 
+// The interpolation period (0x60C2) as value · 10^exponent s with value a byte,
+// exactly; false if the period has no exact such form (then it is refused).
+bool interpolation_period_code(double period_s, std::uint8_t& value, std::int8_t& exponent);
+
 // Reads a `canopen:` section (see bringup/config/servo-controller.yaml).
 CanopenConfig read_canopen_config(ConfigSection& s);
 

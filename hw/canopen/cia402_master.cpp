@@ -28,6 +28,8 @@ Cia402Master::Cia402Master(CanopenConfig config,
                                 " given");
   ticks_per_cycle_ = static_cast<int>(std::lround(config_.sync_period_s / control_period_s_));
   node_joint_.assign(buses_.size(), {});
+  refused_in_row_.assign(buses_.size(), 0);
+  refused_rpdo_.assign(buses_.size(), 0);
   for (auto& m : node_joint_) m.fill(-1);
   for (std::size_t b = 0; b < config_.buses.size(); ++b) {
     for (std::size_t k = 0; k < config_.buses[b].joints.size(); ++k) {
@@ -45,17 +47,16 @@ void Cia402Master::send(std::size_t bus, const can::CanFrame& f) noexcept {
   const auto s = buses_[bus]->send(f);
   if (s == can::SendStatus::ok) return;
   send_errors_.fetch_add(1, std::memory_order_relaxed);
+  refused_this_cycle_ = true;
   if (s == can::SendStatus::bus_off) raise(FaultKind::bus_off, -1, static_cast<std::uint32_t>(bus));
   if (s == can::SendStatus::disconnected)
     raise(FaultKind::bus_disconnected, -1, static_cast<std::uint32_t>(bus));
 }
 
 void Cia402Master::raise(FaultKind k, int joint, std::uint32_t detail) noexcept {
-  if (mode_ == Mode::unconfigured || fault_.load(std::memory_order_relaxed) != FaultKind::none)
+  if (mode_ == Mode::unconfigured || fault_kind() != FaultKind::none)
     return;  // the first fault is the reason; later ones are its consequences
-  fault_joint_.store(joint, std::memory_order_relaxed);
-  fault_detail_.store(detail, std::memory_order_relaxed);
-  fault_.store(k, std::memory_order_release);
+  fault_.store(pack(k, joint, detail), std::memory_order_release);
   if (mode_ == Mode::running || mode_ == Mode::enabling) mode_ = Mode::stopping;
 }
 
@@ -74,8 +75,10 @@ void Cia402Master::dispatch(std::size_t bus, const can::CanFrame& f, std::int64_
     const std::int32_t pos = static_cast<std::int32_t>(get_u32(&f.data[2]));
     if (j.have_position) {
       const double dt = config_.sync_period_s * (1 + j.missed_in_row);
-      velocity_[ji] = (pos - j.position) / j.scaling.counts_per_rad() / dt;
+      const auto moved = static_cast<double>(std::int64_t{pos} - j.position);
+      velocity_[ji] = moved / j.scaling.counts_per_rad() / dt;
     }
+    j.fresh = true;
     j.statusword = get_u16(&f.data[0]);
     j.last_alive_ns = now;
     j.position = pos;
@@ -93,6 +96,7 @@ void Cia402Master::dispatch(std::size_t bus, const can::CanFrame& f, std::int64_
       late_heartbeats_.fetch_add(1, std::memory_order_relaxed);  // lost ones, node alive
     j.last_heartbeat_ns = j.last_alive_ns = now;
     j.nmt = static_cast<NmtState>(f.data[0] & 0x7F);
+    if (j.nmt == NmtState::boot_up) j.booted = true;
     const bool moving = mode_ == Mode::enabling || mode_ == Mode::running;
     if (j.nmt == NmtState::boot_up || j.nmt == NmtState::stopped ||
         (moving && j.nmt != NmtState::operational))
@@ -151,7 +155,7 @@ DriveStatus Cia402Master::read(drives::DriveFeedback& out) noexcept {
     out.position_rad[ji] = j.have_position ? j.scaling.to_rad(j.position) : NAN;
   }
   out.velocity_rad_s = velocity_;
-  const FaultKind k = fault_.load(std::memory_order_relaxed);
+  const FaultKind k = fault_kind();
   if (k == FaultKind::bus_off || k == FaultKind::bus_disconnected || k == FaultKind::pdo_lost ||
       k == FaultKind::heartbeat_lost)
     out.status = DriveStatus::bus_lost;
@@ -179,7 +183,8 @@ void Cia402Master::bus_cycle(std::int64_t now) noexcept {
     }
     j.pdo_this_cycle = false;
   }
-  for (auto& j : joints_) {
+  for (int ji = 0; ji < kin::kJoints; ++ji) {
+    Joint& j = joints_[static_cast<std::size_t>(ji)];
     const auto st = cia402::decode_state(j.statusword);
     switch (mode_) {
       case Mode::running:
@@ -190,6 +195,8 @@ void Cia402Master::bus_cycle(std::int64_t now) noexcept {
         if (st == cia402::State::fault)
           j.controlword =
               (j.controlword & 0x80) ? cia402::kCmdDisableVoltage : cia402::kCmdFaultReset;
+        else if (st == cia402::State::quick_stop_active && std::abs(velocity_[ji]) > kAtRest)
+          j.controlword = cia402::kCmdQuickStop;  // still braking: power stays on
         else
           j.controlword = cia402::next_command_towards_enabled(st);
         break;
@@ -205,9 +212,19 @@ void Cia402Master::bus_cycle(std::int64_t now) noexcept {
     auto f = make_frame(kRpdo1Base + j.node, 6);
     put_u16(&f.data[0], j.controlword);
     put_u32(&f.data[2], static_cast<std::uint32_t>(j.target));
+    refused_this_cycle_ = false;
     send(j.bus, f);
+    if (refused_this_cycle_) refused_rpdo_[j.bus] = 1;
   }
-  for (std::size_t b = 0; b < buses_.size(); ++b) send(b, make_frame(kSyncId, 0));
+  for (std::size_t b = 0; b < buses_.size(); ++b) {
+    refused_this_cycle_ = false;
+    send(b, make_frame(kSyncId, 0));
+    // RPDOs refused while SYNC goes out would leave a drive on a stale target.
+    refused_in_row_[b] = refused_this_cycle_ || refused_rpdo_[b] ? refused_in_row_[b] + 1 : 0;
+    refused_rpdo_[b] = 0;
+    if (refused_in_row_[b] >= config_.pdo_loss_cycles)
+      raise(FaultKind::send_failed, -1, static_cast<std::uint32_t>(b));
+  }
   if (now >= next_heartbeat_ns_) {
     auto hb = make_frame(kHeartbeatBase + config_.master_node_id, 1);
     hb.data[0] = static_cast<std::uint8_t>(NmtState::operational);
@@ -218,28 +235,33 @@ void Cia402Master::bus_cycle(std::int64_t now) noexcept {
 }
 
 DriveStatus Cia402Master::write(const kin::Joints& position_rad) noexcept {
-  if (mode_ == Mode::running && position_rad.allFinite()) {
-    for (int ji = 0; ji < kin::kJoints; ++ji) {
-      Joint& j = joints_[static_cast<std::size_t>(ji)];
-      j.target = j.scaling.to_counts(position_rad[ji]);
+  if (mode_ == Mode::running) {
+    if (position_rad.allFinite()) {
+      for (int ji = 0; ji < kin::kJoints; ++ji) {
+        Joint& j = joints_[static_cast<std::size_t>(ji)];
+        j.target = j.scaling.to_counts(position_rad[ji]);
+      }
+    } else {
+      raise(FaultKind::bad_setpoint, -1, 0);  // keep the targets; stop
     }
   }
   if (mode_ != Mode::unconfigured && ++ticks_ % ticks_per_cycle_ == 0) bus_cycle(clock_.now_ns());
-  const FaultKind k = fault_.load(std::memory_order_relaxed);
-  if (k != FaultKind::none) return DriveStatus::fault;
+  if (fault_kind() != FaultKind::none) return DriveStatus::fault;
   return mode_ == Mode::running ? DriveStatus::ok : DriveStatus::not_active;
 }
 
 void Cia402Master::request_enable() noexcept {
   if (mode_ == Mode::unconfigured || mode_ == Mode::running) return;
-  fault_.store(FaultKind::none, std::memory_order_relaxed);
-  fault_joint_.store(-1, std::memory_order_relaxed);
+  if (const std::uint64_t f = fault_.exchange(0, std::memory_order_acq_rel); f != 0)
+    last_fault_.store(f, std::memory_order_release);
   enabling_since_ns_ = clock_.now_ns();
   for (auto& j : joints_) {
     j.missed_in_row = 0;
     j.emcy_code = 0;
+    j.fresh = false;                       // only statuswords from now on count
     j.last_alive_ns = enabling_since_ns_;  // the consumer starts afresh
   }
+  for (auto& r : refused_in_row_) r = 0;
   mode_ = Mode::enabling;
 }
 
@@ -251,7 +273,19 @@ bool Cia402Master::all_have_position() const {
 
 bool Cia402Master::all_enabled() const {
   for (const auto& j : joints_)
-    if (cia402::decode_state(j.statusword) != cia402::State::operation_enabled) return false;
+    if (!j.fresh || cia402::decode_state(j.statusword) != cia402::State::operation_enabled)
+      return false;
+  return true;
+}
+
+bool Cia402Master::all_at_rest() const {
+  for (int ji = 0; ji < kin::kJoints; ++ji) {
+    const auto st = cia402::decode_state(joints_[static_cast<std::size_t>(ji)].statusword);
+    const bool powered = st == cia402::State::operation_enabled ||
+                         st == cia402::State::quick_stop_active ||
+                         st == cia402::State::fault_reaction_active;
+    if (powered && std::abs(velocity_[ji]) > kAtRest) return false;
+  }
   return true;
 }
 
@@ -263,8 +297,8 @@ void Cia402Master::pump_until(bool (Cia402Master::*done)() const, double timeout
   drives::DriveFeedback fb;
   for (;;) {
     read(fb);
+    if (fault_kind() != FaultKind::none) throw std::runtime_error(fault_text());
     if ((this->*done)()) return;
-    if (fault_.load() != FaultKind::none) throw std::runtime_error(fault_text());
     if (clock_.now_ns() - start > static_cast<std::int64_t>(timeout_s * 1e9)) {
       std::string missing;
       for (int ji = 0; ji < kin::kJoints; ++ji) {
@@ -289,9 +323,8 @@ void Cia402Master::pump_until(bool (Cia402Master::*done)() const, double timeout
 
 void Cia402Master::setup_node(Joint& j) {
   const std::size_t b = j.bus;
-  const std::int64_t now = clock_.now_ns();
   SdoClient sdo(
-      *buses_[b], clock_, [this, b, now](const can::CanFrame& f) { dispatch(b, f, now); },
+      *buses_[b], clock_, [this, b](const can::CanFrame& f) { dispatch(b, f, clock_.now_ns()); },
       SdoOptions{static_cast<std::int64_t>(config_.sdo_timeout_s * 1e9), config_.sdo_retries,
                  100'000});
   const std::uint8_t n = j.node;
@@ -308,16 +341,11 @@ void Cia402Master::setup_node(Joint& j) {
     if (e.abort_code() == 0) throw;  // optional object; but a silent node is an error
   }
   sdo.write_u8(n, cia402::kModesOfOperation, 0, static_cast<std::uint8_t>(cia402::kModeCsp));
-  // Interpolation period as value · 10^exponent s, in the finest unit that fits a byte.
-  int exponent = -4;
-  double value = config_.sync_period_s / 1e-4;
-  while (value > 255 && exponent < 0) {
-    value /= 10;
-    ++exponent;
-  }
-  sdo.write_u8(n, cia402::kInterpolationPeriod, 1, static_cast<std::uint8_t>(std::lround(value)));
-  sdo.write_u8(n, cia402::kInterpolationPeriod, 2,
-               static_cast<std::uint8_t>(static_cast<std::int8_t>(exponent)));
+  std::uint8_t value = 0;
+  std::int8_t exponent = 0;
+  interpolation_period_code(config_.sync_period_s, value, exponent);  // validated: exact
+  sdo.write_u8(n, cia402::kInterpolationPeriod, 1, value);
+  sdo.write_u8(n, cia402::kInterpolationPeriod, 2, static_cast<std::uint8_t>(exponent));
   sdo.write_u32(n, cia402::kFollowingErrorWindow, 0,
                 static_cast<std::uint32_t>(std::lround(config_.following_error_rad *
                                                        std::abs(j.scaling.counts_per_rad()))));
@@ -337,6 +365,17 @@ void Cia402Master::setup_node(Joint& j) {
   sdo.write_u8(n, 0x1A00, 0, 2);
   sdo.write_u8(n, 0x1800, 2, 1);  // synchronous, every SYNC
   sdo.write_u32(n, 0x1800, 1, tpdo);
+  // PDOs 2-4 switched off: a drive's defaults would add traffic the budget does not count.
+  for (std::uint16_t k = 1; k <= 3; ++k) {
+    for (const auto& [comm, base] : {std::pair{std::uint16_t(0x1400 + k), 0x200u + 0x100u * k},
+                                     std::pair{std::uint16_t(0x1800 + k), 0x180u + 0x100u * k}}) {
+      try {
+        sdo.write_u32(n, comm, 1, 0x80000000u | (base + n));
+      } catch (const SdoError& e) {
+        if (e.abort_code() != kAbortNoObject && e.abort_code() != kAbortNoSubindex) throw;
+      }
+    }
+  }
   const auto hb_ms = static_cast<std::uint32_t>(std::lround(config_.heartbeat_period_s * 1e3));
   sdo.write_u16(n, cia402::kHeartbeatProducer, 0, static_cast<std::uint16_t>(hb_ms));
   const auto consumer_ms = static_cast<std::uint32_t>(
@@ -353,11 +392,13 @@ void Cia402Master::setup_node(Joint& j) {
 void Cia402Master::configure() {
   for (auto& bus : buses_) bus->open();
   mode_ = Mode::unconfigured;
-  fault_.store(FaultKind::none);
+  fault_.store(0);
+  last_fault_.store(0);
   for (auto& j : joints_) {
     j.last_heartbeat_ns = 0;
     j.nmt = NmtState::unknown;
     j.have_position = false;
+    j.booted = false;
   }
   can::CanFrame stale;  // what arrived before the reset says nothing about this boot
   for (auto& bus : buses_)
@@ -376,7 +417,7 @@ void Cia402Master::configure() {
     std::string missing;
     for (int ji = 0; ji < kin::kJoints; ++ji) {
       const Joint& j = joints_[static_cast<std::size_t>(ji)];
-      if (j.last_heartbeat_ns == 0) {
+      if (!j.booted) {
         all = false;
         missing += " node " + std::to_string(j.node) + " (joint " + std::to_string(ji + 1) +
                    ") on " + buses_[j.bus]->name() + ";";
@@ -411,15 +452,31 @@ void Cia402Master::activate() {
   request_enable();
   pump_until(&Cia402Master::all_enabled, config_.enable_timeout_s + 1.0,
              "drives not in operation enabled");
+  drives::DriveFeedback fb;
+  read(fb);  // enabling -> running happens in read()
+  if (fb.status != DriveStatus::ok) throw std::runtime_error("canopen: " + fault_text());
 }
 
 void Cia402Master::deactivate() noexcept {
   if (mode_ == Mode::unconfigured) return;
-  // A few bus cycles of "disable voltage", so every drive hears it despite a lost frame.
-  mode_ = Mode::idle;
+  // Quick stop until every powered drive stands still (at most 2 s), then a few
+  // cycles of "disable voltage", so every drive hears it despite a lost frame:
+  // power never goes off while an axis moves.
   drives::DriveFeedback fb;
   const auto period = static_cast<std::int64_t>(config_.sync_period_s * 1e9);
   std::int64_t t = clock_.now_ns();
+  const std::int64_t give_up = t + 2'000'000'000;
+  mode_ = Mode::stopping;
+  int still = 0;
+  while (still < 3 && t < give_up) {
+    read(fb);
+    mode_ = Mode::stopping;  // read() may promote or latch: stay stopping here
+    still = all_at_rest() ? still + 1 : 0;
+    bus_cycle(clock_.now_ns());
+    t += period;
+    clock_.sleep_until(t);
+  }
+  mode_ = Mode::idle;
   for (int i = 0; i < 5; ++i) {
     read(fb);
     bus_cycle(clock_.now_ns());
@@ -429,12 +486,15 @@ void Cia402Master::deactivate() noexcept {
 }
 
 std::string Cia402Master::fault_text() const {
-  const FaultKind k = fault_.load(std::memory_order_acquire);
-  const int ji = fault_joint_.load(std::memory_order_relaxed);
-  const std::uint32_t d = fault_detail_.load(std::memory_order_relaxed);
+  std::uint64_t f = fault_.load(std::memory_order_acquire);
+  const bool cleared = f == 0;
+  if (cleared) f = last_fault_.load(std::memory_order_acquire);
+  const FaultKind k = kind_of(f);
+  const int ji = static_cast<int>((f >> 48) & 0xFF) - 1;
+  const auto d = static_cast<std::uint32_t>(f);
   if (k == FaultKind::none) return "";
   char who[96] = "";
-  if (ji >= 0) {
+  if (ji >= 0 && ji < kin::kJoints) {
     const Joint& j = joints_[static_cast<std::size_t>(ji)];
     std::snprintf(who, sizeof who, "joint %d (node %u on %s)", ji + 1, j.node,
                   buses_[j.bus]->name().c_str());
@@ -474,17 +534,21 @@ std::string Cia402Master::fault_text() const {
                     1e3 * config_.enable_timeout_s, state());
       break;
     case FaultKind::send_failed:
-      std::snprintf(b, sizeof b, "%s: frames refused by the bus", who);
+      std::snprintf(b, sizeof b, "bus %s: frames refused for %d cycles in a row",
+                    buses_[d]->name().c_str(), config_.pdo_loss_cycles);
+      break;
+    case FaultKind::bad_setpoint:
+      std::snprintf(b, sizeof b, "a non-finite joint set-point was written");
       break;
     case FaultKind::none:
       break;
   }
-  return b;
+  return cleared ? std::string(b) + " (cleared by a re-enable)" : std::string(b);
 }
 
 MasterStats Cia402Master::stats() const noexcept {
-  return {bus_cycles_.load(), missed_pdos_.load(), late_heartbeats_.load(), emcy_.load(),
-          error_frames_.load(), send_errors_.load()};
+  return {bus_cycles_.load(), missed_pdos_.load(),  late_heartbeats_.load(),
+          emcy_.load(),       error_frames_.load(), send_errors_.load()};
 }
 
 drives::DriveCounters Cia402Master::drive_counters() const noexcept {

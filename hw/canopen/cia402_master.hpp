@@ -50,7 +50,8 @@ enum class FaultKind : std::uint8_t {
   bus_off,           // the bus went bus-off
   bus_disconnected,  // the bus (socketcand server, interface) went away
   enable_timeout,    // activate() did not reach operation enabled in time
-  send_failed,       // the bus refused frames (queue full)
+  send_failed,       // the bus refused frames for pdo_loss_cycles cycles in a row
+  bad_setpoint,      // a non-finite set-point was written
 };
 
 struct MasterStats {
@@ -96,6 +97,8 @@ class Cia402Master final : public drives::DriveSystem {
     int missed_in_row = 0;
     std::int64_t last_heartbeat_ns = 0;
     std::int64_t last_alive_ns = 0;  // heartbeat or TPDO
+    bool booted = false;             // boot-up message seen since the reset
+    bool fresh = false;              // a TPDO arrived since request_enable()
     NmtState nmt = NmtState::unknown;
     std::uint16_t emcy_code = 0;
     // Command
@@ -110,6 +113,7 @@ class Cia402Master final : public drives::DriveSystem {
   void pump_until(bool (Cia402Master::*done)() const, double timeout_s, const char* what);
   bool all_have_position() const;
   bool all_enabled() const;
+  bool all_at_rest() const;
   void setup_node(Joint& j);
 
   CanopenConfig config_;
@@ -128,10 +132,23 @@ class Cia402Master final : public drives::DriveSystem {
   std::int64_t enabling_since_ns_ = 0;
   kin::Joints velocity_ = kin::Joints::Zero();
 
-  // The latched fault, written by the RT thread, read by fault_text().
-  std::atomic<FaultKind> fault_{FaultKind::none};
-  std::atomic<int> fault_joint_{-1};
-  std::atomic<std::uint32_t> fault_detail_{0};
+  // The latched fault, written by the RT thread, read by fault_text() on
+  // another: kind, joint + 1 and detail packed in one word (never torn). The
+  // fault a re-enable cleared stays readable, so its reason is not lost.
+  static constexpr std::uint64_t pack(FaultKind k, int joint, std::uint32_t detail) noexcept {
+    return std::uint64_t{static_cast<std::uint8_t>(k)} << 56 |
+           std::uint64_t{static_cast<std::uint8_t>(joint + 1)} << 48 | detail;
+  }
+  static FaultKind kind_of(std::uint64_t f) noexcept { return static_cast<FaultKind>(f >> 56); }
+  FaultKind fault_kind() const noexcept { return kind_of(fault_.load(std::memory_order_acquire)); }
+  std::atomic<std::uint64_t> fault_{0};
+  std::atomic<std::uint64_t> last_fault_{0};
+  std::vector<int> refused_in_row_;  // per bus: cycles with a refused frame
+  std::vector<char> refused_rpdo_;   // per bus: an RPDO refused this cycle
+  bool refused_this_cycle_ = false;
+  // Below this speed an axis counts as standing still (rad/s): only then does a
+  // quick-stopped drive get "disable voltage".
+  static constexpr double kAtRest = 0.002;
 
   std::int64_t heartbeat_timeout_ns() const noexcept {
     return static_cast<std::int64_t>(config_.heartbeat_period_s *

@@ -43,16 +43,29 @@ void SdoClient::send(const can::CanFrame& f, std::uint8_t node) {
 }
 
 bool SdoClient::exchange(std::uint8_t node, const can::CanFrame& req, can::CanFrame& reply) {
-  send(req, node);
-  const std::int64_t deadline = clock_.now_ns() + o_.timeout_ns;
+  // An answer still queued is a late one to a request that timed out: it must
+  // not be taken for this request's answer.
   can::CanFrame f;
+  while (bus_.receive(f)) {
+    if (!is_answer(f, node) && other_) other_(f);
+  }
+  send(req, node);
+  const bool segment =
+      (req.data[0] >> 5) == kSdoCcsUploadSegment || (req.data[0] >> 5) == kSdoCcsDownloadSegment;
+  const std::int64_t deadline = clock_.now_ns() + o_.timeout_ns;
   for (;;) {
     while (bus_.receive(f)) {
-      if (!f.error && !f.extended && !f.remote && f.id == kSdoTxBase + node && f.length == 8) {
-        reply = f;
-        return true;
+      if (!is_answer(f, node)) {
+        if (other_) other_(f);
+        continue;
       }
-      if (other_) other_(f);
+      // Initiate answers and aborts name the object: anything naming another
+      // one is stale (segment answers carry data where the object would be).
+      const bool names_object = !segment || (f.data[0] >> 5) == kSdoCsAbort;
+      if (names_object && (get_u16(&f.data[1]) != transfer_index_ || f.data[3] != transfer_sub_))
+        continue;
+      reply = f;
+      return true;
     }
     const std::int64_t now = clock_.now_ns();
     if (now >= deadline) return false;
@@ -63,6 +76,8 @@ bool SdoClient::exchange(std::uint8_t node, const can::CanFrame& req, can::CanFr
 void SdoClient::transfer(std::uint8_t node, std::uint16_t index, std::uint8_t sub, bool up,
                          const std::vector<std::uint8_t>& out, std::vector<std::uint8_t>& in) {
   const std::string at = where(node, up, index, sub);
+  transfer_index_ = index;
+  transfer_sub_ = sub;
   for (int attempt = 0;; ++attempt) {
     in.clear();
     std::optional<Failure> failure;
@@ -121,7 +136,8 @@ void SdoClient::transfer(std::uint8_t node, std::uint16_t index, std::uint8_t su
           node, static_cast<std::uint8_t>(kSdoCcsInitDownload << 5 | (4 - out.size()) << 2 | 0x03),
           index, sub);
       std::copy(out.begin(), out.end(), req.data.begin() + 4);
-      if (ask(req) && (r.data[0] >> 5 != kSdoScsInitDownload || get_u16(&r.data[1]) != index))
+      if (ask(req) && (r.data[0] >> 5 != kSdoScsInitDownload || get_u16(&r.data[1]) != index ||
+                       r.data[3] != sub))
         protocol_error("unexpected answer to the download request");
     } else {
       auto req = request(node, kSdoCcsInitDownload << 5 | 0x01, index, sub);

@@ -56,6 +56,11 @@ class SdoClient {
   // One request and its answer; false on timeout.
   bool exchange(std::uint8_t node, const can::CanFrame& request, can::CanFrame& reply);
   void send(const can::CanFrame& f, std::uint8_t node);
+  static bool is_answer(const can::CanFrame& f, std::uint8_t node) {
+    return !f.error && !f.extended && !f.remote && f.id == 0x580u + node && f.length == 8;
+  }
+  std::uint16_t transfer_index_ = 0;  // the object of the transfer in progress
+  std::uint8_t transfer_sub_ = 0;
 
   can::CanBus& bus_;
   rt::Clock& clock_;

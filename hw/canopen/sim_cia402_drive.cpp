@@ -34,6 +34,10 @@ void SimCia402Drive::reset_communication() {
   od_[key(0x1800, 0)] = {2, 1, false};
   od_[key(0x1800, 1)] = {0x180 + n, 4, true};
   od_[key(0x1800, 2)] = {0xFF, 1, true};
+  for (std::uint32_t k = 1; k <= 3; ++k) {  // PDOs 2-4: valid by default, as on many drives
+    od_[key(static_cast<std::uint16_t>(0x1400 + k), 1)] = {0x200 + 0x100 * k + n, 4, true};
+    od_[key(static_cast<std::uint16_t>(0x1800 + k), 1)] = {0x180 + 0x100 * k + n, 4, true};
+  }
   for (std::uint16_t m : {std::uint16_t{0x1600}, std::uint16_t{0x1A00}}) {
     od_[key(m, 0)] = {0, 1, true};
     for (std::uint8_t s = 1; s <= 8; ++s) od_[key(m, s)] = {0, 4, true};
@@ -347,8 +351,6 @@ void SimCia402Drive::handle(const can::CanFrame& f, std::int64_t now) {
   if (f.error || f.extended || f.remote) return;
   const std::uint32_t watched = (get(0x1016, 1) >> 16) & 0x7F;
   if (f.id == kNmtId) return handle_nmt(f);
-  if (nmt_ == NmtState::stopped) return;  // only NMT (and heartbeat) in stopped
-  if (f.id == kSdoRxBase + p_.node) return handle_sdo(f);
   // The consumer watches the master's heartbeat; its SYNC counts as a sign of
   // life too, so lost heartbeat frames alone do not stop the drive.
   if ((f.id == kHeartbeatBase + watched && watched != 0) || f.id == kSyncId) {
@@ -356,6 +358,8 @@ void SimCia402Drive::handle(const can::CanFrame& f, std::int64_t now) {
     consumer_tripped_ = false;
     if (f.id != kSyncId) return;
   }
+  if (nmt_ == NmtState::stopped) return;  // only NMT and heartbeats in stopped
+  if (f.id == kSdoRxBase + p_.node) return handle_sdo(f);
   if (nmt_ != NmtState::operational) return;
   if (f.id == kSyncId) return on_sync();
   const std::uint32_t rpdo_id = get(0x1400, 1);

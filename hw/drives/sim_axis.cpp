@@ -18,6 +18,12 @@ SimAxis::SimAxis(const SimAxisParams& p, std::int32_t start_counts) noexcept
 }
 
 void SimAxis::enter(State s) noexcept {
+  const bool powered_before = state_ == State::operation_enabled ||
+                              state_ == State::quick_stop_active ||
+                              state_ == State::fault_reaction_active;
+  const bool powered_after = s == State::operation_enabled || s == State::quick_stop_active ||
+                             s == State::fault_reaction_active || s == State::fault;
+  if (powered_before && !powered_after && std::abs(velocity_) > 1.0) ++power_offs_while_moving_;
   if (s == State::operation_enabled) {
     // Enabling holds the current position: a CSP drive takes no old sample.
     demand_ = ramp_from_ = ramp_to_ = actual_;

@@ -52,6 +52,9 @@ class SimAxis {
   // True once per new fault (for the EMCY producer); clears on read.
   bool take_new_fault() noexcept;
   double max_following_error() const noexcept { return max_following_error_; }
+  // Times the power stage was switched off while the axis moved (a master error:
+  // a real axis would coast or brake on its holding brake).
+  int power_offs_while_moving() const noexcept { return power_offs_while_moving_; }
 
  private:
   void enter(cia402::State s) noexcept;
@@ -69,6 +72,7 @@ class SimAxis {
   double demand_ = 0, ramp_from_ = 0, ramp_to_ = 0, ramp_t_ = 0;
   double over_window_s_ = 0;
   double max_following_error_ = 0;
+  int power_offs_while_moving_ = 0;
 };
 
 }  // namespace vvs::drives

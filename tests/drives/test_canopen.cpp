@@ -90,6 +90,40 @@ TEST(CanopenMaster, EmergencyFaultsWithTheDecodedCodeAndQuickStopsTheOthers) {
   EXPECT_LT((cell.feedback.position_rad - before).cwiseAbs().maxCoeff(), 1e-4);
 }
 
+TEST(CanopenMaster, AnEnableDuringAQuickStopKeepsPowerUntilTheAxesStand) {
+  CanopenCell cell(start_pose());
+  cell.start();
+  const kin::Joints q0 = start_pose();
+  kin::Joints q = q0;
+  for (int i = 0; i < 500; ++i) {  // moving at about 0.5 rad/s
+    q = q0 + kin::Joints::Constant(0.5 * i * 1e-3);
+    cell.tick(q);
+  }
+  cell.drive_of_joint(0).inject_fault(0x4310);
+  cell.hold(2);
+  EXPECT_EQ(cell.feedback.status, DriveStatus::fault);
+  cell.master->request_enable();  // at once, while the others still brake
+  for (int i = 0; i < 300 && cell.feedback.status != DriveStatus::ok; ++i) cell.hold(1);
+  EXPECT_EQ(cell.feedback.status, DriveStatus::ok) << cell.master->fault_text();
+  for (auto& d : cell.drives) EXPECT_EQ(d->axis().power_offs_while_moving(), 0);
+  // The reason stays readable after the re-enable cleared it.
+  EXPECT_NE(cell.master->fault_text().find("EMCY 0x4310 drive over-temperature (cleared"),
+            std::string::npos)
+      << cell.master->fault_text();
+}
+
+TEST(CanopenMaster, DeactivateStopsBeforeRemovingPower) {
+  CanopenCell cell(start_pose());
+  cell.start();
+  const kin::Joints q0 = start_pose();
+  for (int i = 0; i < 300; ++i) cell.tick(q0 + kin::Joints::Constant(0.5 * i * 1e-3));
+  cell.master->deactivate();
+  for (auto& d : cell.drives) {
+    EXPECT_EQ(d->axis().power_offs_while_moving(), 0);
+    EXPECT_EQ(d->axis().state(), State::switch_on_disabled);
+  }
+}
+
 TEST(CanopenMaster, SilentNodeIsDetectedAsPdoLossWithinTenCycles) {
   CanopenCell cell(start_pose());
   cell.start();
@@ -149,7 +183,8 @@ TEST(CanopenMaster, FivePercentRandomFrameLossIsToleratedAndReported) {
   const kin::Joints q0 = start_pose();
   kin::Joints q = q0;
   for (int i = 0; i < 10000; ++i) {
-    for (int j = 0; j < kin::kJoints; ++j) q[j] = q0[j] + 0.2 * (std::sin(0.002 * i + j) - std::sin(j));
+    for (int j = 0; j < kin::kJoints; ++j)
+      q[j] = q0[j] + 0.2 * (std::sin(0.002 * i + j) - std::sin(j));
     ASSERT_EQ(cell.tick(q), DriveStatus::ok) << "tick " << i << ": " << cell.master->fault_text();
   }
   const auto st = cell.master->stats();
@@ -265,6 +300,18 @@ TEST_F(OneDrive, AbortCodesAreDecodedIntoTheError) {
   EXPECT_EQ(abort_of([&] { sdo.write_u32(1, 0x1600, 1, 0x60640020); }), kAbortNotMappable);
   EXPECT_EQ(abort_of([&] { sdo.write_u8(1, 0x6060, 0, 8); }), 0u);
   EXPECT_EQ(sdo.read_u32(1, 0x6061, 0), 8u);
+}
+
+TEST_F(OneDrive, AStaleAnswerIsNeverTakenForTheNextRequestsAnswer) {
+  // A late answer to an earlier request (here: a forged one for 0x1000) waits
+  // in the queue; the next request must get its own answer, not that one.
+  auto& ghost = bus.add_node();
+  auto stale = make_frame(kSdoTxBase + 1, 8);
+  stale.data[0] = 0x43;
+  put_u16(&stale.data[1], 0x6061);
+  put_u32(&stale.data[4], 99);
+  ghost.send(stale);
+  EXPECT_EQ(sdo.read_u32(1, 0x6061, 0), 0u);  // the drive's real answer: mode 0 before set-up
 }
 
 TEST_F(OneDrive, SegmentedTransfersBothWays) {

@@ -35,8 +35,8 @@ drives:
   backend: canopen
   canopen:
     sync_period_ms: 2
-    heartbeat_ms: 50
-    pdo_loss_cycles: 25   # 50 ms: this shared VM stalls processes for tens of ms
+    heartbeat_ms: 100     # consumer timeout 250 ms
+    pdo_loss_cycles: 100  # 200 ms: shared CI machines stall processes for tens of ms
     buses:
       - uri: socketcand://127.0.0.1:$hub_port/can0
         joints: [1, 2, 3, 4]
