@@ -155,6 +155,7 @@ int main(int argc, char** argv) {
     }
     std::string q = "[", states;
     double worst = 0;
+    int power_offs = 0;
     for (int j = 0; j < vvs::kin::kJoints; ++j) {
       for (std::size_t i = 0; i < drives.size(); ++i) {
         if (joint_of[i] != j) continue;
@@ -165,12 +166,15 @@ int main(int argc, char** argv) {
                       (sc.offset_rad + a.position_exact() / sc.counts_per_rad()) / kDeg);
         q += b;
         worst = std::max(worst, a.max_following_error() / std::abs(sc.counts_per_rad()) / kDeg);
+        power_offs += a.power_offs_while_moving();
         states += std::string(j ? "," : "") + vvs::drives::cia402::state_name(a.state());
         states.erase(std::remove(states.begin(), states.end(), ' '), states.end());
       }
     }
-    std::printf("sim-drives: summary final_joints_deg=%s] max_following_error_deg=%.4f states=%s\n",
-                q.c_str(), worst, states.c_str());
+    std::printf(
+        "sim-drives: summary final_joints_deg=%s] max_following_error_deg=%.4f "
+        "power_offs_while_moving=%d states=%s\n",
+        q.c_str(), worst, power_offs, states.c_str());
     return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "sim-drives: %s\n", e.what());

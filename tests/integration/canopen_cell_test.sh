@@ -113,6 +113,8 @@ if awk -v f="$final" -v s="$start_deg" 'BEGIN { n = split(f, a, ", "); split(s, 
     if (d < 0.01) { print "joint " i " moved only " d " deg"; exit 1 } } }'; then
   echo "ok: every joint moved (final $final, start $start_deg)"
 else echo "FAIL: not every joint moved: $final"; fail=1; fi
+grep -q " power_offs_while_moving=0 " "$work/drives.out" &&
+  echo "ok: no drive lost power while moving" || { echo "FAIL: a drive lost power while moving"; fail=1; }
 follow=$(grep -o 'max_following_error_deg=[^ ]*' "$work/drives.out" | cut -d= -f2)
 awk -v e="$follow" 'BEGIN { exit !(e < 0.5) }' && echo "ok: largest following error $follow deg" ||
   { echo "FAIL: following error $follow deg"; fail=1; }
