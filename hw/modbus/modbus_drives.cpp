@@ -1,14 +1,19 @@
 #include "hw/modbus/modbus_drives.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <stdexcept>
 #include <thread>
 
 #include <modbus/modbus.h>
+#include <poll.h>
 #include <spdlog/spdlog.h>
+#include <sys/ioctl.h>
+#include <unistd.h>
 
 #include "common/clock.hpp"
 #include "controller/rt/clock.hpp"
@@ -110,9 +115,43 @@ struct ModbusDrives::Io {
   void on_failure(std::int64_t now, int err) noexcept;
   void check_link_lost(std::int64_t now) noexcept;
   void try_reconnect(std::int64_t now) noexcept;
+  void link_back() noexcept;
   void take_feedback(std::int64_t now) noexcept;
   void publish() noexcept;
   DriveStatus status_now() const noexcept;
+  // RTU has no transaction id: a late answer would be taken for the next one,
+  // and flushing while one is arriving cuts it in two. So on RTU, before a
+  // request (if anything is waiting) and after a failure, the line is drained
+  // until it has been silent for two silent intervals (at least 2 ms, at most
+  // the byte timeout), bounded by the response timeout (a babbling line does
+  // not stall the cycle).
+  // TCP matches transaction ids; there a failure flushes what arrived.
+  void before_request() noexcept {
+    if (ep.transport != Transport::rtu) return;
+    int pending = 0;
+    const int fd = modbus_get_socket(ctx);
+    if (fd >= 0 && ::ioctl(fd, FIONREAD, &pending) == 0 && pending > 0) drain_line(fd);
+  }
+  void after_failure() noexcept {
+    if (ctx == nullptr) return;
+    if (ep.transport == Transport::rtu) {
+      const int fd = modbus_get_socket(ctx);
+      if (fd >= 0) drain_line(fd);
+    } else {
+      modbus_flush(ctx);
+    }
+  }
+  void drain_line(int fd) noexcept {
+    const double quiet_s =
+        std::min(cfg.byte_timeout_s, std::max(2e-3, 2 * rtu_silent_interval_s(link_spec(cfg))));
+    const int quiet_ms = std::max(1, static_cast<int>(std::ceil(quiet_s * 1e3)));
+    const std::int64_t end =
+        monotonic_ns() + static_cast<std::int64_t>(cfg.response_timeout_s * 1e9);
+    std::uint8_t junk[256];
+    pollfd p{fd, POLLIN, 0};
+    while (::poll(&p, 1, quiet_ms) > 0 && monotonic_ns() < end)
+      if (::read(fd, junk, sizeof junk) <= 0) break;
+  }
   void close_link() noexcept {
     if (ctx != nullptr) modbus_close(ctx);
     connected = false;
@@ -345,6 +384,7 @@ void ModbusDrives::Io::cycle(std::int64_t now) noexcept {
   // as on any cyclic fieldbus.
   build_commands(now);
   encode_commands(cmd, map.word_order, cmd_regs);
+  before_request();
   const int rc = modbus_write_and_read_registers(ctx, map.command_start(), map.command_count(),
                                                  cmd_regs.data(), map.feedback_start(),
                                                  map.feedback_count(), fb_regs.data());
@@ -360,16 +400,19 @@ bool ModbusDrives::Io::setup() noexcept {
     std::uint16_t period[2];
     encode_interpolation_period(cfg.cycle_s, period);
     setup_step = SetupStep::interpolation_period;
+    before_request();
     if (modbus_write_registers(ctx, map.address(reg::kInterpolationPeriodValue), 2, period) != 2)
       return false;
     std::uint16_t modes[kAxes];
     for (auto& m : modes) m = static_cast<std::uint16_t>(cia402::kModeCsp);
     setup_step = SetupStep::modes;
+    before_request();
     if (modbus_write_registers(ctx, map.mode_address(0), kAxes, modes) != kAxes) return false;
     setup_written = true;
   }
   std::uint16_t shown[kAxes];
   setup_step = SetupStep::modes_display;
+  before_request();
   if (modbus_read_registers(ctx, map.mode_display_address(0), kAxes, shown) != kAxes) return false;
   bool all = true;
   for (int a = 0; a < kAxes; ++a) {
@@ -450,8 +493,10 @@ void ModbusDrives::Io::take_feedback(std::int64_t now) noexcept {
 void ModbusDrives::Io::on_success(std::int64_t now) noexcept {
   cycles.fetch_add(1, std::memory_order_relaxed);
   last_ok_ns = now;
-  link_up = true;
+  if (!link_up) link_back();
   take_feedback(now);
+  if (hist_n == 1)
+    for (int a = 0; a < kAxes; ++a) hold[a] = fb[a].actual;
 
   bool all_enabled = true, all_below_enabled = true, all_ready = true;
   int first_off = -1, first_fault = -1;
@@ -513,8 +558,8 @@ void ModbusDrives::Io::on_failure(std::int64_t now, int err) noexcept {
   if (breaks_connection(err)) {
     close_link();
     next_reconnect_ns = now;
-  } else if (ctx != nullptr) {
-    modbus_flush(ctx);  // a late answer must not be taken for the next one
+  } else {
+    after_failure();  // a late answer must not be taken for the next one
   }
   check_link_lost(now);
 }
@@ -527,10 +572,21 @@ void ModbusDrives::Io::check_link_lost(std::int64_t now) noexcept {
   // until activate() (the gateway's watchdog has stopped them meanwhile).
   phase = Phase::disabled;
   idle_cw = cia402::kCmdQuickStop;
-  close_link();  // start afresh: no stale answers, and a restarted gateway is found
-  next_reconnect_ns = now;
-  spdlog::warn("modbus: link to {} lost ({}); reconnecting every {} ms", cfg.uri,
-               modbus_strerror(last_errno.load()), cfg.reconnect_s * 1e3);
+  if (ep.transport == Transport::tcp) {
+    close_link();  // start afresh: no stale answers, and a restarted gateway is found
+    next_reconnect_ns = now;
+  }
+  // A serial line has no connection to renew: the cycle goes on asking (a port
+  // that fails itself, an unplugged adapter, is reopened as a broken connection).
+  spdlog::warn("modbus: link to {} lost ({}); {}", cfg.uri, modbus_strerror(last_errno.load()),
+               ep.transport == Transport::tcp ? "reconnecting" : "still asking every cycle");
+}
+
+void ModbusDrives::Io::link_back() noexcept {
+  link_up = true;
+  hist_n = 0;  // no velocity across the gap; hold is taken from the first feedback
+  reconnects.fetch_add(1, std::memory_order_relaxed);
+  spdlog::info("modbus: link to {} is back; the axes stay disabled until activate()", cfg.uri);
 }
 
 void ModbusDrives::Io::try_reconnect(std::int64_t now) noexcept {
@@ -540,6 +596,7 @@ void ModbusDrives::Io::try_reconnect(std::int64_t now) noexcept {
     return;
   }
   // The link counts as back only once the gateway answers.
+  before_request();
   if (modbus_read_registers(ctx, map.feedback_start(), map.feedback_count(), fb_regs.data()) !=
       map.feedback_count()) {
     last_errno = errno;
@@ -548,14 +605,10 @@ void ModbusDrives::Io::try_reconnect(std::int64_t now) noexcept {
   }
   connected = true;
   hist_n = 0;
+  if (!link_up) link_back();
   take_feedback(now);
   for (int a = 0; a < kAxes; ++a) hold[a] = fb[a].actual;
   last_ok_ns = now;
-  if (!link_up) {
-    link_up = true;
-    reconnects.fetch_add(1, std::memory_order_relaxed);
-    spdlog::info("modbus: link to {} is back; the axes stay disabled until activate()", cfg.uri);
-  }
 }
 
 DriveStatus ModbusDrives::Io::status_now() const noexcept {

@@ -58,6 +58,15 @@ void say(const std::string& line) {
   std::fflush(stdout);
 }
 
+// Reads and drops until the line has been silent for 5 ms (at most 200 ms).
+void drain_line(int fd) {
+  const std::int64_t end = vvs::monotonic_ns() + 200'000'000;
+  std::uint8_t junk[256];
+  pollfd p{fd, POLLIN, 0};
+  while (::poll(&p, 1, 5) > 0 && vvs::monotonic_ns() < end)
+    if (::read(fd, junk, sizeof junk) <= 0) break;
+}
+
 std::uint16_t be16(const std::uint8_t* p) {
   return static_cast<std::uint16_t>(p[0] << 8 | p[1]);
 }
@@ -389,7 +398,7 @@ int main(int argc, char** argv) {
   // A request, once it starts, must arrive whole: the byte timeout bounds the
   // wait inside one; the indication timeout bounds a receive that finds none.
   modbus_set_indication_timeout(ctx, 0, 500'000);
-  modbus_set_byte_timeout(ctx, 0, 100'000);
+  modbus_set_byte_timeout(ctx, 0, 50'000);
 
   if (is_rtu) {
     say("serving RTU on " + rtu + " (" + std::to_string(baud) + " baud 8" +
@@ -448,7 +457,7 @@ int main(int argc, char** argv) {
         }
       } else if (rc < 0 && errno != EINTR) {
         if (is_rtu)
-          modbus_flush(ctx);  // a broken frame: wait for the next one
+          drain_line(client);  // a broken frame: wait for silence, take the next
         else
           drop_client(modbus_strerror(errno));
       }
