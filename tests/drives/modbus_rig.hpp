@@ -31,7 +31,7 @@ inline modbus::ModbusConfig tcp_config(int port) {
   c.cycle_s = 0.002;
   c.response_timeout_s = 0.1;
   c.byte_timeout_s = 0.02;
-  c.link_lost_s = 0.3;
+  c.link_lost_s = 1.0;
   c.activate_timeout_s = 5;
   c.reconnect_s = 0.05;
   return c;

@@ -152,6 +152,7 @@ class SocatPtys {
     child_.wait_for("starting data transfer loop", 5);
   }
   bool ready() const { return !a_.empty() && !b_.empty(); }
+  Child& child() { return child_; }
   const std::string& a() const { return a_; }
   const std::string& b() const { return b_; }
 
