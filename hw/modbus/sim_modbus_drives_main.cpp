@@ -408,8 +408,8 @@ int main(int argc, char** argv) {
     sockaddr_in sin{};
     socklen_t len = sizeof sin;
     ::getsockname(listener, reinterpret_cast<sockaddr*>(&sin), &len);
-    say("listening on " + address + ":" + std::to_string(ntohs(sin.sin_port)) + " (" +
-        std::to_string(o.axes) + " axes)");
+    say("listening on " + address + ":" + std::to_string(ntohs(sin.sin_port)));
+    say("serving " + std::to_string(o.axes) + " axes, one client at a time");
   }
 
   std::vector<std::uint8_t> query(MODBUS_TCP_MAX_ADU_LENGTH);

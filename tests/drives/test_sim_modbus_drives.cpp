@@ -2,6 +2,7 @@
 // the register map's access rules and the watchdog's safe stop.
 #include <cerrno>
 #include <chrono>
+#include <csignal>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -107,6 +108,29 @@ TEST(SimModbusDrives, WatchdogQuickStopsAMovingAxisWhenCommandsStop) {
   // A stale enable does not bring it back.
   c.command(0, cia402::kCmdEnableOperation, target);
   EXPECT_EQ(cia402::decode_state(c.feedback(0).statusword), State::switch_on_disabled);
+}
+
+TEST(SimModbusDrives, Sigusr1RaisesTheConfiguredFault) {
+  SimModbusProcess sim({"--fault-axis", "2", "--fault-code", "0x4310"});
+  ASSERT_TRUE(sim.ready());
+  RawClient c(sim.port());
+  ASSERT_TRUE(c.connected());
+  EXPECT_EQ(c.feedback(1).error_code, 0);
+  sim.signal(SIGUSR1);
+  ASSERT_TRUE(sim.child().wait_for("axis 2: fault 0x4310 (drive over-temperature) injected", 5));
+  mb::AxisFeedback fb{};
+  for (int i = 0; i < 500 && cia402::decode_state(fb.statusword) != State::fault; ++i) {
+    fb = c.feedback(1);
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  EXPECT_EQ(cia402::decode_state(fb.statusword), State::fault);
+  EXPECT_EQ(fb.error_code, 0x4310);
+  EXPECT_EQ(cia402::decode_state(c.feedback(0).statusword), State::switch_on_disabled);  // others
+  // A fault reset (rising edge of bit 7) clears it.
+  c.command(1, 0x0000, 0);
+  c.command(1, cia402::kCmdFaultReset, 0);
+  EXPECT_EQ(cia402::decode_state(c.feedback(1).statusword), State::switch_on_disabled);
+  EXPECT_EQ(c.feedback(1).error_code, 0);
 }
 
 }  // namespace
