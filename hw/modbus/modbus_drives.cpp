@@ -668,6 +668,16 @@ void ModbusDrives::configure() {
   io.configured = true;
 }
 
+drives::DriveCounters ModbusDrives::drive_counters() const noexcept {
+  const Counters c = counters();
+  drives::DriveCounters d;
+  d.bus_cycles = c.cycles;
+  d.missed_feedback = c.overruns;  // a cycle whose answer came late
+  d.link_errors = c.failed_transactions;
+  d.reconnects = c.reconnects;
+  return d;
+}
+
 void ModbusDrives::request_enable() noexcept {
   Io& io = *io_;
   const Phase p = io.phase;

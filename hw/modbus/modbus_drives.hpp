@@ -76,6 +76,7 @@ class ModbusDrives final : public drives::DriveSystem {
     std::uint64_t reconnects = 0;           // links re-established
   };
   Counters counters() const noexcept;
+  drives::DriveCounters drive_counters() const noexcept override;
 
  private:
   struct Io;
