@@ -94,7 +94,7 @@ target_compile_definitions(test_drives PRIVATE VVS_BIN_DIR="${CMAKE_RUNTIME_OUTP
 add_dependencies(test_drives fakecan-hub fakecan-fault vvs-candump)
 if(VVS_BUILD_CONTROLLER)
   vvs_add_gtest(test_canopen LABEL drives
-    SOURCES drives/test_canopen.cpp drives/test_sim_axis.cpp
+    SOURCES drives/test_canopen.cpp drives/test_sim_axis.cpp drives/test_joint_scaling.cpp
     LIBS vvs_sim_drives)
   vvs_add_gtest(test_canopen_no_alloc LABEL drives
     SOURCES drives/test_canopen_no_alloc.cpp
