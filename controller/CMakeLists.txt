@@ -4,15 +4,19 @@ add_subdirectory(otg)
 
 add_library(vvs_controller
   command_check.cpp
-  controller_config.cpp
-  drives_config.cpp
   rt/rt_loop.cpp
   servo_core.cpp
 )
 find_package(Threads REQUIRED)
-target_link_libraries(vvs_controller PUBLIC vvs_transport vvs_kinematics vvs_otg vvs_canopen vvs_modbus Eigen3::Eigen
+target_link_libraries(vvs_controller PUBLIC vvs_transport vvs_kinematics vvs_otg Eigen3::Eigen
                                             Threads::Threads PRIVATE vvs_warnings)
 
+# Loading servo-controller.yaml, drives: section and drive backends included
+# (kept out of vvs_controller so the core and the fuzz target need no hw/).
+add_library(vvs_controller_config controller_config.cpp drives_config.cpp)
+target_link_libraries(vvs_controller_config PUBLIC vvs_controller vvs_canopen vvs_modbus
+                                            PRIVATE vvs_warnings)
+
 add_executable(servo-controller servo_controller_main.cpp)
-target_link_libraries(servo-controller PRIVATE vvs_controller CLI11::CLI11 spdlog::spdlog
+target_link_libraries(servo-controller PRIVATE vvs_controller_config CLI11::CLI11 spdlog::spdlog
                                                vvs_warnings)

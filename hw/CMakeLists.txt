@@ -41,7 +41,8 @@ endif()
 
 if(VVS_BUILD_CONTROLLER)
   add_executable(sim-drives canopen/sim_drives_main.cpp)
-  target_link_libraries(sim-drives PRIVATE vvs_sim_drives vvs_controller CLI11::CLI11 vvs_warnings)
+  target_link_libraries(sim-drives PRIVATE vvs_sim_drives vvs_controller_config CLI11::CLI11
+                                           vvs_warnings)
 endif()
 
 # Modbus drives: the gateway's register map, the link budget, the `modbus:`

@@ -26,7 +26,7 @@ if(VVS_BUILD_CONTROLLER)
     SOURCES controller/test_controller_config.cpp controller/test_command_check.cpp
             controller/test_otg.cpp
             controller/test_servo_core.cpp controller/test_rt.cpp
-    LIBS vvs_controller vvs_otg)
+    LIBS vvs_controller_config vvs_otg)
   add_test(NAME vvs_otg_trace_cli
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/otg_trace_test.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
   set_tests_properties(vvs_otg_trace_cli PROPERTIES LABELS controller)
