@@ -46,6 +46,11 @@ drives:                       # the joint drives (not used with --dry-run)
       - uri: socketcand://127.0.0.1:29536/can1
         bitrate: 1000000
         joints: [5, 6, 7]
+  # Or a Modbus drive gateway (register map: docs/protocol.md), instead of canopen:
+  #   backend: modbus
+  #   modbus: {uri: "tcp://192.168.0.10:502", cycle_ms: 2}   # or uri: rtu:/dev/ttyUSB0
+  # Per-joint scaling, both backends (defaults: 2^20 counts/rev, gear 100, +1, 0 deg):
+  #   joints: [{counts_per_rev: 1048576, gear_ratio: 100, direction: 1, offset_deg: 0}, ...]
 dry_run:                      # --dry-run: loopback drives (measured = set-point after a lag)
   start_joints_deg: [0, 30, 0, -75, 0, 45, 0]
   lag_ms: 5
