@@ -33,7 +33,7 @@ find_package_handle_standard_args(OpenCVModules
 if(OpenCVModules_FOUND)
   foreach(module IN LISTS OpenCVModules_FIND_COMPONENTS)
     if(NOT TARGET OpenCV::${module})
-      add_library(OpenCV::${module} UNKNOWN IMPORTED)
+      add_library(OpenCV::${module} UNKNOWN IMPORTED GLOBAL)
       set_target_properties(OpenCV::${module} PROPERTIES
         IMPORTED_LOCATION "${OpenCVModules_${module}_LIBRARY}"
         INTERFACE_INCLUDE_DIRECTORIES

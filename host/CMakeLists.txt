@@ -5,6 +5,12 @@ pkg_check_modules(EPOXY REQUIRED IMPORTED_TARGET epoxy)
 pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
 find_package(assimp REQUIRED)
 
+# Camera model: stereo calibration (OpenCV FileStorage), pinhole, undistortion.
+add_library(vvs_camera camera/stereo_calibration.cpp camera/undistort.cpp)
+target_include_directories(vvs_camera PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(vvs_camera PUBLIC OpenCV::core Eigen3::Eigen
+                                 PRIVATE OpenCV::imgproc OpenCV::calib3d vvs_warnings)
+
 add_library(vvs_host host_config.cpp)
 target_link_libraries(vvs_host PUBLIC vvs_transport PRIVATE vvs_warnings)
 

@@ -45,6 +45,9 @@ if(VVS_BUILD_HOST)
   vvs_add_gtest(test_vision LABEL vision
     SOURCES vision/test_host_config.cpp vision/test_cycle_average.cpp
     LIBS vvs_host)
+  vvs_add_gtest(test_camera LABEL vision
+    SOURCES vision/test_camera.cpp
+    LIBS vvs_camera OpenCV::calib3d OpenCV::imgproc)
 endif()
 
 if(VVS_BUILD_HOST AND VVS_BUILD_CONTROLLER)
