@@ -11,6 +11,13 @@ target_include_directories(vvs_camera PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vvs_camera PUBLIC OpenCV::core Eigen3::Eigen
                                  PRIVATE OpenCV::imgproc OpenCV::calib3d vvs_warnings)
 
+# Parts: meshes (assimp) and their description files.
+add_library(vvs_parts parts/part_model.cpp)
+target_include_directories(vvs_parts PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(vvs_parts PUBLIC OpenCV::core Eigen3::Eigen
+                                PRIVATE vvs_common assimp::assimp OpenCV::imgcodecs OpenCV::imgproc
+                                        vvs_warnings)
+
 add_library(vvs_host host_config.cpp)
 target_link_libraries(vvs_host PUBLIC vvs_transport PRIVATE vvs_warnings)
 

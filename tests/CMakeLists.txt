@@ -48,6 +48,9 @@ if(VVS_BUILD_HOST)
   vvs_add_gtest(test_camera LABEL vision
     SOURCES vision/test_camera.cpp
     LIBS vvs_camera OpenCV::calib3d OpenCV::imgproc)
+  vvs_add_gtest(test_parts LABEL vision
+    SOURCES vision/test_parts.cpp
+    LIBS vvs_parts)
 endif()
 
 if(VVS_BUILD_HOST AND VVS_BUILD_CONTROLLER)

@@ -1,0 +1,5 @@
+# ObjectM of the paper's first experiment: the plug the hand holds.
+# Frame: origin at the centre of the pin tip, z out of the tip (the insertion axis).
+name: plug
+mesh: plug.obj        # relative to this file; STL, OBJ or PLY (assimp)
+unit: mm              # mm | cm | m | inch: the mesh file's length unit
