@@ -46,7 +46,7 @@ if(VVS_BUILD_HOST)
     SOURCES vision/test_host_config.cpp vision/test_cycle_average.cpp
     LIBS vvs_host)
   vvs_add_gtest(test_camera LABEL vision
-    SOURCES vision/test_camera.cpp
+    SOURCES vision/test_camera.cpp vision/test_projection.cpp
     LIBS vvs_camera OpenCV::calib3d OpenCV::imgproc)
   vvs_add_gtest(test_parts LABEL vision
     SOURCES vision/test_parts.cpp
