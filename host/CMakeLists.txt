@@ -10,3 +10,13 @@ target_link_libraries(vvs_host PUBLIC vvs_transport PRIVATE vvs_warnings)
 
 add_executable(vision-server vision_server_main.cpp)
 target_link_libraries(vision-server PRIVATE vvs_host CLI11::CLI11 spdlog::spdlog vvs_warnings)
+
+# Headless OpenGL 4.5 core through EGL (device platform, else Mesa surfaceless); GL
+# entry points from libepoxy. Host build only: the RT box has no OpenGL.
+add_library(vvs_render render/gl_context.cpp render/gl_check.cpp)
+target_include_directories(vvs_render PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(vvs_render PUBLIC PkgConfig::EPOXY PkgConfig::EGL spdlog::spdlog
+                                 PRIVATE vvs_warnings)
+
+add_executable(vvs-gl-info render/vvs_gl_info_main.cpp)
+target_link_libraries(vvs-gl-info PRIVATE vvs_render CLI11::CLI11 vvs_warnings)
