@@ -126,3 +126,15 @@ if(VVS_BUILD_CONTROLLER)
                              VVS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
   add_dependencies(test_modbus_no_alloc sim-modbus-drives)
 endif()
+
+# Rendering context: EGL + OpenGL 4.5 core on this machine's driver (llvmpipe in CI).
+if(VVS_BUILD_HOST)
+  vvs_add_gtest(test_render LABEL render
+    SOURCES render/test_gl_context.cpp
+    LIBS vvs_render GTest::gmock)
+  add_test(NAME vvs_gl_info_cli
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/gl_info_test.sh
+                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+  set_tests_properties(vvs_gl_info_cli PROPERTIES LABELS render)
+  add_dependencies(test_render vvs-gl-info)
+endif()
