@@ -1,6 +1,5 @@
 #include "host/render/gl_context.hpp"
 
-#include <cstdio>
 #include <map>
 #include <mutex>
 #include <sstream>
