@@ -31,5 +31,10 @@ target_include_directories(vvs_render PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vvs_render PUBLIC PkgConfig::EPOXY PkgConfig::EGL spdlog::spdlog
                                  PRIVATE vvs_warnings)
 
+# Rendering parts for a calibrated camera (intensity, depth, mask).
+add_library(vvs_part_renderer render/part_renderer.cpp)
+target_link_libraries(vvs_part_renderer PUBLIC vvs_render vvs_camera vvs_parts
+                                        PRIVATE OpenCV::imgproc vvs_warnings)
+
 add_executable(vvs-gl-info render/vvs_gl_info_main.cpp)
 target_link_libraries(vvs-gl-info PRIVATE vvs_render CLI11::CLI11 vvs_warnings)

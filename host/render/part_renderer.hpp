@@ -1,0 +1,73 @@
+#pragma once
+// Renders parts for one calibrated (pinhole) camera into an offscreen target:
+// shaded intensity (texture, vertex colours or base colour under a headlight),
+// metric depth (camera-frame z in metres, 0 where nothing is) and a mask of
+// part ids (1 + the id add_part() returned; 0 = background), all in one pass
+// with a depth test, for the whole image or a sub-window with the same
+// intrinsics (cost follows the part's size). Images come back with the image's
+// top row first (see projection.hpp), as OpenCV expects.
+//
+// Thread rule: every method runs on the GlContext's owning thread (checked).
+// Set-up (constructor, add_part) allocates; render/read allocate nothing once
+// the output images have their size. Batches of poses in one pass, PBO
+// readback and the GPU kernels come next (issue 6).
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <epoxy/gl.h>
+#include <opencv2/core.hpp>
+
+#include "host/camera/stereo_calibration.hpp"
+#include "host/parts/part_model.hpp"
+#include "host/render/gl_context.hpp"
+#include "host/render/projection.hpp"
+
+namespace vvs::render {
+
+struct SceneItem {
+  int part = 0;                                                     // from add_part()
+  Eigen::Isometry3d camera_T_part = Eigen::Isometry3d::Identity();  // metres
+};
+
+class PartRenderer {
+ public:
+  PartRenderer(GlContext& context, const camera::Intrinsics& camera, double near_m = 0.02,
+               double far_m = 10.0);
+  ~PartRenderer();
+  PartRenderer(const PartRenderer&) = delete;
+  PartRenderer& operator=(const PartRenderer&) = delete;
+
+  int add_part(const parts::Mesh& mesh);  // uploads it; returns its id
+
+  // Renders the items (one scene, depth-tested) into `window` of the image.
+  void render(const std::vector<SceneItem>& scene, const Window& window);
+  void render(const std::vector<SceneItem>& scene) { render(scene, full_window()); }
+
+  // The last render's images, window-sized.
+  void read_color(cv::Mat& rgb);       // CV_8UC3
+  void read_intensity(cv::Mat& grey);  // CV_8UC1
+  void read_depth(cv::Mat& depth_m);   // CV_32FC1
+  void read_mask(cv::Mat& ids);        // CV_8UC1
+
+  Window full_window() const { return {0, 0, camera_.width, camera_.height}; }
+
+ private:
+  struct GpuMesh {
+    GLuint vao = 0, vbo = 0, ibo = 0, texture = 0;
+    GLsizei indices = 0;
+    int mode = 2;  // 0 texture, 1 vertex colour, 2 base colour
+    Eigen::Vector3f base_color;
+  };
+  void read(GLenum attachment, GLenum format, GLenum type, cv::Mat& out, int cv_type);
+
+  GlContext& ctx_;
+  camera::Intrinsics camera_;
+  double near_m_, far_m_;
+  Window last_{};
+  GLuint program_ = 0, fbo_ = 0, color_ = 0, depth_ = 0, mask_ = 0, zbuffer_ = 0;
+  std::vector<GpuMesh> meshes_;
+};
+
+}  // namespace vvs::render
