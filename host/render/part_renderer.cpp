@@ -19,18 +19,50 @@ layout(location = 1) in vec3 a_normal;
 layout(location = 2) in vec2 a_uv;
 layout(location = 3) in vec4 a_color;
 uniform mat4 u_projection;
-uniform mat4 u_camera_T_part;
+uniform mat4 u_camera_T_part[16];  // one per instance: instance k renders into layer k
+out vec3 g_camera;
+out vec3 g_normal;
+out vec2 g_uv;
+out vec4 g_color;
+flat out int g_instance;
+void main() {
+  mat4 m = u_camera_T_part[gl_InstanceID];
+  vec4 p = m * vec4(a_position, 1.0);
+  g_camera = p.xyz;
+  g_normal = mat3(m) * a_normal;
+  g_uv = a_uv;
+  g_color = a_color;
+  g_instance = gl_InstanceID;
+  gl_Position = u_projection * p;
+}
+)";
+
+// Routes each instance's triangles to its own layer of the array targets
+// (core GL, no extension needed).
+const char* kGeometry = R"(#version 450 core
+layout(triangles) in;
+layout(triangle_strip, max_vertices = 3) out;
+in vec3 g_camera[];
+in vec3 g_normal[];
+in vec2 g_uv[];
+in vec4 g_color[];
+flat in int g_instance[];
+uniform int u_layer0;
 out vec3 v_camera;
 out vec3 v_normal;
 out vec2 v_uv;
 out vec4 v_color;
 void main() {
-  vec4 p = u_camera_T_part * vec4(a_position, 1.0);
-  v_camera = p.xyz;
-  v_normal = mat3(u_camera_T_part) * a_normal;
-  v_uv = a_uv;
-  v_color = a_color;
-  gl_Position = u_projection * p;
+  for (int i = 0; i < 3; ++i) {
+    gl_Layer = u_layer0 + g_instance[0];
+    gl_Position = gl_in[i].gl_Position;
+    v_camera = g_camera[i];
+    v_normal = g_normal[i];
+    v_uv = g_uv[i];
+    v_color = g_color[i];
+    EmitVertex();
+  }
+  EndPrimitive();
 }
 )";
 
@@ -79,34 +111,34 @@ struct Vertex {
 
 }  // namespace
 
-PartRenderer::PartRenderer(GlContext& context, const camera::Intrinsics& camera, double near_m,
-                           double far_m)
-    : ctx_(context), camera_(camera), near_m_(near_m), far_m_(far_m) {
+PartRenderer::PartRenderer(GlContext& context, const camera::Intrinsics& camera, int max_batch,
+                           double near_m, double far_m)
+    : ctx_(context), camera_(camera), max_batch_(max_batch), near_m_(near_m), far_m_(far_m) {
   ctx_.require_current("PartRenderer::PartRenderer");
-  const GLuint vs = compile(GL_VERTEX_SHADER, kVertex), fs = compile(GL_FRAGMENT_SHADER, kFragment);
+  if (max_batch < 1 || max_batch > kMaxBatch)
+    throw std::invalid_argument("PartRenderer: batch size must be 1.." + std::to_string(kMaxBatch));
+  const GLuint vs = compile(GL_VERTEX_SHADER, kVertex), gs = compile(GL_GEOMETRY_SHADER, kGeometry),
+               fs = compile(GL_FRAGMENT_SHADER, kFragment);
   program_ = glCreateProgram();
-  glAttachShader(program_, vs);
-  glAttachShader(program_, fs);
+  for (GLuint sh : {vs, gs, fs}) glAttachShader(program_, sh);
   glLinkProgram(program_);
-  glDeleteShader(vs);
-  glDeleteShader(fs);
+  for (GLuint sh : {vs, gs, fs}) glDeleteShader(sh);
   GLint ok = 0;
   glGetProgramiv(program_, GL_LINK_STATUS, &ok);
   if (!ok) throw std::runtime_error("PartRenderer: shader program does not link");
-  const GLsizei w = camera_.width, h = camera_.height;
-  glCreateTextures(GL_TEXTURE_2D, 1, &color_);
-  glTextureStorage2D(color_, 1, GL_RGBA8, w, h);
-  glCreateTextures(GL_TEXTURE_2D, 1, &depth_);
-  glTextureStorage2D(depth_, 1, GL_R32F, w, h);
-  glCreateTextures(GL_TEXTURE_2D, 1, &mask_);
-  glTextureStorage2D(mask_, 1, GL_R8UI, w, h);
-  glCreateRenderbuffers(1, &zbuffer_);
-  glNamedRenderbufferStorage(zbuffer_, GL_DEPTH_COMPONENT32F, w, h);
+  // Layered targets: one layer per batch element (a single render uses layer 0).
+  const GLsizei w = camera_.width, h = camera_.height, layers = max_batch;
+  const GLenum formats[] = {GL_RGBA8, GL_R32F, GL_R8UI, GL_DEPTH_COMPONENT32F};
+  GLuint* targets[] = {&color_, &depth_, &mask_, &zbuffer_};
+  for (int i = 0; i < 4; ++i) {
+    glCreateTextures(GL_TEXTURE_2D_ARRAY, 1, targets[i]);
+    glTextureStorage3D(*targets[i], 1, formats[i], w, h, layers);
+  }
   glCreateFramebuffers(1, &fbo_);
   glNamedFramebufferTexture(fbo_, GL_COLOR_ATTACHMENT0, color_, 0);
   glNamedFramebufferTexture(fbo_, GL_COLOR_ATTACHMENT1, depth_, 0);
   glNamedFramebufferTexture(fbo_, GL_COLOR_ATTACHMENT2, mask_, 0);
-  glNamedFramebufferRenderbuffer(fbo_, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, zbuffer_);
+  glNamedFramebufferTexture(fbo_, GL_DEPTH_ATTACHMENT, zbuffer_, 0);
   const GLenum draw[] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2};
   glNamedFramebufferDrawBuffers(fbo_, 3, draw);
   if (glCheckNamedFramebufferStatus(fbo_, GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
@@ -123,7 +155,7 @@ PartRenderer::~PartRenderer() {
     if (m.texture) glDeleteTextures(1, &m.texture);
   }
   glDeleteFramebuffers(1, &fbo_);
-  glDeleteRenderbuffers(1, &zbuffer_);
+  glDeleteTextures(1, &zbuffer_);
   glDeleteTextures(1, &color_);
   glDeleteTextures(1, &depth_);
   glDeleteTextures(1, &mask_);
@@ -182,22 +214,28 @@ int PartRenderer::add_part(const parts::Mesh& mesh) {
   return static_cast<int>(meshes_.size()) - 1;
 }
 
-void PartRenderer::render(const std::vector<SceneItem>& scene, const Window& win) {
+void PartRenderer::begin(const Window& win, int layers) {
   ctx_.require_current("PartRenderer::render");
   if (win.width <= 0 || win.height <= 0 || win.width > camera_.width || win.height > camera_.height)
     throw std::invalid_argument("PartRenderer::render: window larger than the camera image");
   last_ = win;
+  layers_ = layers;
   glBindFramebuffer(GL_FRAMEBUFFER, fbo_);
   glViewport(0, 0, win.width, win.height);
   glEnable(GL_SCISSOR_TEST);
   glScissor(0, 0, win.width, win.height);
-  const GLfloat zero[4] = {0, 0, 0, 0};
-  const GLuint zero_id[4] = {0, 0, 0, 0};
-  const GLfloat far_depth = 1.0f;
-  glClearNamedFramebufferfv(fbo_, GL_COLOR, 0, zero);
-  glClearNamedFramebufferfv(fbo_, GL_COLOR, 1, zero);
-  glClearNamedFramebufferuiv(fbo_, GL_COLOR, 2, zero_id);
-  glClearNamedFramebufferfv(fbo_, GL_DEPTH, 0, &far_depth);
+  // Only the window of the layers in use: a framebuffer clear would clear every
+  // layer of the array targets, 16 full images for one render.
+  const GLubyte zero_rgba[4] = {0, 0, 0, 0};
+  const GLfloat zero_f = 0.0f, far_depth = 1.0f;
+  const GLubyte zero_id = 0;
+  glClearTexSubImage(color_, 0, 0, 0, 0, win.width, win.height, layers, GL_RGBA, GL_UNSIGNED_BYTE,
+                     zero_rgba);
+  glClearTexSubImage(depth_, 0, 0, 0, 0, win.width, win.height, layers, GL_RED, GL_FLOAT, &zero_f);
+  glClearTexSubImage(mask_, 0, 0, 0, 0, win.width, win.height, layers, GL_RED_INTEGER,
+                     GL_UNSIGNED_BYTE, &zero_id);
+  glClearTexSubImage(zbuffer_, 0, 0, 0, 0, win.width, win.height, layers, GL_DEPTH_COMPONENT,
+                     GL_FLOAT, &far_depth);
   glEnable(GL_DEPTH_TEST);
   glDepthFunc(GL_LESS);
   glDisable(GL_CULL_FACE);
@@ -206,56 +244,76 @@ void PartRenderer::render(const std::vector<SceneItem>& scene, const Window& win
       projection(camera_.fx, camera_.fy, camera_.cx, camera_.cy, win, near_m_, far_m_);
   glProgramUniformMatrix4fv(program_, glGetUniformLocation(program_, "u_projection"), 1, GL_FALSE,
                             p.data());
-  const GLint l_model = glGetUniformLocation(program_, "u_camera_T_part");
-  const GLint l_mode = glGetUniformLocation(program_, "u_mode");
-  const GLint l_base = glGetUniformLocation(program_, "u_base_color");
-  const GLint l_id = glGetUniformLocation(program_, "u_id");
-  for (const auto& item : scene) {
-    if (item.part < 0 || item.part >= static_cast<int>(meshes_.size()))
-      throw std::invalid_argument("PartRenderer::render: unknown part " +
-                                  std::to_string(item.part));
-    const GpuMesh& m = meshes_[static_cast<std::size_t>(item.part)];
-    const Eigen::Matrix4f mv = item.camera_T_part.matrix().cast<float>();
-    glProgramUniformMatrix4fv(program_, l_model, 1, GL_FALSE, mv.data());
-    glProgramUniform1i(program_, l_mode, m.mode);
-    glProgramUniform3fv(program_, l_base, 1, m.base_color.data());
-    glProgramUniform1ui(program_, l_id, static_cast<GLuint>(item.part + 1));
-    if (m.texture) glBindTextureUnit(0, m.texture);
-    glBindVertexArray(m.vao);
-    glDrawElements(GL_TRIANGLES, m.indices, GL_UNSIGNED_INT, nullptr);
-  }
+}
+
+void PartRenderer::draw(int part, const Eigen::Isometry3d* poses, int count, int layer0) {
+  if (part < 0 || part >= static_cast<int>(meshes_.size()))
+    throw std::invalid_argument("PartRenderer::render: unknown part " + std::to_string(part));
+  const GpuMesh& m = meshes_[static_cast<std::size_t>(part)];
+  for (int k = 0; k < count; ++k)
+    matrices_[static_cast<std::size_t>(k)] = poses[k].matrix().cast<float>();
+  glProgramUniformMatrix4fv(program_, glGetUniformLocation(program_, "u_camera_T_part"), count,
+                            GL_FALSE, matrices_[0].data());
+  glProgramUniform1i(program_, glGetUniformLocation(program_, "u_layer0"), layer0);
+  glProgramUniform1i(program_, glGetUniformLocation(program_, "u_mode"), m.mode);
+  glProgramUniform3fv(program_, glGetUniformLocation(program_, "u_base_color"), 1,
+                      m.base_color.data());
+  glProgramUniform1ui(program_, glGetUniformLocation(program_, "u_id"),
+                      static_cast<GLuint>(part + 1));
+  if (m.texture) glBindTextureUnit(0, m.texture);
+  glBindVertexArray(m.vao);
+  glDrawElementsInstanced(GL_TRIANGLES, m.indices, GL_UNSIGNED_INT, nullptr, count);
+}
+
+void PartRenderer::render(const std::vector<SceneItem>& scene, const Window& win) {
+  begin(win, 1);
+  for (const auto& item : scene) draw(item.part, &item.camera_T_part, 1, 0);
   glDisable(GL_SCISSOR_TEST);
   gl_check("PartRenderer::render");
 }
 
-void PartRenderer::read(GLenum attachment, GLenum format, GLenum type, cv::Mat& out, int cv_type) {
+void PartRenderer::render_batch(int part, const std::vector<Eigen::Isometry3d>& poses,
+                                const Window& win) {
+  if (poses.empty() || static_cast<int>(poses.size()) > max_batch_)
+    throw std::invalid_argument("PartRenderer::render_batch: 1.." + std::to_string(max_batch_) +
+                                " poses, got " + std::to_string(poses.size()));
+  begin(win, static_cast<int>(poses.size()));
+  draw(part, poses.data(), static_cast<int>(poses.size()), 0);
+  glDisable(GL_SCISSOR_TEST);
+  gl_check("PartRenderer::render_batch");
+}
+
+void PartRenderer::read(GLuint texture, int layer, GLenum format, GLenum type, cv::Mat& out,
+                        int cv_type) {
   ctx_.require_current("PartRenderer::read");
+  if (layer < 0 || layer >= layers_)
+    throw std::invalid_argument("PartRenderer::read: layer " + std::to_string(layer) +
+                                " was not rendered (" + std::to_string(layers_) + ")");
   out.create(last_.height, last_.width, cv_type);
-  glNamedFramebufferReadBuffer(fbo_, attachment);
-  glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo_);
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
   glPixelStorei(GL_PACK_ROW_LENGTH, static_cast<GLint>(out.step[0] / out.elemSize()));
-  glReadPixels(0, 0, last_.width, last_.height, format, type, out.data);
+  glGetTextureSubImage(texture, 0, 0, 0, layer, last_.width, last_.height, 1, format, type,
+                       static_cast<GLsizei>(out.step[0] * static_cast<std::size_t>(out.rows)),
+                       out.data);
   glPixelStorei(GL_PACK_ROW_LENGTH, 0);
-  gl_check("glReadPixels");
+  gl_check("glGetTextureSubImage");
 }
 
-void PartRenderer::read_color(cv::Mat& rgb) {
-  read(GL_COLOR_ATTACHMENT0, GL_RGB, GL_UNSIGNED_BYTE, rgb, CV_8UC3);
+void PartRenderer::read_color(cv::Mat& rgb, int layer) {
+  read(color_, layer, GL_RGB, GL_UNSIGNED_BYTE, rgb, CV_8UC3);
 }
 
-void PartRenderer::read_intensity(cv::Mat& grey) {
-  cv::Mat rgb;
-  read_color(rgb);
-  cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);
+void PartRenderer::read_intensity(cv::Mat& grey, int layer) {
+  read_color(rgb_, layer);
+  cv::cvtColor(rgb_, grey, cv::COLOR_RGB2GRAY);
 }
 
-void PartRenderer::read_depth(cv::Mat& depth_m) {
-  read(GL_COLOR_ATTACHMENT1, GL_RED, GL_FLOAT, depth_m, CV_32FC1);
+void PartRenderer::read_depth(cv::Mat& depth_m, int layer) {
+  read(depth_, layer, GL_RED, GL_FLOAT, depth_m, CV_32FC1);
 }
 
-void PartRenderer::read_mask(cv::Mat& ids) {
-  read(GL_COLOR_ATTACHMENT2, GL_RED_INTEGER, GL_UNSIGNED_BYTE, ids, CV_8UC1);
+void PartRenderer::read_mask(cv::Mat& ids, int layer) {
+  read(mask_, layer, GL_RED_INTEGER, GL_UNSIGNED_BYTE, ids, CV_8UC1);
 }
 
 }  // namespace vvs::render

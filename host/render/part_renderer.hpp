@@ -1,5 +1,5 @@
 #pragma once
-// Renders parts for one calibrated (pinhole) camera into an offscreen target:
+// Renders parts for one calibrated (pinhole) camera into offscreen targets:
 // shaded intensity (texture, vertex colours or base colour under a headlight),
 // metric depth (camera-frame z in metres, 0 where nothing is) and a mask of
 // part ids (1 + the id add_part() returned; 0 = background), all in one pass
@@ -8,10 +8,14 @@
 // top row first (see projection.hpp), as OpenCV expects.
 //
 // Thread rule: every method runs on the GlContext's owning thread (checked).
+// A batch renders one part at up to max_batch poses in one instanced pass into
+// the layers of array targets (layer k = pose k; the paper renders 16 at once);
+// a plain render is a batch of one in layer 0.
 // Set-up (constructor, add_part) allocates; render/read allocate nothing once
-// the output images have their size. Batches of poses in one pass, PBO
-// readback and the GPU kernels come next (issue 6).
+// the output images have their size. PBO readback and the GPU kernels come
+// next (issue 6).
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -33,8 +37,9 @@ struct SceneItem {
 
 class PartRenderer {
  public:
-  PartRenderer(GlContext& context, const camera::Intrinsics& camera, double near_m = 0.02,
-               double far_m = 10.0);
+  static constexpr int kMaxBatch = 16;
+  PartRenderer(GlContext& context, const camera::Intrinsics& camera, int max_batch = kMaxBatch,
+               double near_m = 0.02, double far_m = 10.0);
   ~PartRenderer();
   PartRenderer(const PartRenderer&) = delete;
   PartRenderer& operator=(const PartRenderer&) = delete;
@@ -44,12 +49,14 @@ class PartRenderer {
   // Renders the items (one scene, depth-tested) into `window` of the image.
   void render(const std::vector<SceneItem>& scene, const Window& window);
   void render(const std::vector<SceneItem>& scene) { render(scene, full_window()); }
+  // One part at each of `poses` (1..max_batch), pose k into layer k, in one pass.
+  void render_batch(int part, const std::vector<Eigen::Isometry3d>& poses, const Window& window);
 
-  // The last render's images, window-sized.
-  void read_color(cv::Mat& rgb);       // CV_8UC3
-  void read_intensity(cv::Mat& grey);  // CV_8UC1
-  void read_depth(cv::Mat& depth_m);   // CV_32FC1
-  void read_mask(cv::Mat& ids);        // CV_8UC1
+  // The last render's images, window-sized; `layer` picks a batch element.
+  void read_color(cv::Mat& rgb, int layer = 0);       // CV_8UC3
+  void read_intensity(cv::Mat& grey, int layer = 0);  // CV_8UC1
+  void read_depth(cv::Mat& depth_m, int layer = 0);   // CV_32FC1
+  void read_mask(cv::Mat& ids, int layer = 0);        // CV_8UC1
 
   Window full_window() const { return {0, 0, camera_.width, camera_.height}; }
 
@@ -60,12 +67,18 @@ class PartRenderer {
     int mode = 2;  // 0 texture, 1 vertex colour, 2 base colour
     Eigen::Vector3f base_color;
   };
-  void read(GLenum attachment, GLenum format, GLenum type, cv::Mat& out, int cv_type);
+  void begin(const Window& win, int layers);
+  void draw(int part, const Eigen::Isometry3d* poses, int count, int layer0);
+  void read(GLuint texture, int layer, GLenum format, GLenum type, cv::Mat& out, int cv_type);
 
   GlContext& ctx_;
   camera::Intrinsics camera_;
+  int max_batch_;
   double near_m_, far_m_;
   Window last_{};
+  int layers_ = 0;
+  std::array<Eigen::Matrix4f, kMaxBatch> matrices_{};
+  cv::Mat rgb_;  // read_intensity's scratch
   GLuint program_ = 0, fbo_ = 0, color_ = 0, depth_ = 0, mask_ = 0, zbuffer_ = 0;
   std::vector<GpuMesh> meshes_;
 };

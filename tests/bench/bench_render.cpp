@@ -48,6 +48,44 @@ void run(benchmark::State& state, int w, int h, bool readback) {
   state.SetItemsProcessed(state.iterations());
 }
 
+// 16 poses of the plug in a 160x120 ROI: one instanced pass into 16 layers
+// against 16 separate renders, each with the intensity readback of all 16.
+void batch(benchmark::State& state, bool one_pass) {
+  Rig& r = rig();
+  const render::Window win{240, 180, 160, 120};
+  std::vector<Eigen::Isometry3d> poses(16, r.pose);
+  for (int k = 0; k < 16; ++k) poses[static_cast<std::size_t>(k)].translation().x() += 0.0005 * k;
+  std::vector<cv::Mat> grey(16);
+  for (auto _ : state) {
+    if (one_pass) {
+      r.renderer.render_batch(r.plug, poses, win);
+      for (int k = 0; k < 16; ++k) r.renderer.read_intensity(grey[static_cast<std::size_t>(k)], k);
+    } else {
+      for (int k = 0; k < 16; ++k) {
+        r.renderer.render({{r.plug, poses[static_cast<std::size_t>(k)]}}, win);
+        r.renderer.read_intensity(grey[static_cast<std::size_t>(k)]);
+      }
+    }
+  }
+  state.SetItemsProcessed(16 * state.iterations());
+}
+void BM_Batch16OnePassRoi160x120(benchmark::State& s) {
+  batch(s, true);
+}
+void BM_Batch16SeparateRoi160x120(benchmark::State& s) {
+  batch(s, false);
+}
+BENCHMARK(BM_Batch16OnePassRoi160x120)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly()
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Batch16SeparateRoi160x120)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly()
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
+
 void BM_Render640x480(benchmark::State& s) {
   run(s, 640, 480, false);
 }

@@ -188,6 +188,39 @@ TEST_F(Fixture, TexturedPartsShowTheirTexture) {
   EXPECT_EQ(cv::countNonZero(grey & ~on), 0);  // background stays black
 }
 
+TEST_F(Fixture, ABatchOfSixteenEqualsSixteenSingleRendersPixelForPixel) {
+  const auto plug = parts::load_part(VVS_SOURCE_DIR "/hw/parts/plug.yaml");
+  PartRenderer r(ctx, rig.left);
+  const int id = r.add_part(plug.mesh);
+  std::mt19937_64 rng(5);
+  std::vector<Eigen::Isometry3d> poses;
+  for (int k = 0; k < 16; ++k) poses.push_back(random_pose(rng));
+  const Window roi{200, 120, 240, 240};
+  r.render_batch(id, poses, roi);
+  std::vector<cv::Mat> grey(16), depth(16), mask(16);
+  for (int k = 0; k < 16; ++k) {
+    r.read_intensity(grey[static_cast<std::size_t>(k)], k);
+    r.read_depth(depth[static_cast<std::size_t>(k)], k);
+    r.read_mask(mask[static_cast<std::size_t>(k)], k);
+  }
+  int differing_layers = 0;
+  for (int k = 0; k < 16; ++k) {
+    const auto kk = static_cast<std::size_t>(k);
+    r.render({{id, poses[kk]}}, roi);
+    cv::Mat g, d, m;
+    r.read_intensity(g);
+    r.read_depth(d);
+    r.read_mask(m);
+    EXPECT_EQ(cv::countNonZero(g != grey[kk]), 0) << "layer " << k;
+    EXPECT_EQ(cv::countNonZero(d != depth[kk]), 0) << "layer " << k;
+    EXPECT_EQ(cv::countNonZero(m != mask[kk]), 0) << "layer " << k;
+    if (k > 0 && cv::countNonZero(m != mask[kk - 1]) > 0) ++differing_layers;
+  }
+  EXPECT_GT(differing_layers, 10);  // the poses differ, so the layers do
+  EXPECT_THROW(r.read_mask(mask[0], 3), std::invalid_argument);  // a plain render fills layer 0
+  EXPECT_THROW(r.render_batch(id, std::vector<Eigen::Isometry3d>(17), roi), std::invalid_argument);
+}
+
 TEST_F(Fixture, OnlyTheContextsThreadMayRender) {
   PartRenderer r(ctx, rig.left);
   const int id = r.add_part(cube(0.05f));
