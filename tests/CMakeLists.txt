@@ -144,6 +144,6 @@ if(VVS_BUILD_HOST)
   set_tests_properties(vvs_gl_info_cli PROPERTIES LABELS render)
   add_dependencies(test_render vvs-gl-info)
   vvs_add_gtest(test_part_renderer LABEL render
-    SOURCES render/test_part_renderer.cpp
+    SOURCES render/test_part_renderer.cpp render/test_ssd_kernel.cpp
     LIBS vvs_part_renderer OpenCV::calib3d OpenCV::imgproc)
 endif()

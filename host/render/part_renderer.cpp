@@ -133,6 +133,10 @@ PartRenderer::PartRenderer(GlContext& context, const camera::Intrinsics& camera,
   for (int i = 0; i < 4; ++i) {
     glCreateTextures(GL_TEXTURE_2D_ARRAY, 1, targets[i]);
     glTextureStorage3D(*targets[i], 1, formats[i], w, h, layers);
+    // Kernels texelFetch these; an integer texture with a LINEAR filter (the
+    // default min filter is NEAREST_MIPMAP_LINEAR) is incomplete and reads 0.
+    glTextureParameteri(*targets[i], GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTextureParameteri(*targets[i], GL_TEXTURE_MAG_FILTER, GL_NEAREST);
   }
   glCreateFramebuffers(1, &fbo_);
   glNamedFramebufferTexture(fbo_, GL_COLOR_ATTACHMENT0, color_, 0);

@@ -60,6 +60,13 @@ class PartRenderer {
 
   Window full_window() const { return {0, 0, camera_.width, camera_.height}; }
 
+  // For the GPU kernels that read the last render where it lies (no readback):
+  // RGBA8 colour and R8UI mask array textures, the window and the layers used.
+  GLuint color_texture() const { return color_; }
+  GLuint mask_texture() const { return mask_; }
+  const Window& last_window() const { return last_; }
+  int last_layers() const { return layers_; }
+
  private:
   struct GpuMesh {
     GLuint vao = 0, vbo = 0, ibo = 0, texture = 0;

@@ -1,0 +1,195 @@
+#include "host/render/ssd_kernel.hpp"
+
+#include <stdexcept>
+#include <string>
+
+#include "host/render/gl_check.hpp"
+
+namespace vvs::render {
+namespace {
+
+constexpr int kTile = 16;
+
+const char* kStage1 = R"(#version 450 core
+layout(local_size_x = 16, local_size_y = 16) in;
+layout(binding = 0) uniform sampler2DArray u_color;
+layout(binding = 1) uniform usampler2DArray u_mask;
+layout(binding = 2) uniform sampler2D u_image;
+layout(std430, binding = 0) writeonly buffer Partials { vec2 partial[]; };  // (ssd, pixels)
+uniform ivec2 u_size;
+uniform int u_part;  // mask value to count; 0: any part
+shared vec2 s_sum[256];
+void main() {
+  ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+  int layer = int(gl_WorkGroupID.z);
+  uint i = gl_LocalInvocationIndex;
+  vec2 v = vec2(0.0);
+  if (p.x < u_size.x && p.y < u_size.y) {
+    uint id = texelFetch(u_mask, ivec3(p, layer), 0).r;
+    if (id != 0u && (u_part == 0 || id == uint(u_part))) {
+      vec3 c = texelFetch(u_color, ivec3(p, layer), 0).rgb * 255.0;
+      float d = dot(c, vec3(0.299, 0.587, 0.114)) - texelFetch(u_image, p, 0).r * 255.0;
+      v = vec2(d * d, 1.0);
+    }
+  }
+  s_sum[i] = v;
+  barrier();
+  for (uint s = 128u; s > 0u; s >>= 1) {
+    if (i < s) s_sum[i] += s_sum[i + s];
+    barrier();
+  }
+  if (i == 0u) {
+    uint groups = gl_NumWorkGroups.x * gl_NumWorkGroups.y;
+    partial[layer * groups + gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x] = s_sum[0];
+  }
+}
+)";
+
+const char* kStage2 = R"(#version 450 core
+layout(local_size_x = 256) in;
+layout(std430, binding = 0) readonly buffer Partials { vec2 partial[]; };
+layout(std430, binding = 1) writeonly buffer Result { dvec2 result[]; };
+uniform uint u_groups;  // partials per layer
+shared dvec2 s_sum[256];
+void main() {
+  uint layer = gl_WorkGroupID.x;
+  uint i = gl_LocalInvocationIndex;
+  dvec2 v = dvec2(0.0);
+  for (uint k = i; k < u_groups; k += 256u) v += dvec2(partial[layer * u_groups + k]);
+  s_sum[i] = v;
+  barrier();
+  for (uint s = 128u; s > 0u; s >>= 1) {
+    if (i < s) s_sum[i] += s_sum[i + s];
+    barrier();
+  }
+  if (i == 0u) result[layer] = s_sum[0];
+}
+)";
+
+GLuint compute_program(const char* source) {
+  const GLuint s = glCreateShader(GL_COMPUTE_SHADER);
+  glShaderSource(s, 1, &source, nullptr);
+  glCompileShader(s);
+  GLint ok = 0;
+  glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
+  if (!ok) {
+    char log[2048];
+    glGetShaderInfoLog(s, sizeof log, nullptr, log);
+    glDeleteShader(s);
+    throw std::runtime_error(std::string("SsdKernel: compute shader does not compile: ") + log);
+  }
+  const GLuint p = glCreateProgram();
+  glAttachShader(p, s);
+  glLinkProgram(p);
+  glDeleteShader(s);
+  glGetProgramiv(p, GL_LINK_STATUS, &ok);
+  if (!ok) throw std::runtime_error("SsdKernel: compute program does not link");
+  return p;
+}
+
+int groups(int n) {
+  return (n + kTile - 1) / kTile;
+}
+
+}  // namespace
+
+SsdKernel::SsdKernel(GlContext& context, int max_width, int max_height)
+    : ctx_(context), max_w_(max_width), max_h_(max_height) {
+  ctx_.require_current("SsdKernel::SsdKernel");
+  if (!ctx_.info().compute_shaders) throw std::runtime_error("SsdKernel: no compute shaders");
+  stage1_ = compute_program(kStage1);
+  stage2_ = compute_program(kStage2);
+  glCreateTextures(GL_TEXTURE_2D, 1, &image_);
+  glTextureStorage2D(image_, 1, GL_R8, max_w_, max_h_);
+  glTextureParameteri(image_, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTextureParameteri(image_, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  glCreateBuffers(1, &partials_);
+  glNamedBufferStorage(partials_,
+                       static_cast<GLsizeiptr>(sizeof(float) * 2 * PartRenderer::kMaxBatch *
+                                               static_cast<std::size_t>(groups(max_w_)) *
+                                               static_cast<std::size_t>(groups(max_h_))),
+                       nullptr, 0);
+  glCreateBuffers(1, &result_);
+  glNamedBufferStorage(result_, sizeof(double) * 2 * PartRenderer::kMaxBatch, nullptr,
+                       GL_DYNAMIC_STORAGE_BIT);
+  gl_check("SsdKernel set-up");
+}
+
+SsdKernel::~SsdKernel() {
+  if (!ctx_.is_current()) return;
+  glDeleteProgram(stage1_);
+  glDeleteProgram(stage2_);
+  glDeleteTextures(1, &image_);
+  glDeleteBuffers(1, &partials_);
+  glDeleteBuffers(1, &result_);
+}
+
+void SsdKernel::set_image(const cv::Mat& grey) {
+  ctx_.require_current("SsdKernel::set_image");
+  if (grey.type() != CV_8UC1 || grey.cols > max_w_ || grey.rows > max_h_)
+    throw std::invalid_argument("SsdKernel::set_image: expected 8-bit grey of at most " +
+                                std::to_string(max_w_) + "x" + std::to_string(max_h_));
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  glPixelStorei(GL_UNPACK_ROW_LENGTH, static_cast<GLint>(grey.step[0]));
+  glTextureSubImage2D(image_, 0, 0, 0, grey.cols, grey.rows, GL_RED, GL_UNSIGNED_BYTE, grey.data);
+  glPixelStorei(GL_UNPACK_ROW_LENGTH, 0);
+  image_w_ = grey.cols;
+  image_h_ = grey.rows;
+}
+
+void SsdKernel::run(const PartRenderer& r, int part_id, SsdResult& out) {
+  ctx_.require_current("SsdKernel::run");
+  const Window& win = r.last_window();
+  if (win.width != image_w_ || win.height != image_h_)
+    throw std::invalid_argument("SsdKernel::run: the camera image is " + std::to_string(image_w_) +
+                                "x" + std::to_string(image_h_) + ", the render window " +
+                                std::to_string(win.width) + "x" + std::to_string(win.height));
+  const int layers = r.last_layers();
+  const int gx = groups(win.width), gy = groups(win.height);
+  glBindTextureUnit(0, r.color_texture());
+  glBindTextureUnit(1, r.mask_texture());
+  glBindTextureUnit(2, image_);
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, partials_);
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, result_);
+  glUseProgram(stage1_);
+  glProgramUniform2i(stage1_, glGetUniformLocation(stage1_, "u_size"), win.width, win.height);
+  glProgramUniform1i(stage1_, glGetUniformLocation(stage1_, "u_part"),
+                     part_id < 0 ? 0 : part_id + 1);
+  // The render's writes must be visible to the texture fetches.
+  glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT | GL_FRAMEBUFFER_BARRIER_BIT);
+  glDispatchCompute(static_cast<GLuint>(gx), static_cast<GLuint>(gy), static_cast<GLuint>(layers));
+  glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
+  glUseProgram(stage2_);
+  glProgramUniform1ui(stage2_, glGetUniformLocation(stage2_, "u_groups"),
+                      static_cast<GLuint>(gx * gy));
+  glDispatchCompute(static_cast<GLuint>(layers), 1, 1);
+  glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
+  double raw[2 * PartRenderer::kMaxBatch];
+  glGetNamedBufferSubData(
+      result_, 0, static_cast<GLsizeiptr>(sizeof(double) * 2 * static_cast<std::size_t>(layers)),
+      raw);
+  gl_check("SsdKernel::run");
+  out.layers = layers;
+  for (int k = 0; k < layers; ++k) {
+    out.ssd[static_cast<std::size_t>(k)] = raw[2 * k];
+    out.pixels[static_cast<std::size_t>(k)] = static_cast<std::uint32_t>(raw[2 * k + 1]);
+  }
+}
+
+void ssd_reference(const cv::Mat& rgb, const cv::Mat& mask, const cv::Mat& camera, int part_id,
+                   double& ssd, std::uint32_t& pixels) {
+  ssd = 0;
+  pixels = 0;
+  for (int y = 0; y < rgb.rows; ++y) {
+    for (int x = 0; x < rgb.cols; ++x) {
+      const auto id = mask.at<std::uint8_t>(y, x);
+      if (id == 0 || (part_id >= 0 && id != part_id + 1)) continue;
+      const auto& c = rgb.at<cv::Vec3b>(y, x);
+      const double d = 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2] - camera.at<std::uint8_t>(y, x);
+      ssd += d * d;
+      ++pixels;
+    }
+  }
+}
+
+}  // namespace vvs::render

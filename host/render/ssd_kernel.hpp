@@ -1,0 +1,53 @@
+#pragma once
+// Masked sum of squared differences between a camera image and every layer of
+// the last PartRenderer batch, on the GPU (GL compute shaders), without reading
+// the renders back: the paper's GPU SSD (equations.md, "GPU SSD").
+//   stage 1: one work group per 16x16 tile and layer reduces its pixels in
+//            shared memory to a partial sum and pixel count;
+//   stage 2: one work group per layer adds the partials: N numbers out.
+// Intensity of a render = 0.299 R + 0.587 G + 0.114 B (0..255), the camera
+// image 8-bit grey of the render's window; a pixel counts where the mask is
+// not 0 (or equals `part_id` + 1 when one is given).
+// Thread rule: the GlContext's owner only. set_image/run allocate nothing.
+// ssd_reference() is the CPU definition the tests compare against.
+
+#include <array>
+#include <vector>
+
+#include <epoxy/gl.h>
+#include <opencv2/core.hpp>
+
+#include "host/render/part_renderer.hpp"
+
+namespace vvs::render {
+
+struct SsdResult {
+  std::array<double, PartRenderer::kMaxBatch> ssd{};
+  std::array<std::uint32_t, PartRenderer::kMaxBatch> pixels{};
+  int layers = 0;
+};
+
+class SsdKernel {
+ public:
+  SsdKernel(GlContext& context, int max_width, int max_height);
+  ~SsdKernel();
+  SsdKernel(const SsdKernel&) = delete;
+  SsdKernel& operator=(const SsdKernel&) = delete;
+
+  // The camera image of the renderer's last window (CV_8UC1, window-sized).
+  void set_image(const cv::Mat& grey);
+  // part_id < 0: every rendered pixel; otherwise only that part's.
+  void run(const PartRenderer& renderer, int part_id, SsdResult& out);
+
+ private:
+  GlContext& ctx_;
+  int max_w_, max_h_;
+  GLuint stage1_ = 0, stage2_ = 0, image_ = 0, partials_ = 0, result_ = 0;
+  int image_w_ = 0, image_h_ = 0;
+};
+
+// CPU reference on read-back images: `rgb` CV_8UC3, `mask` CV_8UC1, `camera` CV_8UC1.
+void ssd_reference(const cv::Mat& rgb, const cv::Mat& mask, const cv::Mat& camera, int part_id,
+                   double& ssd, std::uint32_t& pixels);
+
+}  // namespace vvs::render
