@@ -6,7 +6,7 @@
 #include <benchmark/benchmark.h>
 #include <opencv2/core.hpp>
 
-#include "host/render/part_renderer.hpp"
+#include "host/render/ssd_kernel.hpp"
 
 namespace {
 
@@ -81,6 +81,52 @@ BENCHMARK(BM_Batch16OnePassRoi160x120)
     ->UseRealTime()
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Batch16SeparateRoi160x120)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly()
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
+
+// The SSD of 16 hypotheses against a camera image, ROI 160x120: render batch +
+// GPU SSD (no image readback) against render batch + 16 readbacks + CPU SSD.
+void ssd(benchmark::State& state, bool gpu) {
+  Rig& r = rig();
+  static render::SsdKernel kernel(r.ctx, 640, 480);
+  const render::Window win{240, 180, 160, 120};
+  std::vector<Eigen::Isometry3d> poses(16, r.pose);
+  for (int k = 0; k < 16; ++k) poses[static_cast<std::size_t>(k)].translation().y() += 0.0005 * k;
+  r.renderer.render({{r.plug, r.pose}}, win);
+  cv::Mat camera, rgb, mask;
+  r.renderer.read_intensity(camera);
+  kernel.set_image(camera);
+  render::SsdResult out;
+  for (auto _ : state) {
+    r.renderer.render_batch(r.plug, poses, win);
+    if (gpu) {
+      kernel.run(r.renderer, r.plug, out);
+    } else {
+      for (int k = 0; k < 16; ++k) {
+        r.renderer.read_color(rgb, k);
+        r.renderer.read_mask(mask, k);
+        render::ssd_reference(rgb, mask, camera, r.plug, out.ssd[static_cast<std::size_t>(k)],
+                              out.pixels[static_cast<std::size_t>(k)]);
+      }
+    }
+    benchmark::DoNotOptimize(out);
+  }
+  state.SetItemsProcessed(16 * state.iterations());
+}
+void BM_Ssd16GpuRoi160x120(benchmark::State& s) {
+  ssd(s, true);
+}
+void BM_Ssd16ReadbackCpuRoi160x120(benchmark::State& s) {
+  ssd(s, false);
+}
+BENCHMARK(BM_Ssd16GpuRoi160x120)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly()
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Ssd16ReadbackCpuRoi160x120)
     ->Repetitions(5)
     ->ReportAggregatesOnly()
     ->UseRealTime()
