@@ -36,5 +36,9 @@ add_library(vvs_part_renderer render/part_renderer.cpp render/ssd_kernel.cpp)
 target_link_libraries(vvs_part_renderer PUBLIC vvs_render vvs_camera vvs_parts
                                         PRIVATE OpenCV::imgproc vvs_warnings)
 
+add_executable(vvs-render render/vvs_render_main.cpp)
+target_link_libraries(vvs-render PRIVATE vvs_part_renderer CLI11::CLI11 OpenCV::imgcodecs
+                                         OpenCV::imgproc vvs_warnings)
+
 add_executable(vvs-gl-info render/vvs_gl_info_main.cpp)
 target_link_libraries(vvs-gl-info PRIVATE vvs_render CLI11::CLI11 vvs_warnings)

@@ -143,6 +143,10 @@ if(VVS_BUILD_HOST)
                    ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
   set_tests_properties(vvs_gl_info_cli PROPERTIES LABELS render)
   add_dependencies(test_render vvs-gl-info)
+  add_test(NAME vvs_render_cli
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/render_cli_test.sh
+                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+  set_tests_properties(vvs_render_cli PROPERTIES LABELS render)
   vvs_add_gtest(test_part_renderer LABEL render
     SOURCES render/test_part_renderer.cpp render/test_ssd_kernel.cpp
     LIBS vvs_part_renderer OpenCV::calib3d OpenCV::imgproc)
