@@ -8,40 +8,40 @@
 namespace vvs::render {
 namespace {
 
-constexpr int kTile = 16;
+constexpr int kRun = 32;  // pixels per stage-1 invocation (as in the shader)
 
+// One invocation per run of kRun pixels along a row: no shared memory and no
+// barrier (llvmpipe, CI's renderer, runs work groups as coroutines that switch
+// at every barrier; a GPU does not mind either way).
 const char* kStage1 = R"(#version 450 core
-layout(local_size_x = 16, local_size_y = 16) in;
+layout(local_size_x = 64) in;
 layout(binding = 0) uniform sampler2DArray u_color;
 layout(binding = 1) uniform usampler2DArray u_mask;
 layout(binding = 2) uniform sampler2D u_image;
 layout(std430, binding = 0) writeonly buffer Partials { vec2 partial[]; };  // (ssd, pixels)
 uniform ivec2 u_size;
 uniform int u_part;  // mask value to count; 0: any part
-shared vec2 s_sum[256];
+uniform int u_runs_per_row;
+uniform int u_runs;  // runs per layer
+const int kRun = 32;
 void main() {
-  ivec2 p = ivec2(gl_GlobalInvocationID.xy);
-  int layer = int(gl_WorkGroupID.z);
-  uint i = gl_LocalInvocationIndex;
+  int i = int(gl_GlobalInvocationID.x);
+  int layer = int(gl_WorkGroupID.y);
+  if (i >= u_runs) return;
+  int y = i / u_runs_per_row;
+  int x0 = (i % u_runs_per_row) * kRun;
+  int x1 = min(x0 + kRun, u_size.x);
   vec2 v = vec2(0.0);
-  if (p.x < u_size.x && p.y < u_size.y) {
-    uint id = texelFetch(u_mask, ivec3(p, layer), 0).r;
+  for (int x = x0; x < x1; ++x) {
+    ivec3 p = ivec3(x, y, layer);
+    uint id = texelFetch(u_mask, p, 0).r;
     if (id != 0u && (u_part == 0 || id == uint(u_part))) {
-      vec3 c = texelFetch(u_color, ivec3(p, layer), 0).rgb * 255.0;
-      float d = dot(c, vec3(0.299, 0.587, 0.114)) - texelFetch(u_image, p, 0).r * 255.0;
-      v = vec2(d * d, 1.0);
+      vec3 c = texelFetch(u_color, p, 0).rgb * 255.0;
+      float d = dot(c, vec3(0.299, 0.587, 0.114)) - texelFetch(u_image, ivec2(x, y), 0).r * 255.0;
+      v += vec2(d * d, 1.0);
     }
   }
-  s_sum[i] = v;
-  barrier();
-  for (uint s = 128u; s > 0u; s >>= 1) {
-    if (i < s) s_sum[i] += s_sum[i + s];
-    barrier();
-  }
-  if (i == 0u) {
-    uint groups = gl_NumWorkGroups.x * gl_NumWorkGroups.y;
-    partial[layer * groups + gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x] = s_sum[0];
-  }
+  partial[layer * u_runs + i] = v;
 }
 )";
 
@@ -87,8 +87,8 @@ GLuint compute_program(const char* source) {
   return p;
 }
 
-int groups(int n) {
-  return (n + kTile - 1) / kTile;
+int runs(int w, int h) {
+  return (w + kRun - 1) / kRun * h;
 }
 
 }  // namespace
@@ -106,8 +106,7 @@ SsdKernel::SsdKernel(GlContext& context, int max_width, int max_height)
   glCreateBuffers(1, &partials_);
   glNamedBufferStorage(partials_,
                        static_cast<GLsizeiptr>(sizeof(float) * 2 * PartRenderer::kMaxBatch *
-                                               static_cast<std::size_t>(groups(max_w_)) *
-                                               static_cast<std::size_t>(groups(max_h_))),
+                                               static_cast<std::size_t>(runs(max_w_, max_h_))),
                        nullptr, 0);
   glCreateBuffers(1, &result_);
   glNamedBufferStorage(result_, sizeof(double) * 2 * PartRenderer::kMaxBatch, nullptr,
@@ -145,7 +144,7 @@ void SsdKernel::run(const PartRenderer& r, int part_id, SsdResult& out) {
                                 "x" + std::to_string(image_h_) + ", the render window " +
                                 std::to_string(win.width) + "x" + std::to_string(win.height));
   const int layers = r.last_layers();
-  const int gx = groups(win.width), gy = groups(win.height);
+  const int n = runs(win.width, win.height);
   glBindTextureUnit(0, r.color_texture());
   glBindTextureUnit(1, r.mask_texture());
   glBindTextureUnit(2, image_);
@@ -155,13 +154,15 @@ void SsdKernel::run(const PartRenderer& r, int part_id, SsdResult& out) {
   glProgramUniform2i(stage1_, glGetUniformLocation(stage1_, "u_size"), win.width, win.height);
   glProgramUniform1i(stage1_, glGetUniformLocation(stage1_, "u_part"),
                      part_id < 0 ? 0 : part_id + 1);
+  glProgramUniform1i(stage1_, glGetUniformLocation(stage1_, "u_runs_per_row"),
+                     (win.width + kRun - 1) / kRun);
+  glProgramUniform1i(stage1_, glGetUniformLocation(stage1_, "u_runs"), n);
   // The render's writes must be visible to the texture fetches.
   glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT | GL_FRAMEBUFFER_BARRIER_BIT);
-  glDispatchCompute(static_cast<GLuint>(gx), static_cast<GLuint>(gy), static_cast<GLuint>(layers));
+  glDispatchCompute(static_cast<GLuint>((n + 63) / 64), static_cast<GLuint>(layers), 1);
   glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
   glUseProgram(stage2_);
-  glProgramUniform1ui(stage2_, glGetUniformLocation(stage2_, "u_groups"),
-                      static_cast<GLuint>(gx * gy));
+  glProgramUniform1ui(stage2_, glGetUniformLocation(stage2_, "u_groups"), static_cast<GLuint>(n));
   glDispatchCompute(static_cast<GLuint>(layers), 1, 1);
   glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
   double raw[2 * PartRenderer::kMaxBatch];

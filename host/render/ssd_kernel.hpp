@@ -2,8 +2,8 @@
 // Masked sum of squared differences between a camera image and every layer of
 // the last PartRenderer batch, on the GPU (GL compute shaders), without reading
 // the renders back: the paper's GPU SSD (equations.md, "GPU SSD").
-//   stage 1: one work group per 16x16 tile and layer reduces its pixels in
-//            shared memory to a partial sum and pixel count;
+//   stage 1: one invocation per run of 32 pixels along a row and layer sums
+//            them (no shared memory, no barrier) into a partial sum and count;
 //   stage 2: one work group per layer adds the partials: N numbers out.
 // Intensity of a render = 0.299 R + 0.587 G + 0.114 B (0..255), the camera
 // image 8-bit grey of the render's window; a pixel counts where the mask is
