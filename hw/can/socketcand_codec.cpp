@@ -10,6 +10,7 @@
 #include <sys/socket.h>
 
 #include "hw/can/can_error.hpp"
+#include "hw/can/text_writer.hpp"
 
 namespace vvs::can {
 namespace {
@@ -158,54 +159,7 @@ void clear_remote_data(CanFrame& f) noexcept {
 }
 
 // Bounded writer into a caller's buffer; remembers running out of room.
-class Out {
- public:
-  Out(char* p, std::size_t cap) noexcept : p_(p), end_(p + cap), start_(p) {}
-  void put(char c) noexcept {
-    if (p_ == end_) {
-      full_ = true;
-      return;
-    }
-    *p_++ = c;
-  }
-  void str(std::string_view s) noexcept {
-    for (const char c : s) put(c);
-  }
-  void hex(std::uint32_t v, int min_digits) noexcept {
-    char tmp[8];
-    int n = 0;
-    do {
-      tmp[n++] = kDigits[v & 0xF];
-      v >>= 4;
-    } while (v != 0 && n < 8);
-    for (int i = n; i < min_digits; ++i) put('0');
-    while (n > 0) put(tmp[--n]);
-  }
-  void byte(std::uint8_t b) noexcept {
-    put(kDigits[b >> 4]);
-    put(kDigits[b & 0xF]);
-  }
-  void dec(std::uint64_t v, int min_digits = 1) noexcept {
-    char tmp[20];
-    int n = 0;
-    do {
-      tmp[n++] = static_cast<char>('0' + v % 10);
-      v /= 10;
-    } while (v != 0);
-    for (int i = n; i < min_digits; ++i) put('0');
-    while (n > 0) put(tmp[--n]);
-  }
-  std::size_t done() const noexcept { return full_ ? 0 : static_cast<std::size_t>(p_ - start_); }
-
- private:
-  static constexpr char kDigits[] = "0123456789ABCDEF";
-  char* p_;
-  char* end_;
-  char* start_;
-  bool full_ = false;
-};
-
-void put_id(Out& o, const CanFrame& f) noexcept {
+void put_id(TextWriter& o, const CanFrame& f) noexcept {
   if (f.extended) {
     o.hex(f.id & kCanEffMask, 8);
   } else {
@@ -213,7 +167,7 @@ void put_id(Out& o, const CanFrame& f) noexcept {
   }
 }
 
-void put_time(Out& o, std::int64_t ns) noexcept {
+void put_time(TextWriter& o, std::int64_t ns) noexcept {
   if (ns < 0) ns = 0;
   o.dec(static_cast<std::uint64_t>(ns / 1'000'000'000));
   o.put('.');
@@ -335,7 +289,7 @@ std::string describe(const CodecError& e) {
 
 std::size_t format_send(const CanFrame& f, char* out, std::size_t cap) noexcept {
   if (!sendable(f)) return 0;
-  Out o(out, cap);
+  TextWriter o(out, cap);
   if (f.fd) {
     o.str("< fdsend ");
     put_id(o, f);
@@ -376,7 +330,7 @@ std::size_t format_send(const CanFrame& f, char* out, std::size_t cap) noexcept 
 }
 
 std::size_t format_frame(const CanFrame& f, char* out, std::size_t cap) noexcept {
-  Out o(out, cap);
+  TextWriter o(out, cap);
   const std::size_t max_len = f.fd ? 64 : 8;
   if (f.length > max_len) return 0;
   if (f.error) {
