@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "host/render/gl_check.hpp"
+#include "host/render/gl_program.hpp"
 
 namespace vvs::render {
 namespace {
@@ -90,21 +91,6 @@ void main() {
 }
 )";
 
-GLuint compile(GLenum kind, const char* source) {
-  const GLuint s = glCreateShader(kind);
-  glShaderSource(s, 1, &source, nullptr);
-  glCompileShader(s);
-  GLint ok = 0;
-  glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
-  if (!ok) {
-    char log[2048];
-    glGetShaderInfoLog(s, sizeof log, nullptr, log);
-    glDeleteShader(s);
-    throw std::runtime_error(std::string("PartRenderer: shader does not compile: ") + log);
-  }
-  return s;
-}
-
 struct Vertex {
   float position[3], normal[3], uv[2], color[4];
 };
@@ -117,15 +103,10 @@ PartRenderer::PartRenderer(GlContext& context, const camera::Intrinsics& camera,
   ctx_.require_current("PartRenderer::PartRenderer");
   if (max_batch < 1 || max_batch > kMaxBatch)
     throw std::invalid_argument("PartRenderer: batch size must be 1.." + std::to_string(kMaxBatch));
-  const GLuint vs = compile(GL_VERTEX_SHADER, kVertex), gs = compile(GL_GEOMETRY_SHADER, kGeometry),
-               fs = compile(GL_FRAGMENT_SHADER, kFragment);
-  program_ = glCreateProgram();
-  for (GLuint sh : {vs, gs, fs}) glAttachShader(program_, sh);
-  glLinkProgram(program_);
-  for (GLuint sh : {vs, gs, fs}) glDeleteShader(sh);
-  GLint ok = 0;
-  glGetProgramiv(program_, GL_LINK_STATUS, &ok);
-  if (!ok) throw std::runtime_error("PartRenderer: shader program does not link");
+  program_ = link_program({{GL_VERTEX_SHADER, kVertex},
+                           {GL_GEOMETRY_SHADER, kGeometry},
+                           {GL_FRAGMENT_SHADER, kFragment}},
+                          "PartRenderer");
   // Layered targets: one layer per batch element (a single render uses layer 0).
   const GLsizei w = camera_.width, h = camera_.height, layers = max_batch;
   const GLenum formats[] = {GL_RGBA8, GL_R32F, GL_R8UI, GL_DEPTH_COMPONENT32F};

@@ -4,6 +4,7 @@
 #include <string>
 
 #include "host/render/gl_check.hpp"
+#include "host/render/gl_program.hpp"
 
 namespace vvs::render {
 namespace {
@@ -66,27 +67,6 @@ void main() {
 }
 )";
 
-GLuint compute_program(const char* source) {
-  const GLuint s = glCreateShader(GL_COMPUTE_SHADER);
-  glShaderSource(s, 1, &source, nullptr);
-  glCompileShader(s);
-  GLint ok = 0;
-  glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
-  if (!ok) {
-    char log[2048];
-    glGetShaderInfoLog(s, sizeof log, nullptr, log);
-    glDeleteShader(s);
-    throw std::runtime_error(std::string("SsdKernel: compute shader does not compile: ") + log);
-  }
-  const GLuint p = glCreateProgram();
-  glAttachShader(p, s);
-  glLinkProgram(p);
-  glDeleteShader(s);
-  glGetProgramiv(p, GL_LINK_STATUS, &ok);
-  if (!ok) throw std::runtime_error("SsdKernel: compute program does not link");
-  return p;
-}
-
 int runs(int w, int h) {
   return (w + kRun - 1) / kRun * h;
 }
@@ -97,8 +77,8 @@ SsdKernel::SsdKernel(GlContext& context, int max_width, int max_height)
     : ctx_(context), max_w_(max_width), max_h_(max_height) {
   ctx_.require_current("SsdKernel::SsdKernel");
   if (!ctx_.info().compute_shaders) throw std::runtime_error("SsdKernel: no compute shaders");
-  stage1_ = compute_program(kStage1);
-  stage2_ = compute_program(kStage2);
+  stage1_ = link_program({{GL_COMPUTE_SHADER, kStage1}}, "SsdKernel stage 1");
+  stage2_ = link_program({{GL_COMPUTE_SHADER, kStage2}}, "SsdKernel stage 2");
   glCreateTextures(GL_TEXTURE_2D, 1, &image_);
   glTextureStorage2D(image_, 1, GL_R8, max_w_, max_h_);
   glTextureParameteri(image_, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
