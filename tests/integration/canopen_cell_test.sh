@@ -3,35 +3,22 @@
 # CiA 402 drives, each its own socketcand client), servo-controller on its
 # CANopen backend and vision-server --test-stream, all separate processes on
 # their real interfaces. Checks: the drives are enabled and every joint moves
-# as the controller asks, through 5 % random frame loss (tolerated, counted); an injected drive fault (EMCY) stops the arm with
-# its decoded reason in the controller's telemetry/log; a new ENABLE resets
-# the drives and servoing resumes; a bus-off (injected by fakecan-fault) stops the
-# arm with that reason and is recovered from the same way.
+# as the controller asks, through 5 % random frame loss (tolerated, counted);
+# an injected drive fault (EMCY) stops the arm with its decoded reason in the
+# controller's telemetry/log; a new ENABLE resets the drives and servoing
+# resumes; a bus-off (injected by fakecan-fault) stops the arm with that reason
+# and is recovered from the same way.
 set -euo pipefail
 bin=${1:?usage: canopen_cell_test.sh BIN_DIR}
 src=$(cd "$(dirname "$0")/../.." && pwd)
-work=$(mktemp -d /tmp/vvs-canopen-cell.XXXXXX)
-pids=()
-cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; rm -rf "$work"; }
-trap cleanup EXIT
-fail=0
-wait_for() {  # wait_for FILE PATTERN
-  for _ in $(seq 150); do grep -q "$2" "$1" 2>/dev/null && return 0; sleep 0.1; done
-  echo "FAIL: timed out waiting for '$2' in $1"; cat "$1"; return 1
-}
+name=canopen-cell
+. "$(dirname "$0")/cell_common.sh"
 
 "$bin/fakecan-hub" --port 0 > "$work/hub.out" 2>&1 &
 pids+=($!)
 wait_for "$work/hub.out" "listening on"
 hub_port=$(grep -o 'listening on [^,]*' "$work/hub.out" | sed 's/.*://')
-base=$((20000 + RANDOM % 20000))
-link() { printf 'link:\n  bind_port: %s\n  peer_port: %s\n  key_file: link.key\n' "$1" "$2"; }
-{ link "$base" "$((base + 1))"
-  printf 'robot: %s/hw/robots/iiwa14.yaml\n' "$src"
-  printf 'control: {period_ms: 1.0, max_step_mm: 20, max_step_deg: 5}\ntelemetry: {rate_hz: 100}\n'
-  printf 'realtime: {priority: %s, cpu: -1, lock_memory: true}\n' "${VVS_RT_PRIORITY:-50}"
-  cat <<YAML
-drives:
+write_configs "drives:
   backend: canopen
   canopen:
     sync_period_ms: 2
@@ -41,23 +28,14 @@ drives:
       - uri: socketcand://127.0.0.1:$hub_port/can0
         joints: [1, 2, 3, 4]
       - uri: socketcand://127.0.0.1:$hub_port/can1
-        joints: [5, 6, 7]
-YAML
-} > "$work/servo-controller.yaml"
-{ link "$((base + 1))" "$base"
-  echo 'test_stream: {commands: 150, cycle_ms: 10, jitter_percent: 20, step_mm: [0.1, -0.05, 0.05], step_deg: [0.02, 0.02, 0.05]}'
-} > "$work/vision-server.yaml"
-"$bin/vvs-keygen" --force "$work/link.key" > /dev/null
+        joints: [5, 6, 7]"
 
 start_deg="5,30,-10,-75,10,45,-5"
 "$bin/sim-drives" --config "$work/servo-controller.yaml" --start-deg "$start_deg" \
   --fault 5:0x7305:300 --faults-on-sigusr1 > "$work/drives.out" 2>&1 &
 drives_pid=$!; pids+=("$drives_pid")
 wait_for "$work/drives.out" "ready"
-"$bin/servo-controller" --config "$work/servo-controller.yaml" \
-  > "$work/controller.out" 2> "$work/controller.log" &
-ctl_pid=$!; pids+=("$ctl_pid")
-wait_for "$work/controller.out" "listening on" || { cat "$work/controller.log"; exit 1; }
+start_controller
 echo "ok: servo-controller configured and enabled 7 CiA 402 drives over fakecan-hub"
 
 # 1. Servo with 5 % random frame loss on both buses (fakecan-hub): tolerated and counted.
@@ -65,10 +43,7 @@ for b in can0 can1; do
   "$bin/fakecan-fault" --port "$hub_port" $b drop 0.05 > /dev/null ||
     { echo "FAIL: fakecan-fault $b drop"; fail=1; }
 done
-"$bin/vision-server" --config "$work/vision-server.yaml" --test-stream > "$work/vs1.out" 2>&1 ||
-  { echo "FAIL: first stream"; cat "$work/vs1.out" "$work/controller.log"; fail=1; }
-grep -q " acknowledged=yes" "$work/vs1.out" && echo "ok: first stream acknowledged" ||
-  { echo "FAIL: first stream not acknowledged"; fail=1; }
+stream 1 "first stream acknowledged"
 
 for b in can0 can1; do "$bin/fakecan-fault" --port "$hub_port" $b clear > /dev/null; done
 
@@ -80,10 +55,7 @@ if grep -q "fault drive: a drive reported a fault: joint 5 (node 5 on can1@127.0
 else echo "FAIL: no decoded drive fault in the controller log"; fail=1; fi
 
 # 3. Re-enable after the fault: the stream's ENABLE resets the drives; servoing resumes.
-"$bin/vision-server" --config "$work/vision-server.yaml" --test-stream > "$work/vs2.out" 2>&1 ||
-  { echo "FAIL: second stream"; cat "$work/vs2.out"; fail=1; }
-grep -q " acknowledged=yes" "$work/vs2.out" && echo "ok: re-enabled after the fault" ||
-  { echo "FAIL: not re-enabled after the fault"; fail=1; }
+stream 2 "re-enabled after the fault"
 
 # 4. Bus-off on can1 for 300 ms (fakecan-hub fault injection): bus lost, the
 #    arm stops (can0's drives by quick stop, can1's by their heartbeat consumer);
@@ -95,10 +67,7 @@ if grep -q "fault drive: drive bus lost: bus can1@127.0.0.1:$hub_port: bus-off" 
   echo "ok: bus-off reported as the fault's reason"
 else echo "FAIL: no bus-off fault in the controller log"; fail=1; fi
 sleep 0.5
-"$bin/vision-server" --config "$work/vision-server.yaml" --test-stream > "$work/vs3.out" 2>&1 ||
-  { echo "FAIL: third stream"; cat "$work/vs3.out"; fail=1; }
-grep -q " acknowledged=yes" "$work/vs3.out" && echo "ok: re-enabled after the bus-off" ||
-  { echo "FAIL: not re-enabled after the bus-off"; fail=1; }
+stream 3 "re-enabled after the bus-off"
 
 kill -TERM "$ctl_pid"; wait "$ctl_pid" || { echo "FAIL: servo-controller exit status"; fail=1; }
 kill -TERM "$drives_pid"; wait "$drives_pid" || true

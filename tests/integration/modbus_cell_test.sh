@@ -7,44 +7,18 @@
 set -euo pipefail
 bin=${1:?usage: modbus_cell_test.sh BIN_DIR}
 src=$(cd "$(dirname "$0")/../.." && pwd)
-work=$(mktemp -d /tmp/vvs-modbus-cell.XXXXXX)
-pids=()
-cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; rm -rf "$work"; }
-trap cleanup EXIT
-fail=0
-wait_for() {  # wait_for FILE PATTERN
-  for _ in $(seq 150); do grep -q "$2" "$1" 2>/dev/null && return 0; sleep 0.1; done
-  echo "FAIL: timed out waiting for '$2' in $1"; cat "$1"; return 1
-}
+name=modbus-cell
+. "$(dirname "$0")/cell_common.sh"
 start_deg="5,30,-10,-75,10,45,-5"
 "$bin/sim-modbus-drives" --port 0 --watchdog-ms 500 --start-deg "$start_deg" --fault-axis 3 --fault-code 0x7305 \
   > "$work/gateway.out" 2>&1 &
 gw_pid=$!; pids+=("$gw_pid")
 wait_for "$work/gateway.out" "listening on"
 gw_port=$(grep -o 'listening on [^ ,]*' "$work/gateway.out" | sed 's/.*://')
-base=$((20000 + RANDOM % 20000))
-link() { printf 'link:\n  bind_port: %s\n  peer_port: %s\n  key_file: link.key\n' "$1" "$2"; }
-{ link "$base" "$((base + 1))"
-  printf 'robot: %s/hw/robots/iiwa14.yaml\n' "$src"
-  printf 'control: {period_ms: 1.0, max_step_mm: 20, max_step_deg: 5}\ntelemetry: {rate_hz: 100}\n'
-  printf 'realtime: {priority: %s, cpu: -1, lock_memory: true}\n' "${VVS_RT_PRIORITY:-50}"
-  printf 'drives:\n  backend: modbus\n  modbus:\n    uri: tcp://127.0.0.1:%s\n    cycle_ms: 2\n' "$gw_port"
-} > "$work/servo-controller.yaml"
-{ link "$((base + 1))" "$base"
-  echo 'test_stream: {commands: 150, cycle_ms: 10, jitter_percent: 20, step_mm: [0.1, -0.05, 0.05], step_deg: [0.02, 0.02, 0.05]}'
-} > "$work/vision-server.yaml"
-"$bin/vvs-keygen" --force "$work/link.key" > /dev/null
-"$bin/servo-controller" --config "$work/servo-controller.yaml" \
-  > "$work/controller.out" 2> "$work/controller.log" &
-ctl_pid=$!; pids+=("$ctl_pid")
-wait_for "$work/controller.out" "listening on" || { cat "$work/controller.log"; exit 1; }
+write_configs "$(printf 'drives:\n  backend: modbus\n  modbus:\n    uri: tcp://127.0.0.1:%s\n    cycle_ms: 2' "$gw_port")"
+start_controller
 echo "ok: servo-controller configured and enabled 7 axes over Modbus TCP"
 
-stream() {  # stream N WHAT
-  "$bin/vision-server" --config "$work/vision-server.yaml" --test-stream > "$work/vs$1.out" 2>&1 || true
-  grep -q " acknowledged=yes" "$work/vs$1.out" && echo "ok: $2" ||
-    { echo "FAIL: $2"; cat "$work/vs$1.out"; fail=1; }
-}
 stream 1 "first stream acknowledged"
 kill -USR1 "$gw_pid"
 for _ in $(seq 100); do grep -q "0x7305" "$work/controller.log" && break; sleep 0.1; done
