@@ -39,6 +39,15 @@ inline modbus::ModbusConfig tcp_config(int port) {
 
 // Calls `tick(t_s, feedback)` every `period_s` for `duration_s` (or until it
 // returns false) with absolute sleeps, as the controller's loop would.
+// configure() + activate(); returns where the axes stand (the position to hold).
+inline kin::Joints enable_and_hold(modbus::ModbusDrives& d) {
+  d.configure();
+  d.activate();
+  drives::DriveFeedback fb;
+  d.read(fb);
+  return fb.position_rad;
+}
+
 inline void run_ticks(modbus::ModbusDrives& d, double period_s, double duration_s,
                       const std::function<bool(double, const drives::DriveFeedback&)>& tick) {
   using clock = std::chrono::steady_clock;

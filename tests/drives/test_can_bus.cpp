@@ -11,6 +11,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include "drives/can_wait.hpp"
 #include "drives/hub_process.hpp"
 #include "hw/can/can_error.hpp"
 #include "hw/can/sim_bus.hpp"
@@ -86,14 +87,7 @@ TEST(CanError, ErrorFramesMoveTheBusState) {
   EXPECT_EQ(next_bus_state(S::active, error_frame(kCanErrBusOff | kCanErrRestarted)), S::bus_off);
 }
 
-bool receive_within(CanBus& bus, CanFrame& f, int ms) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(ms);
-  while (std::chrono::steady_clock::now() < end) {
-    if (bus.receive(f)) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
-  return false;
-}
+using vvs::test::receive_within;
 
 TEST(SocketcandBus, TalksThroughFakecanHub) {
   vvs::test::HubProcess hub;

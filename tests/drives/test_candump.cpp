@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 
+#include "drives/can_wait.hpp"
 #include "drives/child_process.hpp"
 #include "drives/hub_process.hpp"
 #include "drives/socketcand_client.hpp"
@@ -71,14 +72,7 @@ std::vector<std::string> lines_of(const std::string& path) {
   return out;
 }
 
-bool receive_within(CanBus& bus, CanFrame& f, int ms = 10000) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(ms);
-  while (std::chrono::steady_clock::now() < end) {
-    if (bus.receive(f)) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
-  return false;
-}
+using vvs::test::receive_within;
 
 TEST(VvsCandump, LogsEveryFrameOfTheBusAsCandumpWould) {
   vvs::test::HubProcess hub;

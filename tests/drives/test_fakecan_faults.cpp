@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include "drives/can_wait.hpp"
 #include "drives/child_process.hpp"
 #include "drives/hub_process.hpp"
 #include "drives/socketcand_client.hpp"
@@ -48,14 +49,7 @@ CanFrame parse(const std::string& m) {
   return f;
 }
 
-bool receive_within(CanBus& bus, CanFrame& f, int ms = 10000) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(ms);
-  while (std::chrono::steady_clock::now() < end) {
-    if (bus.receive(f)) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
-  return false;
-}
+using vvs::test::receive_within;
 
 TEST(FaultCommand, ParsesEveryVerbAndRefusesWithAReason) {
   FaultCommand c;

@@ -219,11 +219,8 @@ TEST(ModbusDrives, InjectedFaultIsReportedWithItsCodeAndResetByActivate) {
   ASSERT_TRUE(sim.ready());
   mb::ModbusDrives d(vvs::test::tcp_config(sim.port()), vvs::test::default_scaling(),
                      vvs::test::cell_robot());
-  d.configure();
-  d.activate();
+  const vvs::kin::Joints hold = vvs::test::enable_and_hold(d);
   DriveFeedback fb;
-  d.read(fb);
-  const vvs::kin::Joints hold = fb.position_rad;
   bool faulted = false;
   vvs::test::run_ticks(d, 0.002, 10, [&](double, const DriveFeedback& f) {
     faulted = f.status == DriveStatus::fault;
@@ -262,11 +259,8 @@ TEST(ModbusDrives, StoppedGatewayIsBusLostAndTheLinkComesBackDisabled) {
   ASSERT_TRUE(sim.ready());
   mb::ModbusDrives d(vvs::test::tcp_config(sim.port()), vvs::test::default_scaling(),
                      vvs::test::cell_robot());
-  d.configure();
-  d.activate();
+  const vvs::kin::Joints hold = vvs::test::enable_and_hold(d);
   DriveFeedback fb;
-  d.read(fb);
-  const vvs::kin::Joints hold = fb.position_rad;
 
   sim.signal(SIGSTOP);
   bool lost = false;
@@ -311,11 +305,8 @@ TEST(ModbusDrives, GatewayRestartedOnTheSamePortIsReconnectedNotEnabled) {
   const int port = sim->port();
   mb::ModbusDrives d(vvs::test::tcp_config(port), vvs::test::default_scaling(),
                      vvs::test::cell_robot());
-  d.configure();
-  d.activate();
+  const vvs::kin::Joints start = vvs::test::enable_and_hold(d);
   DriveFeedback fb;
-  d.read(fb);
-  const vvs::kin::Joints start = fb.position_rad;
   expect_followed(follow_path(d, start, 0.1, 1.5, 0.002), 0.1, "before the restart");
 
   sim->stop(SIGKILL);  // the gateway is gone: power cut, cable pulled

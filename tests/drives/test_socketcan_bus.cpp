@@ -15,6 +15,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include "drives/can_wait.hpp"
 #include "hw/can/socketcan_bus.hpp"
 #include "hw/can/socketcan_frame.hpp"
 
@@ -43,14 +44,7 @@ int vcan0_mtu() {
 #define SKIP_WITHOUT_VCAN0() \
   if (vcan0_mtu() == 0) GTEST_SKIP() << kSkip
 
-bool receive_within(CanBus& bus, CanFrame& f, int ms) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(ms);
-  while (std::chrono::steady_clock::now() < end) {
-    if (bus.receive(f)) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
-  return false;
-}
+using vvs::test::receive_within;
 
 CanFrame frame(std::uint32_t id, std::uint8_t len, bool extended = false) {
   CanFrame f;
