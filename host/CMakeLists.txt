@@ -32,7 +32,9 @@ target_link_libraries(vvs_render PUBLIC PkgConfig::EPOXY PkgConfig::EGL spdlog::
                                  PRIVATE vvs_warnings)
 
 # Rendering parts for a calibrated camera (intensity, depth, mask).
-add_library(vvs_part_renderer render/part_renderer.cpp render/ssd_kernel.cpp render/gl_program.cpp)
+add_library(vvs_part_renderer render/part_renderer.cpp render/ssd_kernel.cpp render/gl_program.cpp
+                              render/partial_sums.cpp render/gpu_image.cpp
+                              render/normal_equations_kernel.cpp render/async_readback.cpp)
 target_link_libraries(vvs_part_renderer PUBLIC vvs_render vvs_camera vvs_parts
                                         PRIVATE OpenCV::imgproc vvs_warnings)
 

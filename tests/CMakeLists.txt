@@ -149,5 +149,6 @@ if(VVS_BUILD_HOST)
   set_tests_properties(vvs_render_cli PROPERTIES LABELS render)
   vvs_add_gtest(test_part_renderer LABEL render
     SOURCES render/test_part_renderer.cpp render/test_ssd_kernel.cpp
+            render/test_render_kernels.cpp
     LIBS vvs_part_renderer OpenCV::calib3d OpenCV::imgproc)
 endif()

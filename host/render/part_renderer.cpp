@@ -268,37 +268,37 @@ void PartRenderer::render_batch(int part, const std::vector<Eigen::Isometry3d>& 
   gl_check("PartRenderer::render_batch");
 }
 
-void PartRenderer::read(GLuint texture, int layer, GLenum format, GLenum type, cv::Mat& out,
-                        int cv_type) {
+PixelFormat pixel_format(Target target) {
+  switch (target) {
+    case Target::kColor:
+      return {GL_RGB, GL_UNSIGNED_BYTE, CV_8UC3};
+    case Target::kDepth:
+      return {GL_RED, GL_FLOAT, CV_32FC1};
+    case Target::kMask:
+      break;
+  }
+  return {GL_RED_INTEGER, GL_UNSIGNED_BYTE, CV_8UC1};
+}
+
+void PartRenderer::read(Target target, cv::Mat& out, int layer) {
   ctx_.require_current("PartRenderer::read");
   if (layer < 0 || layer >= layers_)
     throw std::invalid_argument("PartRenderer::read: layer " + std::to_string(layer) +
                                 " was not rendered (" + std::to_string(layers_) + ")");
-  out.create(last_.height, last_.width, cv_type);
+  const PixelFormat f = pixel_format(target);
+  out.create(last_.height, last_.width, f.cv_type);
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
   glPixelStorei(GL_PACK_ROW_LENGTH, static_cast<GLint>(out.step[0] / out.elemSize()));
-  glGetTextureSubImage(texture, 0, 0, 0, layer, last_.width, last_.height, 1, format, type,
-                       static_cast<GLsizei>(out.step[0] * static_cast<std::size_t>(out.rows)),
-                       out.data);
+  glGetTextureSubImage(
+      texture(target), 0, 0, 0, layer, last_.width, last_.height, 1, f.format, f.type,
+      static_cast<GLsizei>(out.step[0] * static_cast<std::size_t>(out.rows)), out.data);
   glPixelStorei(GL_PACK_ROW_LENGTH, 0);
   gl_check("glGetTextureSubImage");
-}
-
-void PartRenderer::read_color(cv::Mat& rgb, int layer) {
-  read(color_, layer, GL_RGB, GL_UNSIGNED_BYTE, rgb, CV_8UC3);
 }
 
 void PartRenderer::read_intensity(cv::Mat& grey, int layer) {
   read_color(rgb_, layer);
   cv::cvtColor(rgb_, grey, cv::COLOR_RGB2GRAY);
-}
-
-void PartRenderer::read_depth(cv::Mat& depth_m, int layer) {
-  read(depth_, layer, GL_RED, GL_FLOAT, depth_m, CV_32FC1);
-}
-
-void PartRenderer::read_mask(cv::Mat& ids, int layer) {
-  read(mask_, layer, GL_RED_INTEGER, GL_UNSIGNED_BYTE, ids, CV_8UC1);
 }
 
 }  // namespace vvs::render

@@ -12,8 +12,8 @@
 // the layers of array targets (layer k = pose k; the paper renders 16 at once);
 // a plain render is a batch of one in layer 0.
 // Set-up (constructor, add_part) allocates; render/read allocate nothing once
-// the output images have their size. PBO readback and the GPU kernels come
-// next (issue 6).
+// the output images have their size. PBO readback and the GPU kernels are
+// in async_readback.hpp, ssd_kernel.hpp and normal_equations_kernel.hpp.
 
 #include <array>
 #include <cstdint>
@@ -29,6 +29,15 @@
 #include "host/render/projection.hpp"
 
 namespace vvs::render {
+
+// The render targets, and how each comes back: CV_8UC3 RGB, CV_32FC1 metres
+// (0 where nothing is), CV_8UC1 part ids.
+enum class Target { kColor, kDepth, kMask };
+struct PixelFormat {
+  GLenum format, type;
+  int cv_type;
+};
+PixelFormat pixel_format(Target target);
 
 struct SceneItem {
   int part = 0;                                                     // from add_part()
@@ -53,17 +62,25 @@ class PartRenderer {
   void render_batch(int part, const std::vector<Eigen::Isometry3d>& poses, const Window& window);
 
   // The last render's images, window-sized; `layer` picks a batch element.
-  void read_color(cv::Mat& rgb, int layer = 0);       // CV_8UC3
+  // Synchronous (the GPU finishes first); AsyncReadback overlaps the copy.
+  void read(Target target, cv::Mat& out, int layer = 0);
+  void read_color(cv::Mat& rgb, int layer = 0) { read(Target::kColor, rgb, layer); }
+  void read_depth(cv::Mat& depth_m, int layer = 0) { read(Target::kDepth, depth_m, layer); }
+  void read_mask(cv::Mat& ids, int layer = 0) { read(Target::kMask, ids, layer); }
   void read_intensity(cv::Mat& grey, int layer = 0);  // CV_8UC1
-  void read_depth(cv::Mat& depth_m, int layer = 0);   // CV_32FC1
-  void read_mask(cv::Mat& ids, int layer = 0);        // CV_8UC1
 
   Window full_window() const { return {0, 0, camera_.width, camera_.height}; }
 
   // For the GPU kernels that read the last render where it lies (no readback):
-  // RGBA8 colour and R8UI mask array textures, the window and the layers used.
+  // RGBA8 colour, R8UI mask and R32F depth array textures, the window and the
+  // layers used.
+  GLuint texture(Target target) const {
+    return target == Target::kColor ? color_ : target == Target::kDepth ? depth_ : mask_;
+  }
   GLuint color_texture() const { return color_; }
   GLuint mask_texture() const { return mask_; }
+  GLuint depth_texture() const { return depth_; }
+  const camera::Intrinsics& camera() const { return camera_; }
   const Window& last_window() const { return last_; }
   int last_layers() const { return layers_; }
 
@@ -76,7 +93,6 @@ class PartRenderer {
   };
   void begin(const Window& win, int layers);
   void draw(int part, const Eigen::Isometry3d* poses, int count, int layer0);
-  void read(GLuint texture, int layer, GLenum format, GLenum type, cv::Mat& out, int cv_type);
 
   GlContext& ctx_;
   camera::Intrinsics camera_;

@@ -16,7 +16,7 @@
 // cy shift by (x0, y0) and W, H become w, h, so the cost follows the part.
 // Pure; real-time safe.
 
-#include <Eigen/Core>
+#include <Eigen/Geometry>  // homogeneous()
 
 namespace vvs::render {
 

@@ -21,6 +21,7 @@ layout(binding = 1) uniform usampler2DArray u_mask;
 layout(binding = 2) uniform sampler2D u_image;
 layout(std430, binding = 0) writeonly buffer Partials { vec2 partial[]; };  // (ssd, pixels)
 uniform ivec2 u_size;
+uniform ivec2 u_offset;  // the window's origin in the camera frame
 uniform int u_part;  // mask value to count; 0: any part
 uniform int u_runs_per_row;
 uniform int u_runs;  // runs per layer
@@ -38,32 +39,11 @@ void main() {
     uint id = texelFetch(u_mask, p, 0).r;
     if (id != 0u && (u_part == 0 || id == uint(u_part))) {
       vec3 c = texelFetch(u_color, p, 0).rgb * 255.0;
-      float d = dot(c, vec3(0.299, 0.587, 0.114)) - texelFetch(u_image, ivec2(x, y), 0).r * 255.0;
+      float d = dot(c, vec3(0.299, 0.587, 0.114)) - texelFetch(u_image, ivec2(x, y) + u_offset, 0).r * 255.0;
       v += vec2(d * d, 1.0);
     }
   }
   partial[layer * u_runs + i] = v;
-}
-)";
-
-const char* kStage2 = R"(#version 450 core
-layout(local_size_x = 256) in;
-layout(std430, binding = 0) readonly buffer Partials { vec2 partial[]; };
-layout(std430, binding = 1) writeonly buffer Result { dvec2 result[]; };
-uniform uint u_groups;  // partials per layer
-shared dvec2 s_sum[256];
-void main() {
-  uint layer = gl_WorkGroupID.x;
-  uint i = gl_LocalInvocationIndex;
-  dvec2 v = dvec2(0.0);
-  for (uint k = i; k < u_groups; k += 256u) v += dvec2(partial[layer * u_groups + k]);
-  s_sum[i] = v;
-  barrier();
-  for (uint s = 128u; s > 0u; s >>= 1) {
-    if (i < s) s_sum[i] += s_sum[i + s];
-    barrier();
-  }
-  if (i == 0u) result[layer] = s_sum[0];
 }
 )";
 
@@ -74,64 +54,43 @@ int runs(int w, int h) {
 }  // namespace
 
 SsdKernel::SsdKernel(GlContext& context, int max_width, int max_height)
-    : ctx_(context), max_w_(max_width), max_h_(max_height) {
+    : ctx_(context),
+      max_w_(max_width),
+      max_h_(max_height),
+      sums_(context, 2, PartRenderer::kMaxBatch) {
   ctx_.require_current("SsdKernel::SsdKernel");
   if (!ctx_.info().compute_shaders) throw std::runtime_error("SsdKernel: no compute shaders");
   stage1_ = link_program({{GL_COMPUTE_SHADER, kStage1}}, "SsdKernel stage 1");
-  stage2_ = link_program({{GL_COMPUTE_SHADER, kStage2}}, "SsdKernel stage 2");
-  glCreateTextures(GL_TEXTURE_2D, 1, &image_);
-  glTextureStorage2D(image_, 1, GL_R8, max_w_, max_h_);
-  glTextureParameteri(image_, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-  glTextureParameteri(image_, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
   glCreateBuffers(1, &partials_);
   glNamedBufferStorage(partials_,
                        static_cast<GLsizeiptr>(sizeof(float) * 2 * PartRenderer::kMaxBatch *
                                                static_cast<std::size_t>(runs(max_w_, max_h_))),
                        nullptr, 0);
-  glCreateBuffers(1, &result_);
-  glNamedBufferStorage(result_, sizeof(double) * 2 * PartRenderer::kMaxBatch, nullptr,
-                       GL_DYNAMIC_STORAGE_BIT);
   gl_check("SsdKernel set-up");
 }
 
 SsdKernel::~SsdKernel() {
   if (!ctx_.is_current()) return;
   glDeleteProgram(stage1_);
-  glDeleteProgram(stage2_);
-  glDeleteTextures(1, &image_);
   glDeleteBuffers(1, &partials_);
-  glDeleteBuffers(1, &result_);
 }
 
-void SsdKernel::set_image(const cv::Mat& grey) {
-  ctx_.require_current("SsdKernel::set_image");
-  if (grey.type() != CV_8UC1 || grey.cols > max_w_ || grey.rows > max_h_)
-    throw std::invalid_argument("SsdKernel::set_image: expected 8-bit grey of at most " +
-                                std::to_string(max_w_) + "x" + std::to_string(max_h_));
-  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-  glPixelStorei(GL_UNPACK_ROW_LENGTH, static_cast<GLint>(grey.step[0]));
-  glTextureSubImage2D(image_, 0, 0, 0, grey.cols, grey.rows, GL_RED, GL_UNSIGNED_BYTE, grey.data);
-  glPixelStorei(GL_UNPACK_ROW_LENGTH, 0);
-  image_w_ = grey.cols;
-  image_h_ = grey.rows;
-}
-
-void SsdKernel::run(const PartRenderer& r, int part_id, SsdResult& out) {
+void SsdKernel::run(const PartRenderer& r, const GpuImage& camera, int part_id, SsdResult& out) {
   ctx_.require_current("SsdKernel::run");
   const Window& win = r.last_window();
-  if (win.width != image_w_ || win.height != image_h_)
-    throw std::invalid_argument("SsdKernel::run: the camera image is " + std::to_string(image_w_) +
-                                "x" + std::to_string(image_h_) + ", the render window " +
-                                std::to_string(win.width) + "x" + std::to_string(win.height));
+  check_window_inside(win, camera, "SsdKernel::run");
+  if (win.width > max_w_ || win.height > max_h_)
+    throw std::invalid_argument("SsdKernel::run: window larger than the kernel's " +
+                                std::to_string(max_w_) + "x" + std::to_string(max_h_));
   const int layers = r.last_layers();
   const int n = runs(win.width, win.height);
   glBindTextureUnit(0, r.color_texture());
   glBindTextureUnit(1, r.mask_texture());
-  glBindTextureUnit(2, image_);
+  glBindTextureUnit(2, camera.image_texture());
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, partials_);
-  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, result_);
   glUseProgram(stage1_);
   glProgramUniform2i(stage1_, glGetUniformLocation(stage1_, "u_size"), win.width, win.height);
+  glProgramUniform2i(stage1_, glGetUniformLocation(stage1_, "u_offset"), win.x0, win.y0);
   glProgramUniform1i(stage1_, glGetUniformLocation(stage1_, "u_part"),
                      part_id < 0 ? 0 : part_id + 1);
   glProgramUniform1i(stage1_, glGetUniformLocation(stage1_, "u_runs_per_row"),
@@ -140,15 +99,8 @@ void SsdKernel::run(const PartRenderer& r, int part_id, SsdResult& out) {
   // The render's writes must be visible to the texture fetches.
   glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT | GL_FRAMEBUFFER_BARRIER_BIT);
   glDispatchCompute(static_cast<GLuint>((n + 63) / 64), static_cast<GLuint>(layers), 1);
-  glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
-  glUseProgram(stage2_);
-  glProgramUniform1ui(stage2_, glGetUniformLocation(stage2_, "u_groups"), static_cast<GLuint>(n));
-  glDispatchCompute(static_cast<GLuint>(layers), 1, 1);
-  glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
   double raw[2 * PartRenderer::kMaxBatch];
-  glGetNamedBufferSubData(
-      result_, 0, static_cast<GLsizeiptr>(sizeof(double) * 2 * static_cast<std::size_t>(layers)),
-      raw);
+  sums_.run(partials_, n, layers, raw);
   gl_check("SsdKernel::run");
   out.layers = layers;
   for (int k = 0; k < layers; ++k) {

@@ -4,11 +4,11 @@
 // the renders back: the paper's GPU SSD (equations.md, "GPU SSD").
 //   stage 1: one invocation per run of 32 pixels along a row and layer sums
 //            them (no shared memory, no barrier) into a partial sum and count;
-//   stage 2: one work group per layer adds the partials: N numbers out.
-// Intensity of a render = 0.299 R + 0.587 G + 0.114 B (0..255), the camera
-// image 8-bit grey of the render's window; a pixel counts where the mask is
-// not 0 (or equals `part_id` + 1 when one is given).
-// Thread rule: the GlContext's owner only. set_image/run allocate nothing.
+//   stage 2: PartialSums adds them per layer in double: N numbers out.
+// Intensity of a render = 0.299 R + 0.587 G + 0.114 B (0..255); the camera
+// image is the whole 8-bit frame in a GpuImage, the render a window of it; a
+// pixel counts where the mask is not 0 (or equals `part_id` + 1 when given).
+// Thread rule: the GlContext's owner only. run() allocates nothing.
 // ssd_reference() is the CPU definition the tests compare against.
 
 #include <array>
@@ -17,7 +17,9 @@
 #include <epoxy/gl.h>
 #include <opencv2/core.hpp>
 
+#include "host/render/gpu_image.hpp"
 #include "host/render/part_renderer.hpp"
+#include "host/render/partial_sums.hpp"
 
 namespace vvs::render {
 
@@ -34,19 +36,19 @@ class SsdKernel {
   SsdKernel(const SsdKernel&) = delete;
   SsdKernel& operator=(const SsdKernel&) = delete;
 
-  // The camera image of the renderer's last window (CV_8UC1, window-sized).
-  void set_image(const cv::Mat& grey);
-  // part_id < 0: every rendered pixel; otherwise only that part's.
-  void run(const PartRenderer& renderer, int part_id, SsdResult& out);
+  // Every layer of the renderer's last render against `camera` (the frame the
+  // render's window lies in). part_id < 0: every rendered pixel; else that part's.
+  void run(const PartRenderer& renderer, const GpuImage& camera, int part_id, SsdResult& out);
 
  private:
   GlContext& ctx_;
   int max_w_, max_h_;
-  GLuint stage1_ = 0, stage2_ = 0, image_ = 0, partials_ = 0, result_ = 0;
-  int image_w_ = 0, image_h_ = 0;
+  GLuint stage1_ = 0, partials_ = 0;
+  PartialSums sums_;
 };
 
-// CPU reference on read-back images: `rgb` CV_8UC3, `mask` CV_8UC1, `camera` CV_8UC1.
+// CPU reference on read-back images: `rgb` CV_8UC3, `mask` CV_8UC1, `camera`
+// CV_8UC1, all of the render's window (cut the camera frame to it).
 void ssd_reference(const cv::Mat& rgb, const cv::Mat& mask, const cv::Mat& camera, int part_id,
                    double& ssd, std::uint32_t& pixels);
 

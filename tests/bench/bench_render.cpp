@@ -91,18 +91,20 @@ BENCHMARK(BM_Batch16SeparateRoi160x120)
 void ssd(benchmark::State& state, bool gpu) {
   Rig& r = rig();
   static render::SsdKernel kernel(r.ctx, 640, 480);
+  static render::GpuImage image(r.ctx, 640, 480);
   const render::Window win{240, 180, 160, 120};
   std::vector<Eigen::Isometry3d> poses(16, r.pose);
   for (int k = 0; k < 16; ++k) poses[static_cast<std::size_t>(k)].translation().y() += 0.0005 * k;
-  r.renderer.render({{r.plug, r.pose}}, win);
-  cv::Mat camera, rgb, mask;
-  r.renderer.read_intensity(camera);
-  kernel.set_image(camera);
+  r.renderer.render({{r.plug, r.pose}});
+  cv::Mat frame, rgb, mask;
+  r.renderer.read_intensity(frame);
+  image.upload(frame, {});
+  const cv::Mat camera = frame(cv::Rect(win.x0, win.y0, win.width, win.height));
   render::SsdResult out;
   for (auto _ : state) {
     r.renderer.render_batch(r.plug, poses, win);
     if (gpu) {
-      kernel.run(r.renderer, r.plug, out);
+      kernel.run(r.renderer, image, r.plug, out);
     } else {
       for (int k = 0; k < 16; ++k) {
         r.renderer.read_color(rgb, k);

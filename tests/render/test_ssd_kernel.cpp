@@ -24,8 +24,8 @@ TEST(SsdKernel, EqualsTheCpuReferenceForEveryLayer) {
       Eigen::AngleAxisd(0.5, Eigen::Vector3d(1, 0.3, 0).normalized()).toRotationMatrix();
   truth.translation() = Eigen::Vector3d(0.01, 0.0, 0.4);
   const Window win{180, 100, 280, 280};
-  // The "camera image": the plug at the true pose, with noise.
-  r.render({{p, truth}}, win);
+  // The "camera image" (the whole frame): the plug at the true pose, with noise.
+  r.render({{p, truth}});
   cv::Mat camera;
   r.read_intensity(camera);
   cv::Mat noise(camera.size(), CV_16S);
@@ -33,7 +33,9 @@ TEST(SsdKernel, EqualsTheCpuReferenceForEveryLayer) {
   camera.convertTo(camera, CV_16S);
   camera += noise;
   camera.convertTo(camera, CV_8U);
-  ssd.set_image(camera);
+  GpuImage image(ctx, rig.left.width, rig.left.height);
+  image.upload(camera, {});  // the SSD needs no gradients
+  const cv::Mat in_window = camera(cv::Rect(win.x0, win.y0, win.width, win.height));
   // 16 hypotheses: the truth first, then central-difference style steps.
   std::vector<Eigen::Isometry3d> poses(16, truth);
   for (int k = 1; k < 16; ++k) {
@@ -43,7 +45,7 @@ TEST(SsdKernel, EqualsTheCpuReferenceForEveryLayer) {
   }
   r.render_batch(p, poses, win);
   SsdResult gpu;
-  ssd.run(r, p, gpu);
+  ssd.run(r, image, p, gpu);
   ASSERT_EQ(gpu.layers, 16);
   cv::Mat rgb, mask;
   for (int k = 0; k < 16; ++k) {
@@ -52,7 +54,7 @@ TEST(SsdKernel, EqualsTheCpuReferenceForEveryLayer) {
     r.read_mask(mask, k);
     double want = 0;
     std::uint32_t pixels = 0;
-    ssd_reference(rgb, mask, camera, p, want, pixels);
+    ssd_reference(rgb, mask, in_window, p, want, pixels);
     EXPECT_EQ(gpu.pixels[kk], pixels) << "layer " << k;
     EXPECT_GT(pixels, 1000u);
     EXPECT_NEAR(gpu.ssd[kk], want, 1e-5 * want) << "layer " << k;
@@ -65,22 +67,23 @@ TEST(SsdKernel, EqualsTheCpuReferenceForEveryLayer) {
   jp.translation() += Eigen::Vector3d(0.03, 0.02, 0.05);
   r.render({{p, truth}, {j, jp}}, win);
   SsdResult only_jack, both;
-  ssd.run(r, j, only_jack);
-  ssd.run(r, -1, both);
+  ssd.run(r, image, j, only_jack);
+  ssd.run(r, image, -1, both);
   r.read_color(rgb);
   r.read_mask(mask);
   double want_j = 0, want_all = 0;
   std::uint32_t n_j = 0, n_all = 0;
-  ssd_reference(rgb, mask, camera, j, want_j, n_j);
-  ssd_reference(rgb, mask, camera, -1, want_all, n_all);
+  ssd_reference(rgb, mask, in_window, j, want_j, n_j);
+  ssd_reference(rgb, mask, in_window, -1, want_all, n_all);
   EXPECT_EQ(only_jack.pixels[0], n_j);
   EXPECT_EQ(both.pixels[0], n_all);
   EXPECT_GT(n_all, n_j);
   EXPECT_NEAR(only_jack.ssd[0], want_j, 1e-5 * want_j);
   EXPECT_NEAR(both.ssd[0], want_all, 1e-5 * want_all);
-  cv::Mat wrong(10, 10, CV_8U);
-  ssd.set_image(wrong);
-  EXPECT_THROW(ssd.run(r, p, gpu), std::invalid_argument);  // not the window's size
+  // A camera image the window does not lie in, and one of the wrong size.
+  GpuImage small(ctx, 320, 240);
+  EXPECT_THROW(ssd.run(r, small, p, gpu), std::invalid_argument);
+  EXPECT_THROW(image.upload(cv::Mat(10, 10, CV_8U)), std::invalid_argument);
 }
 
 }  // namespace
