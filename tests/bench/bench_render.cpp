@@ -6,6 +6,8 @@
 #include <benchmark/benchmark.h>
 #include <opencv2/core.hpp>
 
+#include "host/render/async_readback.hpp"
+#include "host/render/normal_equations_kernel.hpp"
 #include "host/render/ssd_kernel.hpp"
 
 namespace {
@@ -129,6 +131,142 @@ BENCHMARK(BM_Ssd16GpuRoi160x120)
     ->UseRealTime()
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Ssd16ReadbackCpuRoi160x120)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly()
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
+
+// Upload of a 640x480 camera frame and its gradients in the whole image or
+// in the part's window.
+void gradients(benchmark::State& state, int w, int h) {
+  Rig& r = rig();
+  static render::GpuImage image(r.ctx, 640, 480);
+  r.renderer.render({{r.plug, r.pose}});
+  cv::Mat frame;
+  r.renderer.read_intensity(frame);
+  const render::Window win{320 - w / 2, 240 - h / 2, w, h};
+  for (auto _ : state) {
+    image.upload(frame, win);
+    r.ctx.finish();
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+void BM_Gradients640x480(benchmark::State& s) {
+  gradients(s, 640, 480);
+}
+void BM_GradientsRoi160x120(benchmark::State& s) {
+  gradients(s, 160, 120);
+}
+BENCHMARK(BM_Gradients640x480)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly()
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_GradientsRoi160x120)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly()
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
+
+// One Gauss-Newton system (JᵀJ, Jᵀr) from a rendered template against the
+// camera frame: on the GPU (no readback), or read back and reduced on the CPU
+// (the reference implementation, one thread). The template is rendered once;
+// iterations reuse it, as the estimator does.
+void normal_equations(benchmark::State& state, int w, int h, bool gpu) {
+  Rig& r = rig();
+  static render::GpuImage image(r.ctx, 640, 480);
+  static render::NormalEquationsKernel kernel(r.ctx, 640, 480);
+  r.renderer.render({{r.plug, r.pose}});
+  cv::Mat frame, rgb, depth, mask, gxy;
+  r.renderer.read_intensity(frame);
+  image.upload(frame);
+  render::gradient_reference(frame, image.gradient_region(), gxy);
+  const render::Window win{320 - w / 2, 240 - h / 2, w, h};
+  Eigen::Isometry3d start = r.pose;
+  start.translation().x() += 0.001;
+  r.renderer.render({{r.plug, start}}, win);
+  render::NormalEquationsOptions o{r.plug, Eigen::Isometry3d::Identity(), 20.0};
+  render::NormalEquations out;
+  for (auto _ : state) {
+    if (gpu) {
+      kernel.run(r.renderer, 0, image, o, out);
+    } else {
+      r.renderer.read_color(rgb);
+      r.renderer.read_depth(depth);
+      r.renderer.read_mask(mask);
+      render::normal_equations_reference(r.cal.left, win, rgb, depth, mask, frame, gxy,
+                                         image.gradient_region(), o, out);
+    }
+    benchmark::DoNotOptimize(out);
+  }
+  state.counters["pixels"] = out.pixels;
+  state.SetItemsProcessed(state.iterations());
+}
+void BM_NormalEquationsGpu640x480(benchmark::State& s) {
+  normal_equations(s, 640, 480, true);
+}
+void BM_NormalEquationsGpuRoi160x120(benchmark::State& s) {
+  normal_equations(s, 160, 120, true);
+}
+void BM_NormalEquationsReadbackCpuRoi160x120(benchmark::State& s) {
+  normal_equations(s, 160, 120, false);
+}
+BENCHMARK(BM_NormalEquationsGpu640x480)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly()
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_NormalEquationsGpuRoi160x120)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly()
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_NormalEquationsReadbackCpuRoi160x120)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly()
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
+
+// Render + readback of intensity, depth and mask, 640x480: synchronous reads
+// against PBO reads finished one frame later (the copy overlaps the next render).
+void readback(benchmark::State& state, bool async) {
+  Rig& r = rig();
+  static render::AsyncReadback pbo(r.ctx, 640, 480, 6);
+  cv::Mat rgb, depth, mask;
+  int tickets[3] = {-1, -1, -1};
+  for (auto _ : state) {
+    r.renderer.render({{r.plug, r.pose}});
+    if (async) {
+      if (tickets[0] >= 0) {
+        pbo.finish(tickets[0], rgb);
+        pbo.finish(tickets[1], depth);
+        pbo.finish(tickets[2], mask);
+      }
+      tickets[0] = pbo.start(r.renderer, render::Target::kColor);
+      tickets[1] = pbo.start(r.renderer, render::Target::kDepth);
+      tickets[2] = pbo.start(r.renderer, render::Target::kMask);
+    } else {
+      r.renderer.read_color(rgb);
+      r.renderer.read_depth(depth);
+      r.renderer.read_mask(mask);
+    }
+  }
+  if (tickets[0] >= 0)
+    for (int t : tickets) pbo.finish(t, rgb);
+  state.SetItemsProcessed(state.iterations());
+}
+void BM_Render640x480SyncReadback(benchmark::State& s) {
+  readback(s, false);
+}
+void BM_Render640x480PboReadback(benchmark::State& s) {
+  readback(s, true);
+}
+BENCHMARK(BM_Render640x480SyncReadback)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly()
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Render640x480PboReadback)
     ->Repetitions(5)
     ->ReportAggregatesOnly()
     ->UseRealTime()
