@@ -90,13 +90,13 @@ BENCHMARK(BM_Batch16SeparateRoi160x120)
 
 // The SSD of 16 hypotheses against a camera image, ROI 160x120: render batch +
 // GPU SSD (no image readback) against render batch + 16 readbacks + CPU SSD.
-void ssd(benchmark::State& state, bool gpu) {
+void ssd(benchmark::State& state, bool gpu, int n, int w, int h) {
   Rig& r = rig();
   static render::SsdKernel kernel(r.ctx, 640, 480);
   static render::GpuImage image(r.ctx, 640, 480);
-  const render::Window win{240, 180, 160, 120};
-  std::vector<Eigen::Isometry3d> poses(16, r.pose);
-  for (int k = 0; k < 16; ++k) poses[static_cast<std::size_t>(k)].translation().y() += 0.0005 * k;
+  const render::Window win{320 - w / 2, 240 - h / 2, w, h};
+  std::vector<Eigen::Isometry3d> poses(static_cast<std::size_t>(n), r.pose);
+  for (int k = 0; k < n; ++k) poses[static_cast<std::size_t>(k)].translation().y() += 0.0005 * k;
   r.renderer.render({{r.plug, r.pose}});
   cv::Mat frame, rgb, mask;
   r.renderer.read_intensity(frame);
@@ -108,7 +108,7 @@ void ssd(benchmark::State& state, bool gpu) {
     if (gpu) {
       kernel.run(r.renderer, image, r.plug, out);
     } else {
-      for (int k = 0; k < 16; ++k) {
+      for (int k = 0; k < n; ++k) {
         r.renderer.read_color(rgb, k);
         r.renderer.read_mask(mask, k);
         render::ssd_reference(rgb, mask, camera, r.plug, out.ssd[static_cast<std::size_t>(k)],
@@ -117,13 +117,22 @@ void ssd(benchmark::State& state, bool gpu) {
     }
     benchmark::DoNotOptimize(out);
   }
-  state.SetItemsProcessed(16 * state.iterations());
+  state.SetItemsProcessed(n * state.iterations());
 }
 void BM_Ssd16GpuRoi160x120(benchmark::State& s) {
-  ssd(s, true);
+  ssd(s, true, 16, 160, 120);
 }
 void BM_Ssd16ReadbackCpuRoi160x120(benchmark::State& s) {
-  ssd(s, false);
+  ssd(s, false, 16, 160, 120);
+}
+void BM_Ssd1GpuRoi160x120(benchmark::State& s) {
+  ssd(s, true, 1, 160, 120);
+}
+void BM_Ssd16Gpu640x480(benchmark::State& s) {
+  ssd(s, true, 16, 640, 480);
+}
+void BM_Ssd1Gpu640x480(benchmark::State& s) {
+  ssd(s, true, 1, 640, 480);
 }
 BENCHMARK(BM_Ssd16GpuRoi160x120)
     ->Repetitions(5)
@@ -131,6 +140,21 @@ BENCHMARK(BM_Ssd16GpuRoi160x120)
     ->UseRealTime()
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Ssd16ReadbackCpuRoi160x120)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly()
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Ssd1GpuRoi160x120)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly()
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Ssd16Gpu640x480)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly()
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Ssd1Gpu640x480)
     ->Repetitions(5)
     ->ReportAggregatesOnly()
     ->UseRealTime()
