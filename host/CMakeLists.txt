@@ -44,3 +44,14 @@ target_link_libraries(vvs-render PRIVATE vvs_part_renderer CLI11::CLI11 OpenCV::
 
 add_executable(vvs-gl-info render/vvs_gl_info_main.cpp)
 target_link_libraries(vvs-gl-info PRIVATE vvs_render CLI11::CLI11 vvs_warnings)
+
+# Synthetic stereo sequences with ground truth (issue 7), on the renderer.
+add_library(vvs_synth synth/sequence.cpp synth/motion.cpp synth/generator.cpp)
+target_link_libraries(vvs_synth PUBLIC vvs_part_renderer vvs_camera
+                                PRIVATE vvs_common OpenCV::imgcodecs OpenCV::imgproc vvs_warnings)
+
+add_executable(vvs-synth synth/vvs_synth_main.cpp)
+target_compile_definitions(vvs-synth PRIVATE
+                           VVS_DEFAULT_RIG="${PROJECT_SOURCE_DIR}/hw/cameras/paper-stereo.yaml"
+                           VVS_DEFAULT_PARTS="${PROJECT_SOURCE_DIR}/hw/parts")
+target_link_libraries(vvs-synth PRIVATE vvs_synth CLI11::CLI11 vvs_warnings)

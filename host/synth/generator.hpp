@@ -1,0 +1,67 @@
+#pragma once
+// Synthetic stereo sequences on the renderer: the paper's rig looking at the
+// plug and jack, or at the CD, moved along a scripted motion (motion.hpp) in
+// front of a textured background, with per-camera Gaussian noise, an optional
+// illumination change (gain 1 -> 0.7 and bias +8 grey levels over the middle
+// third), an optional occluding bar sweeping across the moving part, and
+// optional blur. Deterministic for a seed. Ground truth is the pose each part
+// was rendered at.
+//
+// Thread rule: the GlContext's owner only (it renders). Set-up throws.
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "host/render/part_renderer.hpp"
+#include "host/synth/sequence.hpp"
+
+namespace vvs::synth {
+
+struct GeneratorSpec {
+  std::filesystem::path calibration;  // OpenCV FileStorage stereo calibration
+  std::filesystem::path parts_dir;    // where plug.yaml, jack.yaml, cd.yaml are
+  std::string scene = "cd";           // cd | plug-jack
+  std::string motion = "table2";      // motion.hpp presets
+  int frames = 0;                     // 0: the motion's whole duration at `fps`
+  double fps = 100;
+  double noise_left = 2, noise_right = 2;  // σ, grey levels
+  bool illumination_change = false;
+  bool occlusion = false;
+  bool background = true;
+  double blur_sigma = 0;  // px; 0 = none
+  std::uint64_t seed = 1;
+};
+
+struct StereoFrame {
+  FrameTruth truth;
+  cv::Mat left, right;  // CV_8UC1
+};
+
+class Generator {
+ public:
+  Generator(render::GlContext& context, const GeneratorSpec& spec);  // throws
+  ~Generator();
+  const SequenceInfo& info() const { return info_; }
+  const camera::StereoCalibration& rig() const { return rig_; }
+  // Renders frame k (0 .. frames-1).
+  void frame(int k, StereoFrame& out);
+  // The ground truth alone (no rendering).
+  FrameTruth truth(int k) const;
+
+ private:
+  struct Impl;
+  GeneratorSpec spec_;
+  SequenceInfo info_;
+  camera::StereoCalibration rig_;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Writes the whole sequence (format: sequence.hpp); `progress(k, n)` per frame.
+void write_sequence(render::GlContext& context, const GeneratorSpec& spec,
+                    const std::filesystem::path& dir,
+                    const std::function<void(int, int)>& progress = {});
+
+}  // namespace vvs::synth

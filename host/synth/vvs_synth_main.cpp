@@ -1,0 +1,54 @@
+// vvs-synth: writes a synthetic stereo sequence with ground truth (format:
+// docs/sequences.md), e.g.
+//   vvs-synth --scene cd --motion table2 --frames 300 --noise 2 --out /tmp/cd-table2
+#include <cstdio>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "host/synth/generator.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"vvs-synth: synthetic stereo sequences of the parts with ground-truth poses"};
+  vvs::synth::GeneratorSpec spec;
+  std::string out, platform = "auto";
+  std::vector<double> noise{2.0};
+  spec.calibration = VVS_DEFAULT_RIG;
+  spec.parts_dir = VVS_DEFAULT_PARTS;
+  app.add_option("--calibration", spec.calibration, "stereo calibration (OpenCV FileStorage)");
+  app.add_option("--parts", spec.parts_dir, "folder with plug.yaml, jack.yaml, cd.yaml");
+  app.add_option("--scene", spec.scene, "cd | plug-jack")
+      ->check(CLI::IsMember({"cd", "plug-jack"}));
+  app.add_option("--motion", spec.motion, "static | table2 | table2-fast | leave-view | approach")
+      ->check(CLI::IsMember({"static", "table2", "table2-fast", "leave-view", "approach"}));
+  app.add_option("--frames", spec.frames, "frames to write; 0 = the motion's whole duration")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--fps", spec.fps, "frame rate")->check(CLI::PositiveNumber);
+  app.add_option("--noise", noise, "noise sigma in grey levels: one value, or left right")
+      ->expected(1, 2);
+  app.add_flag("--illumination-change", spec.illumination_change,
+               "gain 1 -> 0.7, bias +8 over the middle third");
+  app.add_flag("--occlusion", spec.occlusion, "a bar sweeps across the moving part");
+  app.add_option("--blur", spec.blur_sigma, "Gaussian blur sigma in pixels");
+  app.add_option("--seed", spec.seed, "noise and texture seed");
+  app.add_option("--out", out, "output folder")->required();
+  app.add_option("--platform", platform, "EGL platform: auto | device | surfaceless");
+  CLI11_PARSE(app, argc, argv);
+  spec.noise_left = noise.front();
+  spec.noise_right = noise.back();
+  try {
+    vvs::render::GlContextOptions options;
+    options.platform = vvs::render::parse_egl_platform(platform);
+    vvs::render::GlContext ctx{options};
+    vvs::synth::write_sequence(ctx, spec, out, [](int k, int n) {
+      if (k % 50 == 0 || k + 1 == n) std::fprintf(stderr, "\rvvs-synth: frame %d/%d", k + 1, n);
+    });
+    std::fprintf(stderr, "\n");
+    std::printf("vvs-synth: wrote %s (%s, %s)\n", out.c_str(), spec.scene.c_str(),
+                spec.motion.c_str());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "\nvvs-synth: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
