@@ -55,3 +55,8 @@ target_compile_definitions(vvs-synth PRIVATE
                            VVS_DEFAULT_RIG="${PROJECT_SOURCE_DIR}/hw/cameras/paper-stereo.yaml"
                            VVS_DEFAULT_PARTS="${PROJECT_SOURCE_DIR}/hw/parts")
 target_link_libraries(vvs-synth PRIVATE vvs_synth CLI11::CLI11 vvs_warnings)
+
+# Pose estimation (issue 7): the paper's estimators, ours, and their reports.
+add_library(vvs_estimate estimate/track_report.cpp)
+target_link_libraries(vvs_estimate PUBLIC vvs_synth vvs_part_renderer Eigen3::Eigen
+                                   PRIVATE OpenCV::imgproc vvs_warnings)
