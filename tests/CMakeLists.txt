@@ -151,4 +151,8 @@ if(VVS_BUILD_HOST)
     SOURCES render/test_part_renderer.cpp render/test_ssd_kernel.cpp
             render/test_render_kernels.cpp
     LIBS vvs_part_renderer OpenCV::calib3d OpenCV::imgproc)
+  # Pose estimators on synthetic stereo frames (issue 7).
+  vvs_add_gtest(test_estimators LABEL estimate
+    SOURCES estimate/test_photometric_tracker.cpp
+    LIBS vvs_estimate)
 endif()

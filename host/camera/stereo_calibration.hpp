@@ -14,6 +14,7 @@
 // shader would bend only vertices, not the long edges between them).
 // Set-up only: loading and validation throw; the structs are plain values.
 
+#include <cmath>
 #include <array>
 #include <filesystem>
 #include <stdexcept>
@@ -29,6 +30,17 @@ struct Intrinsics {
   std::vector<double> distortion;  // OpenCV order: k1 k2 p1 p2 [k3 [k4 k5 k6 [s1..s4 [tx ty]]]]
 
   Eigen::Matrix3d K() const;
+  // The same camera sampled `s` times as finely (s = 0.5: a pyrDown level;
+  // s = 3: 3x3 samples per pixel): pixel centres stay on the same rays, the
+  // size rounds up as cv::pyrDown does. Distortion is dropped (pinhole only).
+  Intrinsics scaled(double s) const {
+    Intrinsics o;
+    o.fx = fx * s, o.fy = fy * s;
+    o.cx = (cx + 0.5) * s - 0.5, o.cy = (cy + 0.5) * s - 0.5;
+    o.width = static_cast<int>(std::ceil(width * s - 1e-9));
+    o.height = static_cast<int>(std::ceil(height * s - 1e-9));
+    return o;
+  }
   // Pinhole projection of a point in this camera's frame (z > 0): pixel (u, v).
   Eigen::Vector2d project(const Eigen::Vector3d& p_camera) const {
     return {fx * p_camera.x() / p_camera.z() + cx, fy * p_camera.y() / p_camera.z() + cy};

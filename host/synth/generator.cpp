@@ -93,9 +93,9 @@ struct Generator::Impl {
   std::vector<Eigen::Isometry3d> base;
   std::vector<bool> moving;
   int background = -1, occluder = -1;
-  cv::Mat grey, noisy, noise;
-  Impl(render::GlContext& ctx, const camera::StereoCalibration& rig)
-      : left(ctx, rig.left, 1, 0.02, 5.0), right(ctx, rig.right, 1, 0.02, 5.0) {}
+  cv::Mat fine, grey, noisy, noise;
+  Impl(render::GlContext& ctx, const camera::StereoCalibration& rig, int s)
+      : left(ctx, rig.left.scaled(s), 1, 0.02, 5.0), right(ctx, rig.right.scaled(s), 1, 0.02, 5.0) {}
   int add(const parts::Mesh& m) {
     const int a = left.add_part(m);
     const int b = right.add_part(m);
@@ -122,7 +122,9 @@ Generator::Generator(render::GlContext& ctx, const GeneratorSpec& spec) : spec_(
   info_.illumination_change = spec.illumination_change;
   info_.occlusion = spec.occlusion;
   info_.calibration = std::filesystem::absolute(spec.calibration);
-  impl_ = std::make_unique<Impl>(ctx, rig_);
+  if (spec.supersample < 1 || spec.supersample > 8)
+    throw std::invalid_argument("Generator: supersample must be 1..8");
+  impl_ = std::make_unique<Impl>(ctx, rig_, spec.supersample);
   const bool approach = spec.motion == "approach";
   const auto add_part = [&](const char* name, const char* role, const Eigen::Isometry3d& at) {
     const auto file = std::filesystem::absolute(spec.parts_dir / (std::string(name) + ".yaml"));
@@ -198,7 +200,13 @@ void Generator::frame(int k, StereoFrame& out) {
     if (c == 1)
       for (auto& item : items) item.camera_T_part = rig_.right_T_left * item.camera_T_part;
     r.render(items);
-    r.read_intensity(impl_->grey);
+    if (spec_.supersample > 1) {
+      r.read_intensity(impl_->fine);
+      const camera::Intrinsics& cam = c == 0 ? rig_.left : rig_.right;
+      cv::resize(impl_->fine, impl_->grey, cv::Size(cam.width, cam.height), 0, 0, cv::INTER_AREA);
+    } else {
+      r.read_intensity(impl_->grey);
+    }
     if (spec_.blur_sigma > 0)
       cv::GaussianBlur(impl_->grey, impl_->grey, cv::Size(), spec_.blur_sigma);
     impl_->grey.convertTo(impl_->noisy, CV_32F, gain, bias);

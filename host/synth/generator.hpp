@@ -4,7 +4,8 @@
 // front of a textured background, with per-camera Gaussian noise, an optional
 // illumination change (gain 1 -> 0.7 and bias +8 grey levels over the middle
 // third), an optional occluding bar sweeping across the moving part, and
-// optional blur. Deterministic for a seed. Ground truth is the pose each part
+// optional blur; every pixel is the area average of supersample² renders
+// (a sensor integrates over its pixel). Deterministic for a seed. Ground truth is the pose each part
 // was rendered at.
 //
 // Thread rule: the GlContext's owner only (it renders). Set-up throws.
@@ -32,6 +33,9 @@ struct GeneratorSpec {
   bool occlusion = false;
   bool background = true;
   double blur_sigma = 0;  // px; 0 = none
+  // Each pixel integrates supersample² point samples (INTER_AREA), as a sensor
+  // pixel integrates light: band-limited images, not aliased point samples.
+  int supersample = 3;
   std::uint64_t seed = 1;
 };
 

@@ -1,0 +1,75 @@
+#include <cstdlib>
+#include <stdexcept>
+#include <string>
+
+#include "host/estimate/photometric_tracker.hpp"
+
+namespace vvs::estimate {
+namespace {
+
+double number(const std::string& key, const std::string& v, double lo, double hi) {
+  char* end = nullptr;
+  const double x = std::strtod(v.c_str(), &end);
+  if (v.empty() || *end != '\0' || !(x >= lo && x <= hi))
+    throw std::invalid_argument("setting " + key + "=" + v + ": expected a number in [" +
+                                std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  return x;
+}
+
+bool boolean(const std::string& key, const std::string& v) {
+  if (v == "true" || v == "1") return true;
+  if (v == "false" || v == "0") return false;
+  throw std::invalid_argument("setting " + key + "=" + v + ": expected true or false");
+}
+
+PhotometricOptions photometric_options(const Settings& settings) {
+  PhotometricOptions o;
+  for (const auto& [k, v] : settings) {
+    if (k == "levels") o.levels = static_cast<int>(number(k, v, 1, 5));
+    else if (k == "max_iterations") o.max_iterations = static_cast<int>(number(k, v, 1, 1000));
+    else if (k == "max_points") o.max_points = static_cast<int>(number(k, v, 20, 1e6));
+    else if (k == "cell_px") o.cell_px = static_cast<int>(number(k, v, 1, 64));
+    else if (k == "template_supersample") o.template_supersample = static_cast<int>(number(k, v, 1, 4));
+    else if (k == "smoothing_sigma") o.smoothing_sigma = number(k, v, 0, 10);
+    else if (k == "final_translation_m") o.final_translation_m = number(k, v, 0, 1);
+    else if (k == "final_rotation_rad") o.final_rotation_rad = number(k, v, 0, 3.2);
+    else if (k == "final_rerenders") o.final_rerenders = static_cast<int>(number(k, v, 0, 100));
+    else if (k == "min_gradient") o.min_gradient = number(k, v, 0, 1000);
+    else if (k == "refresh_translation_m") o.refresh_translation_m = number(k, v, 0, 1);
+    else if (k == "refresh_rotation_rad") o.refresh_rotation_rad = number(k, v, 0, 3.2);
+    else if (k == "tukey_c") o.tukey_c = number(k, v, 1, 1000);
+    else if (k == "min_sigma") o.min_sigma = number(k, v, 0.01, 255);
+    else if (k == "photometric") o.photometric = boolean(k, v);
+    else if (k == "predict") o.predict = boolean(k, v);
+    else if (k == "min_valid_fraction") o.min_valid_fraction = number(k, v, 0, 1);
+    else if (k == "min_inlier_fraction") o.min_inlier_fraction = number(k, v, 0, 1);
+    else if (k == "max_position_std_m") o.max_position_std_m = number(k, v, 0, 10);
+    else if (k == "search_radius_m") o.search_radius_m = number(k, v, 0, 1);
+    else if (k == "search_step_m") o.search_step_m = number(k, v, 1e-4, 1);
+    else throw std::invalid_argument("unknown setting '" + k + "' for method ours");
+  }
+  return o;
+}
+
+}  // namespace
+
+std::pair<std::string, std::string> parse_setting(std::string_view text) {
+  const auto eq = text.find('=');
+  if (eq == std::string_view::npos || eq == 0)
+    throw std::invalid_argument("setting '" + std::string(text) + "': expected key=value");
+  return {std::string(text.substr(0, eq)), std::string(text.substr(eq + 1))};
+}
+
+std::unique_ptr<StereoEstimator> make_estimator(std::string_view method,
+                                                render::GlContext& context,
+                                                const camera::StereoCalibration& rig,
+                                                const std::vector<parts::Mesh>& parts,
+                                                const Settings& settings) {
+  if (method == "ours" || method == "gn")
+    return std::make_unique<PhotometricTracker>(context, rig, parts,
+                                                photometric_options(settings));
+  throw std::invalid_argument("unknown method '" + std::string(method) +
+                              "' (ours, paper-wls, paper-hybrid, paper-hybrid-lsq)");
+}
+
+}  // namespace vvs::estimate

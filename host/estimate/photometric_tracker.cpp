@@ -1,0 +1,545 @@
+#include "host/estimate/photometric_tracker.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include <Eigen/Eigenvalues>
+#include <opencv2/imgproc.hpp>
+
+namespace vvs::estimate {
+namespace {
+
+constexpr int kCameras = 2;
+constexpr int kParams = 10;  // ξ (6), a_L, b_L, a_R, b_R
+using Mat10 = Eigen::Matrix<double, kParams, kParams>;
+using Vec10 = Eigen::Matrix<double, kParams, 1>;
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+
+struct TemplatePoint {
+  Eigen::Vector3f p;  // part frame, metres
+  float t;            // rendered intensity, grey levels
+};
+
+struct Template {
+  std::vector<TemplatePoint> points;
+  Eigen::Isometry3d rendered_at = Eigen::Isometry3d::Identity();  // left camera pose
+  bool valid = false;
+};
+
+struct View {  // one camera at one pyramid level
+  camera::Intrinsics k;
+  std::unique_ptr<render::PartRenderer> renderer;  // at k.scaled(template_supersample)
+};
+
+struct PartState {
+  bool started = false, lost = false, has_prev = false;
+  bool measured = false;  // `pose` came from tracking (not from start())
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity(), prev = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d last_good = Eigen::Isometry3d::Identity();
+  std::array<std::vector<Template>, kCameras> templates;  // [camera][level]
+  // Gain and bias per level and camera: a coarse level's (its renders blur
+  // edges differently from pyrDown) must not leak into the finer ones.
+  std::vector<std::array<double, kCameras>> a, b;
+  Eigen::AlignedBox3f bounds;
+  void reset_photometric(int levels) {
+    a.assign(static_cast<std::size_t>(levels), {1, 1});
+    b.assign(static_cast<std::size_t>(levels), {0, 0});
+  }
+};
+
+struct Eval {
+  Mat10 h = Mat10::Zero();
+  Vec10 g = Vec10::Zero();
+  double cost = 0;
+  int total = 0, valid = 0, inliers = 0;
+  std::array<double, kCameras> sigma{};
+};
+
+Eigen::Isometry3d exp_update(const Vec6& xi) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  const Eigen::Vector3d w = xi.tail<3>();
+  if (w.norm() > 0) t.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+  t.translation() = xi.head<3>();
+  return t;
+}
+
+bool moved(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double dt, double dr) {
+  return (a.translation() - b.translation()).norm() > dt ||
+         Eigen::AngleAxisd(a.linear() * b.linear().transpose()).angle() > dr;
+}
+
+// Bilinear sample of a CV_32F image at (x, y), 0 <= x < cols - 1, 0 <= y < rows - 1.
+inline float sample(const cv::Mat& img, float x, float y) {
+  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+  const float fx = x - static_cast<float>(x0), fy = y - static_cast<float>(y0);
+  const float* r0 = img.ptr<float>(y0) + x0;
+  const float* r1 = img.ptr<float>(y0 + 1) + x0;
+  return (r0[0] * (1 - fx) + r0[1] * fx) * (1 - fy) + (r1[0] * (1 - fx) + r1[1] * fx) * fy;
+}
+
+}  // namespace
+
+struct PhotometricTracker::Impl {
+  render::GlContext& ctx;
+  camera::StereoCalibration rig;
+  PhotometricOptions o;
+  std::array<Eigen::Isometry3d, kCameras> e;          // left -> camera j
+  std::array<std::vector<View>, kCameras> views;      // [camera][level]
+  std::array<std::vector<cv::Mat>, kCameras> raw;      // CV_32F per level
+  std::array<std::vector<cv::Mat>, kCameras> pyramid;  // the same, smoothed
+  std::vector<PartState> parts;
+  // Scratch reused every frame.
+  cv::Mat fine_grey, fine_depth, fine_mask, fine_f, intensity, depth, coverage, tgrad_x, tgrad_y;
+  struct Residual {
+    float r, t;
+    Eigen::Matrix<float, 6, 1> j;
+    int camera;
+  };
+  std::vector<Residual> residuals;
+  std::vector<float> abs_r;
+  struct Candidate {
+    float magnitude;
+    int x, y;
+  };
+  std::vector<Candidate> candidates;
+  int renders = 0;
+
+  Impl(render::GlContext& c, const camera::StereoCalibration& r, const std::vector<parts::Mesh>& m,
+       const PhotometricOptions& opt)
+      : ctx(c), rig(r), o(opt) {
+    if (o.levels < 1 || o.levels > 5) throw std::invalid_argument("ours: levels must be 1..5");
+    if (o.max_points < 20 || o.max_iterations < 1 || o.cell_px < 1 ||
+        o.template_supersample < 1 || o.template_supersample > 4)
+      throw std::invalid_argument(
+          "ours: max_points >= 20, max_iterations >= 1, cell_px >= 1, template_supersample 1..4");
+    e[0] = Eigen::Isometry3d::Identity();
+    e[1] = rig.right_T_left;
+    for (int j = 0; j < kCameras; ++j) {
+      const camera::Intrinsics& full = j == 0 ? rig.left : rig.right;
+      camera::Intrinsics k = full.scaled(1.0);
+      for (int l = 0; l < o.levels; ++l) {
+        if (l > 0) k = k.scaled(0.5);  // a cv::pyrDown level
+        View v;
+        v.k = k;
+        v.renderer = std::make_unique<render::PartRenderer>(
+            ctx, k.scaled(o.template_supersample), 1, 0.02, 5.0);
+        for (const auto& mesh : m) v.renderer->add_part(mesh);
+        views[static_cast<std::size_t>(j)].push_back(std::move(v));
+      }
+    }
+    parts.resize(m.size());
+    for (std::size_t i = 0; i < m.size(); ++i) {
+      parts[i].bounds = m[i].bounds;
+      for (auto& t : parts[i].templates) t.resize(static_cast<std::size_t>(o.levels));
+      parts[i].reset_photometric(o.levels);
+    }
+  }
+
+  View& view(int j, int l) {
+    return views[static_cast<std::size_t>(j)][static_cast<std::size_t>(l)];
+  }
+
+  // Renders part `i` at `x` in camera j, level l, and picks the template points.
+  void render_template(int i, int j, int l, const Eigen::Isometry3d& x) {
+    PartState& s = parts[static_cast<std::size_t>(i)];
+    Template& t = s.templates[static_cast<std::size_t>(j)][static_cast<std::size_t>(l)];
+    View& v = view(j, l);
+    t.points.clear();
+    t.rendered_at = x;
+    t.valid = true;
+    const Eigen::Isometry3d xj = e[static_cast<std::size_t>(j)] * x;
+    // The window: the projected bounding box, a margin, clipped to the image.
+    double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
+    for (int c = 0; c < 8; ++c) {
+      const Eigen::Vector3d p = xj * s.bounds.corner(static_cast<Eigen::AlignedBox3f::CornerType>(c))
+                                         .cast<double>();
+      if (p.z() < 0.03) return;  // behind or at the camera: no template
+      const Eigen::Vector2d u = v.k.project(p);
+      x0 = std::min(x0, u.x()), y0 = std::min(y0, u.y());
+      x1 = std::max(x1, u.x()), y1 = std::max(y1, u.y());
+    }
+    const int wx0 = std::max(0, static_cast<int>(std::floor(x0)) - 3);
+    const int wy0 = std::max(0, static_cast<int>(std::floor(y0)) - 3);
+    const int wx1 = std::min(v.k.width, static_cast<int>(std::ceil(x1)) + 4);
+    const int wy1 = std::min(v.k.height, static_cast<int>(std::ceil(y1)) + 4);
+    if (wx1 - wx0 < 4 || wy1 - wy0 < 4) return;  // out of the image
+    const render::Window win{wx0, wy0, wx1 - wx0, wy1 - wy0};
+    const int ss = o.template_supersample;
+    v.renderer->render({{i, xj}}, {win.x0 * ss, win.y0 * ss, win.width * ss, win.height * ss});
+    ++renders;
+    // Area averages over each pixel's ss x ss samples: intensity, coverage by
+    // the part, and depth where covered.
+    v.renderer->read_intensity(fine_grey);
+    v.renderer->read_depth(fine_depth);
+    v.renderer->read_mask(fine_mask);
+    const cv::Size size(win.width, win.height);
+    fine_grey.convertTo(fine_f, CV_32F);
+    cv::resize(fine_f, intensity, size, 0, 0, cv::INTER_AREA);
+    cv::compare(fine_mask, cv::Scalar(i + 1), fine_mask, cv::CMP_EQ);
+    fine_mask.convertTo(fine_f, CV_32F, 1.0 / 255);
+    cv::resize(fine_f, coverage, size, 0, 0, cv::INTER_AREA);
+    cv::resize(fine_depth, depth, size, 0, 0, cv::INTER_AREA);
+    // Off the part, the template shows what the camera shows there (the render
+    // is black): silhouette pixels then mix part and real background as the
+    // image does. Then the same smoothing as the images.
+    const cv::Mat& img = raw[static_cast<std::size_t>(j)][static_cast<std::size_t>(l)];
+    for (int y = 0; y < win.height; ++y) {
+      float* t_row = intensity.ptr<float>(y);
+      float* d_row = depth.ptr<float>(y);
+      const float* c_row = coverage.ptr<float>(y);
+      const float* i_row = img.ptr<float>(y + win.y0) + win.x0;
+      for (int q = 0; q < win.width; ++q) {
+        t_row[q] += (1 - c_row[q]) * i_row[q];
+        d_row[q] = c_row[q] > 0 ? d_row[q] / c_row[q] : 0;  // the covered samples' mean
+      }
+    }
+    if (o.smoothing_sigma > 0)
+      cv::GaussianBlur(intensity, intensity, cv::Size(), o.smoothing_sigma, 0, cv::BORDER_REPLICATE);
+    cv::Sobel(intensity, tgrad_x, CV_32F, 1, 0, 3, 0.125);
+    cv::Sobel(intensity, tgrad_y, CV_32F, 0, 1, 3, 0.125);
+    // One candidate per cell: the strongest gradient on a pixel mostly on the part.
+    candidates.clear();
+    const int cell = o.cell_px;
+    for (int cy = 0; cy < win.height; cy += cell) {
+      for (int cx = 0; cx < win.width; cx += cell) {
+        Candidate best{0, -1, -1};
+        for (int y = cy; y < std::min(cy + cell, win.height); ++y) {
+          for (int xx = cx; xx < std::min(cx + cell, win.width); ++xx) {
+            if (coverage.at<float>(y, xx) < 0.5f || depth.at<float>(y, xx) <= 0) continue;
+            const float gx = tgrad_x.at<float>(y, xx), gy = tgrad_y.at<float>(y, xx);
+            const float m = std::sqrt(gx * gx + gy * gy);
+            if (m > best.magnitude) best = {m, xx, y};
+          }
+        }
+        if (best.x >= 0 && best.magnitude >= o.min_gradient) candidates.push_back(best);
+      }
+    }
+    const std::size_t n = candidates.size();
+    const std::size_t keep = std::min(n, static_cast<std::size_t>(o.max_points));
+    const Eigen::Isometry3d part_T_camera = xj.inverse();
+    for (std::size_t q = 0; q < keep; ++q) {
+      const Candidate& c = candidates[q * n / keep];  // evenly spread over the part
+      const double z = depth.at<float>(c.y, c.x);
+      const double u = c.x + win.x0, w = c.y + win.y0;
+      const Eigen::Vector3d pc((u - v.k.cx) * z / v.k.fx, (w - v.k.cy) * z / v.k.fy, z);
+      t.points.push_back({(part_T_camera * pc).cast<float>(), intensity.at<float>(c.y, c.x)});
+    }
+  }
+
+  void ensure_templates(int i, int l, const Eigen::Isometry3d& x) {
+    PartState& s = parts[static_cast<std::size_t>(i)];
+    for (int j = 0; j < kCameras; ++j) {
+      const Template& t = s.templates[static_cast<std::size_t>(j)][static_cast<std::size_t>(l)];
+      if (!t.valid || moved(x, t.rendered_at, o.refresh_translation_m, o.refresh_rotation_rad))
+        render_template(i, j, l, x);
+    }
+  }
+
+  // Residuals and Jacobians of every template point at pose x; σ per camera
+  // from the MAD unless `sigma_in` gives it; then the weighted system.
+  void evaluate(int i, int l, const Eigen::Isometry3d& x, const std::array<double, 2>& a,
+                const std::array<double, 2>& b, const std::array<double, 2>* sigma_in, Eval& out) {
+    PartState& s = parts[static_cast<std::size_t>(i)];
+    residuals.clear();
+    out = Eval{};
+    for (int j = 0; j < kCameras; ++j) {
+      const Template& t = s.templates[static_cast<std::size_t>(j)][static_cast<std::size_t>(l)];
+      const View& v = view(j, l);
+      const cv::Mat& img = pyramid[static_cast<std::size_t>(j)][static_cast<std::size_t>(l)];
+      const Eigen::Isometry3d xj = e[static_cast<std::size_t>(j)] * x;
+      const Eigen::Matrix3f re = e[static_cast<std::size_t>(j)].linear().cast<float>();
+      const Eigen::Matrix3f rl = x.linear().cast<float>();
+      const Eigen::Vector3f tl = x.translation().cast<float>();
+      const Eigen::Matrix3f rj = xj.linear().cast<float>();
+      const Eigen::Vector3f tj = xj.translation().cast<float>();
+      const auto fx = static_cast<float>(v.k.fx), fy = static_cast<float>(v.k.fy);
+      const auto cx = static_cast<float>(v.k.cx), cy = static_cast<float>(v.k.cy);
+      const float xmax = static_cast<float>(img.cols) - 2.001f;
+      const float ymax = static_cast<float>(img.rows) - 2.001f;
+      out.total += static_cast<int>(t.points.size());
+      const auto aj = static_cast<float>(a[static_cast<std::size_t>(j)]);
+      const auto bj = static_cast<float>(b[static_cast<std::size_t>(j)]);
+      for (const TemplatePoint& p : t.points) {
+        const Eigen::Vector3f ql = rl * p.p + tl;
+        const Eigen::Vector3f q = rj * p.p + tj;
+        if (q.z() <= 0.01f) continue;
+        const float iz = 1.0f / q.z();
+        const float u = fx * q.x() * iz + cx, w = fy * q.y() * iz + cy;
+        if (!(u >= 1.0f && w >= 1.0f && u <= xmax && w <= ymax)) continue;
+        const float i0 = sample(img, u, w);
+        const float gx = 0.5f * (sample(img, u + 1, w) - sample(img, u - 1, w));
+        const float gy = 0.5f * (sample(img, u, w + 1) - sample(img, u, w - 1));
+        // ∇I · ∂π/∂Q, then through R_E into the left frame, then [I | −[Q_L]ₓ].
+        const Eigen::Vector3f dq(gx * fx * iz, gy * fy * iz,
+                                 -(gx * fx * q.x() + gy * fy * q.y()) * iz * iz);
+        const Eigen::Vector3f jv = re.transpose() * dq;
+        const Eigen::Vector3f jw = ql.cross(jv);
+        Residual r;
+        r.r = i0 - (aj * p.t + bj);
+        r.t = p.t;
+        r.j << jv, jw;
+        r.camera = j;
+        residuals.push_back(r);
+      }
+    }
+    out.valid = static_cast<int>(residuals.size());
+    for (int j = 0; j < kCameras; ++j) {
+      if (sigma_in) {
+        out.sigma[static_cast<std::size_t>(j)] = (*sigma_in)[static_cast<std::size_t>(j)];
+        continue;
+      }
+      abs_r.clear();
+      for (const Residual& r : residuals)
+        if (r.camera == j) abs_r.push_back(std::abs(r.r));
+      double sigma = o.min_sigma * 10;  // no points: a neutral scale
+      if (!abs_r.empty()) {
+        auto mid = abs_r.begin() + static_cast<std::ptrdiff_t>(abs_r.size() / 2);
+        std::nth_element(abs_r.begin(), mid, abs_r.end());
+        sigma = std::max(o.min_sigma, 1.4826 * *mid);
+      }
+      out.sigma[static_cast<std::size_t>(j)] = sigma;
+    }
+    const double c_units = o.tukey_c;
+    std::array<double, 2> inv_var{}, c{};
+    for (std::size_t j = 0; j < 2; ++j) {
+      inv_var[j] = 1.0 / (out.sigma[j] * out.sigma[j]);
+      c[j] = c_units * out.sigma[j];
+    }
+    double cost = 0;
+    for (const Residual& r : residuals) {
+      const auto j = static_cast<std::size_t>(r.camera);
+      const double u = r.r / c[j];
+      const double cc6 = c[j] * c[j] / 6;
+      if (std::abs(u) >= 1) {
+        cost += inv_var[j] * cc6;
+        continue;
+      }
+      ++out.inliers;
+      const double one = 1 - u * u;
+      cost += inv_var[j] * cc6 * (1 - one * one * one);
+      const double w = inv_var[j] * one * one;
+      double jac[kParams] = {r.j[0], r.j[1], r.j[2], r.j[3], r.j[4], r.j[5], 0, 0, 0, 0};
+      if (o.photometric) {
+        jac[6 + 2 * j] = -r.t;
+        jac[7 + 2 * j] = -1;
+      }
+      for (int m = 0; m < kParams; ++m) {
+        if (jac[m] == 0) continue;
+        const double wm = w * jac[m];
+        for (int n = m; n < kParams; ++n) out.h(m, n) += wm * jac[n];
+        out.g(m) += wm * r.r;
+      }
+    }
+    // Points outside the image cost as much as an outlier, so that the cost
+    // stays comparable when the set of points in view changes.
+    for (int j = 0; j < kCameras; ++j) {
+      const Template& t = s.templates[static_cast<std::size_t>(j)][static_cast<std::size_t>(l)];
+      int in_view = 0;
+      for (const Residual& r : residuals) in_view += r.camera == j ? 1 : 0;
+      const auto jj = static_cast<std::size_t>(j);
+      cost += static_cast<double>(static_cast<int>(t.points.size()) - in_view) * inv_var[jj] *
+              c[jj] * c[jj] / 6;
+    }
+    out.h.triangularView<Eigen::StrictlyLower>() = out.h.transpose();
+    out.cost = cost;
+  }
+
+  // Levenberg-Marquardt on one level from x; returns iterations.
+  int refine(int i, int l, Eigen::Isometry3d& x, Eval& last) {
+    PartState& s = parts[static_cast<std::size_t>(i)];
+    ensure_templates(i, l, x);
+    Eval cur, next;
+    auto& sa = s.a[static_cast<std::size_t>(l)];
+    auto& sb = s.b[static_cast<std::size_t>(l)];
+    evaluate(i, l, x, sa, sb, nullptr, cur);
+    const std::array<double, 2> sigma = cur.sigma;
+    double lambda = 1e-3;
+    int it = 0;
+    for (; it < o.max_iterations && cur.inliers >= 6; ++it) {
+      Mat10 a = cur.h;
+      for (int k = 0; k < kParams; ++k) a(k, k) += lambda * cur.h(k, k) + 1e-9;
+      if (!o.photometric) a.bottomRightCorner<4, 4>() += Eigen::Matrix4d::Identity();
+      const Vec10 delta = a.ldlt().solve(-cur.g);
+      if (!delta.allFinite()) break;
+      const Eigen::Isometry3d xn = exp_update(delta.head<6>()) * x;
+      std::array<double, 2> an = sa, bn = sb;
+      if (o.photometric) {
+        for (int j = 0; j < 2; ++j) {
+          an[static_cast<std::size_t>(j)] += delta(6 + 2 * j);
+          bn[static_cast<std::size_t>(j)] += delta(7 + 2 * j);
+        }
+      }
+      evaluate(i, l, xn, an, bn, &sigma, next);
+      if (next.cost < cur.cost) {
+        const bool small_gain = cur.cost - next.cost < 1e-6 * cur.cost;
+        x = xn;
+        sa = an;
+        sb = bn;
+        cur = next;
+        lambda = std::max(1e-7, lambda / 4);
+        if (small_gain || (delta.head<3>().norm() < 1e-7 && delta.segment<3>(3).norm() < 1e-6)) {
+          ++it;
+          break;
+        }
+      } else {
+        lambda *= 8;
+        if (lambda > 1e4) {
+          ++it;
+          break;
+        }
+      }
+    }
+    last = cur;
+    return it;
+  }
+
+  void build_pyramids(const cv::Mat& left, const cv::Mat& right) {
+    for (int j = 0; j < kCameras; ++j) {
+      const cv::Mat& img = j == 0 ? left : right;
+      const camera::Intrinsics& k = j == 0 ? rig.left : rig.right;
+      if (img.type() != CV_8UC1 || img.cols != k.width || img.rows != k.height)
+        throw std::invalid_argument("ours: expected 8-bit grey images of the calibration's size");
+      auto& r = raw[static_cast<std::size_t>(j)];
+      auto& p = pyramid[static_cast<std::size_t>(j)];
+      r.resize(static_cast<std::size_t>(o.levels));
+      p.resize(static_cast<std::size_t>(o.levels));
+      img.convertTo(r[0], CV_32F);
+      for (std::size_t l = 1; l < r.size(); ++l) cv::pyrDown(r[l - 1], r[l]);
+      for (std::size_t l = 0; l < r.size(); ++l) {
+        if (o.smoothing_sigma > 0) {
+          cv::GaussianBlur(r[l], p[l], cv::Size(), o.smoothing_sigma, 0, cv::BORDER_REPLICATE);
+        } else {
+          r[l].copyTo(p[l]);
+        }
+      }
+    }
+  }
+
+  // Grid search around the last good pose on the coarsest level.
+  Eigen::Isometry3d search(int i) {
+    PartState& s = parts[static_cast<std::size_t>(i)];
+    const int l = o.levels - 1;
+    ensure_templates(i, l, s.last_good);
+    const std::array<double, 2> sigma{10, 10};
+    Eval e_c;
+    double best = 1e300;
+    Eigen::Isometry3d best_x = s.last_good;
+    const int n = static_cast<int>(std::round(o.search_radius_m / o.search_step_m));
+    for (int dy = -n; dy <= n; ++dy) {
+      for (int dx = -n; dx <= n; ++dx) {
+        Eigen::Isometry3d x = s.last_good;
+        x.translation() += Eigen::Vector3d(dx * o.search_step_m, dy * o.search_step_m, 0);
+        evaluate(i, l, x, {1, 1}, {0, 0}, &sigma, e_c);
+        if (e_c.total == 0 || e_c.valid < o.min_valid_fraction * e_c.total) continue;
+        if (e_c.cost < best) {
+          best = e_c.cost;
+          best_x = x;
+        }
+      }
+    }
+    return best_x;
+  }
+
+  void track_part(int i, PartEstimate& out) {
+    PartState& s = parts[static_cast<std::size_t>(i)];
+    renders = 0;
+    Eigen::Isometry3d x = s.pose;
+    if (s.lost) {
+      x = search(i);
+      s.reset_photometric(o.levels);
+    } else if (o.predict && s.has_prev) {
+      const Eigen::Isometry3d step = s.pose * s.prev.inverse();
+      x = step * s.pose;
+    }
+    int iterations = 0;
+    Eval last;
+    // Coarse to fine where the start may be far off (first frame, re-init);
+    // while tracking, the prediction is close and the full-resolution level
+    // alone is both faster and free of a coarse level's own small bias.
+    const int top = s.measured ? 0 : o.levels - 1;
+    for (int l = top; l >= 0; --l) iterations += refine(i, l, x, last);
+    for (int k = 0; k < o.final_rerenders; ++k) {
+      const Template& t0 = s.templates[0][0];
+      if (!moved(x, t0.rendered_at, o.final_translation_m, o.final_rotation_rad)) break;
+      for (int j = 0; j < kCameras; ++j) render_template(i, j, 0, x);
+      iterations += refine(i, 0, x, last);
+    }
+    // The final scale and covariance at the converged pose.
+    Eval final_eval;
+    evaluate(i, 0, x, s.a[0], s.b[0], nullptr, final_eval);
+    Mat10 h = final_eval.h;
+    if (!o.photometric) h.bottomRightCorner<4, 4>() += Eigen::Matrix4d::Identity();
+    const Mat10 cov = h.ldlt().solve(Mat10::Identity());
+    out.covariance = cov.topLeftCorner<6, 6>();
+    out.noise_sigma = final_eval.sigma;
+    for (std::size_t j = 0; j < 2; ++j) {
+      const double v0 = final_eval.sigma[0] * final_eval.sigma[0];
+      const double v1 = final_eval.sigma[1] * final_eval.sigma[1];
+      out.weight[j] = (j == 0 ? v1 : v0) / (v0 + v1);  // the paper's (7), for comparison
+    }
+    const Eigen::Matrix3d position_cov = out.covariance.topLeftCorner<3, 3>();
+    const double position_std = std::sqrt(std::max(
+        0.0, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(position_cov).eigenvalues().maxCoeff()));
+    const bool ok = final_eval.total > 0 && x.matrix().allFinite() && out.covariance.allFinite() &&
+                    final_eval.valid >= o.min_valid_fraction * final_eval.total &&
+                    final_eval.inliers >= o.min_inlier_fraction * final_eval.valid &&
+                    position_std <= o.max_position_std_m;
+    out.iterations = iterations;
+    out.renders = renders;
+    if (ok) {
+      s.prev = s.pose;
+      s.has_prev = s.measured && !s.lost;  // a start pose gives no velocity
+      s.measured = true;
+      s.pose = x;
+      s.last_good = x;
+      s.lost = false;
+    } else {
+      s.lost = true;
+      s.has_prev = false;
+      s.measured = false;
+      s.pose = s.last_good;
+    }
+    out.tracked = ok;
+    out.camera_T_part = s.pose;
+  }
+};
+
+PhotometricTracker::PhotometricTracker(render::GlContext& context,
+                                       const camera::StereoCalibration& rig,
+                                       const std::vector<parts::Mesh>& parts,
+                                       const PhotometricOptions& options)
+    : impl_(std::make_unique<Impl>(context, rig, parts, options)) {}
+
+PhotometricTracker::~PhotometricTracker() = default;
+
+void PhotometricTracker::start(int part, const Eigen::Isometry3d& camera_T_part) {
+  if (part < 0 || part >= static_cast<int>(impl_->parts.size()))
+    throw std::invalid_argument("ours: unknown part " + std::to_string(part));
+  PartState& s = impl_->parts[static_cast<std::size_t>(part)];
+  s.started = true;
+  s.lost = false;
+  s.has_prev = false;
+  s.measured = false;
+  s.pose = s.last_good = camera_T_part;
+  s.reset_photometric(impl_->o.levels);
+  for (auto& per_camera : s.templates)
+    for (auto& t : per_camera) t.valid = false;
+}
+
+void PhotometricTracker::track(const cv::Mat& left, const cv::Mat& right,
+                               std::vector<PartEstimate>& out) {
+  impl_->ctx.require_current("PhotometricTracker::track");
+  impl_->build_pyramids(left, right);
+  out.resize(impl_->parts.size());
+  for (std::size_t i = 0; i < impl_->parts.size(); ++i) {
+    if (!impl_->parts[i].started) {
+      out[i] = PartEstimate{};
+      continue;
+    }
+    impl_->track_part(static_cast<int>(i), out[i]);
+  }
+}
+
+}  // namespace vvs::estimate

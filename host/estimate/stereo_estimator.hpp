@@ -1,0 +1,63 @@
+#pragma once
+// The interface every stereo pose estimator implements (the paper's WLS and
+// hybrid methods, ours), so vvs-track, the benchmarks and the vision server
+// drive them alike. Poses are camera_T_part in the LEFT camera frame (the
+// paper's Σ_L), metres; the right camera's follow from the calibration.
+//
+// Thread rule: an estimator renders, so it lives on its GlContext's owning
+// thread. Set-up (construction, start) allocates and throws; track() reuses
+// its buffers and reports trouble in PartEstimate, not by throwing.
+
+#include <memory>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include "host/camera/stereo_calibration.hpp"
+#include "host/parts/part_model.hpp"
+#include "host/render/gl_context.hpp"
+
+namespace vvs::estimate {
+
+struct PartEstimate {
+  Eigen::Isometry3d camera_T_part = Eigen::Isometry3d::Identity();
+  bool tracked = false;      // false: lost (the pose is the last good one)
+  int iterations = 0;        // optimiser iterations this frame
+  int renders = 0;           // model renders this frame (both cameras)
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();  // (v, ω), left
+  std::array<double, 2> noise_sigma{};  // residual scale per camera (grey levels)
+  std::array<double, 2> weight{};       // per-camera weight used in the joint cost
+};
+
+class StereoEstimator {
+ public:
+  virtual ~StereoEstimator() = default;
+  virtual std::string_view name() const = 0;
+  // The initial pose of part `part` (index into the parts given at construction).
+  virtual void start(int part, const Eigen::Isometry3d& camera_T_part) = 0;
+  // One stereo frame (8-bit grey, the calibration's size): every started part.
+  virtual void track(const cv::Mat& left, const cv::Mat& right,
+                     std::vector<PartEstimate>& out) = 0;
+};
+
+// Method settings as "key=value" (the option structs' field names), so tools
+// and configs tune an estimator without code: e.g. "levels=2", "eta_t=1e-9".
+using Settings = std::vector<std::pair<std::string, std::string>>;
+
+// "ours" (alias "gn"), "paper-wls", "paper-hybrid", "paper-hybrid-lsq". Throws
+// std::invalid_argument naming the methods for another name, and naming the
+// key for an unknown or out-of-range setting.
+std::unique_ptr<StereoEstimator> make_estimator(std::string_view method,
+                                                render::GlContext& context,
+                                                const camera::StereoCalibration& rig,
+                                                const std::vector<parts::Mesh>& parts,
+                                                const Settings& settings = {});
+
+// Parses "key=value" (throws std::invalid_argument otherwise).
+std::pair<std::string, std::string> parse_setting(std::string_view text);
+
+}  // namespace vvs::estimate

@@ -1,0 +1,44 @@
+#pragma once
+// Shared set-up of the estimator tests: a GL context, the paper's rig, and
+// in-memory synthetic frames (no files) from the sequence generator.
+#include <gtest/gtest.h>
+
+#include "host/estimate/stereo_estimator.hpp"
+#include "host/estimate/track_report.hpp"
+#include "host/synth/generator.hpp"
+
+namespace vvs::estimate::testing {
+
+inline synth::GeneratorSpec spec(const std::string& scene, const std::string& motion,
+                                 double noise_left, double noise_right, int frames) {
+  synth::GeneratorSpec s;
+  s.calibration = VVS_SOURCE_DIR "/hw/cameras/paper-stereo.yaml";
+  s.parts_dir = VVS_SOURCE_DIR "/hw/parts";
+  s.scene = scene;
+  s.motion = motion;
+  s.noise_left = noise_left;
+  s.noise_right = noise_right;
+  s.frames = frames;
+  return s;
+}
+
+inline std::vector<parts::Mesh> meshes(const synth::SequenceInfo& info) {
+  std::vector<parts::Mesh> m;
+  for (const auto& p : info.parts) m.push_back(parts::load_part(p.description).mesh);
+  return m;
+}
+
+// A pose `mm` millimetres and `deg` degrees off, in a fixed mixed direction.
+inline Eigen::Isometry3d perturbed(const Eigen::Isometry3d& x, double mm, double deg) {
+  Eigen::Isometry3d p = x;
+  p.translation() += Eigen::Vector3d(0.6, -0.48, 0.64).normalized() * mm * 1e-3;
+  p.linear() = Eigen::AngleAxisd(deg * M_PI / 180, Eigen::Vector3d(-0.3, 0.8, 0.52).normalized()) *
+               p.linear();
+  return p;
+}
+
+struct EstimatorTest : ::testing::Test {
+  render::GlContext ctx{render::GlContextOptions{}};
+};
+
+}  // namespace vvs::estimate::testing
