@@ -58,7 +58,7 @@ target_link_libraries(vvs-synth PRIVATE vvs_synth CLI11::CLI11 vvs_warnings)
 
 # Pose estimation (issue 7): the paper's estimators, ours, and their reports.
 add_library(vvs_estimate estimate/track_report.cpp estimate/photometric_tracker.cpp
-                         estimate/make_estimator.cpp)
+                         estimate/make_estimator.cpp estimate/paper_math.cpp estimate/paper_vvs.cpp)
 target_link_libraries(vvs_estimate PUBLIC vvs_synth vvs_part_renderer Eigen3::Eigen
                                    PRIVATE OpenCV::imgproc vvs_warnings)
 

@@ -1,7 +1,9 @@
 #include <cstdlib>
+#include <utility>
 #include <stdexcept>
 #include <string>
 
+#include "host/estimate/paper_vvs.hpp"
 #include "host/estimate/photometric_tracker.hpp"
 
 namespace vvs::estimate {
@@ -51,6 +53,23 @@ PhotometricOptions photometric_options(const Settings& settings) {
   return o;
 }
 
+PaperOptions paper_options(std::string mode, const Settings& settings) {
+  PaperOptions o;
+  o.mode = std::move(mode);
+  for (const auto& [k, v] : settings) {
+    if (k == "max_iterations") o.max_iterations = static_cast<int>(number(k, v, 1, 10000));
+    else if (k == "h_t") o.h_t = number(k, v, 1e-7, 0.1);
+    else if (k == "h_r") o.h_r = number(k, v, 1e-6, 0.5);
+    else if (k == "eta_t") o.eta_t = number(k, v, 1e-20, 1);
+    else if (k == "eta_r") o.eta_r = number(k, v, 1e-20, 1);
+    else if (k == "min_step_t") o.min_step_t = number(k, v, 0, 1);
+    else if (k == "min_step_r") o.min_step_r = number(k, v, 0, 1);
+    else if (k == "roi_margin_px") o.roi_margin_px = static_cast<int>(number(k, v, 0, 1000));
+    else throw std::invalid_argument("unknown setting '" + k + "' for the paper's methods");
+  }
+  return o;
+}
+
 }  // namespace
 
 std::pair<std::string, std::string> parse_setting(std::string_view text) {
@@ -68,6 +87,9 @@ std::unique_ptr<StereoEstimator> make_estimator(std::string_view method,
   if (method == "ours" || method == "gn")
     return std::make_unique<PhotometricTracker>(context, rig, parts,
                                                 photometric_options(settings));
+  if (method == "paper-wls" || method == "paper-hybrid" || method == "paper-hybrid-lsq")
+    return std::make_unique<PaperVvs>(context, rig, parts,
+                                      paper_options(std::string(method.substr(6)), settings));
   throw std::invalid_argument("unknown method '" + std::string(method) +
                               "' (ours, paper-wls, paper-hybrid, paper-hybrid-lsq)");
 }

@@ -1,0 +1,239 @@
+#include "host/estimate/paper_vvs.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "host/estimate/paper_math.hpp"
+#include "host/render/ssd_kernel.hpp"
+
+namespace vvs::estimate {
+namespace {
+
+constexpr int kCameras = 2;
+
+Eigen::Matrix3d small_rotation(const Eigen::Vector3d& w) {
+  if (w.norm() == 0) return Eigen::Matrix3d::Identity();
+  return Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+}
+
+}  // namespace
+
+struct PaperVvs::Impl {
+  render::GlContext& ctx;
+  camera::StereoCalibration rig;
+  PaperOptions o;
+  std::array<Eigen::Isometry3d, kCameras> e;
+  std::array<std::unique_ptr<render::PartRenderer>, kCameras> renderer;
+  std::array<std::unique_ptr<render::GpuImage>, kCameras> image;
+  std::unique_ptr<render::SsdKernel> ssd;
+  std::vector<Eigen::AlignedBox3f> bounds;
+  std::vector<Eigen::Isometry3d> pose;
+  std::vector<bool> started;
+  std::vector<double> eta_t, eta_r;
+  std::array<cv::Mat, kCameras> previous;
+  std::vector<Eigen::Isometry3d> hyp;  // the batch
+  render::SsdResult result;
+
+  Impl(render::GlContext& c, const camera::StereoCalibration& r, const std::vector<parts::Mesh>& m,
+       const PaperOptions& opt)
+      : ctx(c), rig(r), o(opt) {
+    if (o.mode != "wls" && o.mode != "hybrid" && o.mode != "hybrid-lsq")
+      throw std::invalid_argument("paper: mode must be wls, hybrid or hybrid-lsq");
+    if (o.max_iterations < 1 || !(o.h_t > 0) || !(o.h_r > 0) || !(o.eta_t > 0) || !(o.eta_r > 0))
+      throw std::invalid_argument("paper: iterations, steps and step sizes must be positive");
+    e[0] = Eigen::Isometry3d::Identity();
+    e[1] = rig.right_T_left;
+    for (int j = 0; j < kCameras; ++j) {
+      const camera::Intrinsics& k = j == 0 ? rig.left : rig.right;
+      renderer[static_cast<std::size_t>(j)] = std::make_unique<render::PartRenderer>(ctx, k);
+      for (const auto& mesh : m) renderer[static_cast<std::size_t>(j)]->add_part(mesh);
+      image[static_cast<std::size_t>(j)] = std::make_unique<render::GpuImage>(ctx, k.width, k.height);
+    }
+    ssd = std::make_unique<render::SsdKernel>(ctx, std::max(rig.left.width, rig.right.width),
+                                              std::max(rig.left.height, rig.right.height));
+    for (const auto& mesh : m) bounds.push_back(mesh.bounds);
+    pose.assign(m.size(), Eigen::Isometry3d::Identity());
+    started.assign(m.size(), false);
+    eta_t.assign(m.size(), o.eta_t);
+    eta_r.assign(m.size(), o.eta_r);
+  }
+
+  // The part's projected bounding box plus a margin, in camera j.
+  render::Window window(int i, int j, const Eigen::Isometry3d& x) const {
+    const camera::Intrinsics& k = j == 0 ? rig.left : rig.right;
+    double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
+    for (int c = 0; c < 8; ++c) {
+      const Eigen::Vector3d p =
+          e[static_cast<std::size_t>(j)] * x *
+          bounds[static_cast<std::size_t>(i)]
+              .corner(static_cast<Eigen::AlignedBox3f::CornerType>(c))
+              .cast<double>();
+      if (p.z() < 0.03) return {0, 0, k.width, k.height};
+      const Eigen::Vector2d u = k.project(p);
+      x0 = std::min(x0, u.x()), y0 = std::min(y0, u.y());
+      x1 = std::max(x1, u.x()), y1 = std::max(y1, u.y());
+    }
+    const int m = o.roi_margin_px;
+    const int wx0 = std::clamp(static_cast<int>(x0) - m, 0, k.width - 1);
+    const int wy0 = std::clamp(static_cast<int>(y0) - m, 0, k.height - 1);
+    const int wx1 = std::clamp(static_cast<int>(x1) + m, wx0 + 1, k.width);
+    const int wy1 = std::clamp(static_cast<int>(y1) + m, wy0 + 1, k.height);
+    return {wx0, wy0, wx1 - wx0, wy1 - wy0};
+  }
+
+  // Mean SSD of every hypothesis in camera j (a large value where the part
+  // has no pixels in view).
+  void costs(int i, int j, std::array<double, 16>& f) {
+    render::PartRenderer& r = *renderer[static_cast<std::size_t>(j)];
+    std::vector<Eigen::Isometry3d> poses = hyp;
+    for (auto& p : poses) p = e[static_cast<std::size_t>(j)] * p;
+    r.render_batch(i, poses, window(i, j, hyp[0]));
+    ssd->run(r, *image[static_cast<std::size_t>(j)], i, result);
+    for (int k = 0; k < result.layers; ++k) {
+      const auto kk = static_cast<std::size_t>(k);
+      f[kk] = result.pixels[kk] > 20 ? result.ssd[kk] / result.pixels[kk] : 1e6;
+    }
+  }
+
+  void track_part(int i, const std::array<double, 2>& w, PartEstimate& out) {
+    const auto ii = static_cast<std::size_t>(i);
+    Eigen::Isometry3d x = pose[ii], best = x;
+    double best_f = 1e300;
+    const bool hybrid = o.mode != "wls";
+    const Eigen::Matrix3d r_lr = rig.left_T_right.linear();
+    int it = 0;
+    for (; it < o.max_iterations; ++it) {
+      // The batch: current pose, then ± steps (WLS: x y z α β γ in Σ_L;
+      // hybrid: x y in Σ_L, x y in Σ_R, α β γ).
+      hyp.assign(1, x);
+      const auto push_t = [&](const Eigen::Vector3d& d) {
+        for (double s : {1.0, -1.0}) {
+          Eigen::Isometry3d p = x;
+          p.translation() += s * o.h_t * d;
+          hyp.push_back(p);
+        }
+      };
+      if (!hybrid) {
+        for (int a = 0; a < 3; ++a) push_t(Eigen::Vector3d::Unit(a));
+      } else {
+        push_t(Eigen::Vector3d::UnitX());
+        push_t(Eigen::Vector3d::UnitY());
+        push_t(r_lr * Eigen::Vector3d::UnitX());
+        push_t(r_lr * Eigen::Vector3d::UnitY());
+      }
+      for (int a = 0; a < 3; ++a) {
+        for (double s : {1.0, -1.0}) {
+          Eigen::Isometry3d p = x;
+          p.linear() = small_rotation(s * o.h_r * Eigen::Vector3d::Unit(a)) * x.linear();
+          hyp.push_back(p);
+        }
+      }
+      std::array<double, 16> fl{}, fr{};
+      costs(i, 0, fl);
+      costs(i, 1, fr);
+      out.renders += 2 * static_cast<int>(hyp.size());
+      const auto f = [&](std::size_t k) { return w[0] * fl[k] + w[1] * fr[k]; };
+      if (f(0) > best_f) {  // the last step made it worse: undo, smaller steps
+        x = best;
+        eta_t[ii] *= 0.5;
+        eta_r[ii] *= 0.5;
+        continue;
+      }
+      best = x;
+      best_f = f(0);
+      eta_t[ii] *= 1.1;
+      eta_r[ii] *= 1.1;
+      const std::size_t rot0 = hybrid ? 9 : 7;
+      Eigen::Vector3d g_r;
+      for (int a = 0; a < 3; ++a)
+        g_r(a) = (f(rot0 + 2 * static_cast<std::size_t>(a)) -
+                  f(rot0 + 2 * static_cast<std::size_t>(a) + 1)) /
+                 (2 * o.h_r);
+      Eigen::Vector3d step_t;
+      if (!hybrid) {
+        Eigen::Vector3d g_t;
+        for (int a = 0; a < 3; ++a)
+          g_t(a) = (f(1 + 2 * static_cast<std::size_t>(a)) - f(2 + 2 * static_cast<std::size_t>(a))) /
+                   (2 * o.h_t);
+        step_t = -eta_t[ii] * g_t;
+        x.translation() += step_t;
+      } else {
+        // Each camera moves x, y in its own frame on its own SSD (9)-(12)...
+        const Eigen::Vector2d gl((fl[1] - fl[2]) / (2 * o.h_t), (fl[3] - fl[4]) / (2 * o.h_t));
+        const Eigen::Vector2d gr((fr[5] - fr[6]) / (2 * o.h_t), (fr[7] - fr[8]) / (2 * o.h_t));
+        const Eigen::Vector3d pl = x.translation();
+        const Eigen::Vector3d pr = rig.right_T_left * pl;
+        const Eigen::Vector2d xyl = pl.head<2>() - eta_t[ii] * gl;
+        const Eigen::Vector2d xyr = pr.head<2>() - eta_t[ii] * gr;
+        // ...and depth comes from the stereo geometry (13)-(14).
+        const HybridDepth d =
+            o.mode == "hybrid"
+                ? hybrid_depth_paper(rig.left_T_right, xyl.x(), xyl.y(), xyr.x(), xyr.y())
+                : hybrid_depth_lsq(rig.left_T_right, xyl.x(), xyl.y(), xyr.x(), xyr.y());
+        const Eigen::Vector3d next(xyl.x(), xyl.y(), d.ok ? d.z_left : pl.z());
+        step_t = next - pl;
+        x.translation() = next;
+      }
+      const Eigen::Vector3d step_r = -eta_r[ii] * g_r;
+      x.linear() = small_rotation(step_r) * x.linear();
+      if (step_t.norm() < o.min_step_t && step_r.norm() < o.min_step_r) {
+        ++it;
+        break;
+      }
+    }
+    pose[ii] = best;
+    out.camera_T_part = best;
+    out.iterations = it;
+    out.tracked = best_f < 1e5;
+  }
+};
+
+PaperVvs::PaperVvs(render::GlContext& context, const camera::StereoCalibration& rig,
+                   const std::vector<parts::Mesh>& parts, const PaperOptions& options)
+    : impl_(std::make_unique<Impl>(context, rig, parts, options)) {}
+
+PaperVvs::~PaperVvs() = default;
+
+std::string_view PaperVvs::name() const {
+  return impl_->o.mode == "wls" ? "paper-wls"
+         : impl_->o.mode == "hybrid" ? "paper-hybrid"
+                                     : "paper-hybrid-lsq";
+}
+
+void PaperVvs::start(int part, const Eigen::Isometry3d& camera_T_part) {
+  if (part < 0 || part >= static_cast<int>(impl_->pose.size()))
+    throw std::invalid_argument("paper: unknown part " + std::to_string(part));
+  impl_->pose[static_cast<std::size_t>(part)] = camera_T_part;
+  impl_->started[static_cast<std::size_t>(part)] = true;
+}
+
+void PaperVvs::track(const cv::Mat& left, const cv::Mat& right, std::vector<PartEstimate>& out) {
+  Impl& m = *impl_;
+  m.ctx.require_current("PaperVvs::track");
+  m.image[0]->upload(left, {});
+  m.image[1]->upload(right, {});
+  out.assign(m.pose.size(), PartEstimate{});
+  for (std::size_t i = 0; i < m.pose.size(); ++i) {
+    if (!m.started[i]) continue;
+    // (8) from this and the previous frame in the part's window, then (7).
+    std::array<double, 2> variance{};
+    for (int j = 0; j < kCameras; ++j) {
+      const render::Window w = m.window(static_cast<int>(i), j, m.pose[i]);
+      const cv::Mat& now = j == 0 ? left : right;
+      variance[static_cast<std::size_t>(j)] =
+          m.previous[static_cast<std::size_t>(j)].empty()
+              ? 0
+              : noise_variance(m.previous[static_cast<std::size_t>(j)], now,
+                               cv::Rect(w.x0, w.y0, w.width, w.height));
+    }
+    const std::array<double, 2> w = camera_weights(variance[0], variance[1]);
+    out[i].weight = w;
+    out[i].noise_sigma = {std::sqrt(variance[0]), std::sqrt(variance[1])};
+    m.track_part(static_cast<int>(i), w, out[i]);
+  }
+  left.copyTo(m.previous[0]);
+  right.copyTo(m.previous[1]);
+}
+
+}  // namespace vvs::estimate
