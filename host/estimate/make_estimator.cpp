@@ -1,7 +1,7 @@
 #include <cstdlib>
-#include <utility>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "host/estimate/paper_vvs.hpp"
 #include "host/estimate/photometric_tracker.hpp"
@@ -27,28 +27,54 @@ bool boolean(const std::string& key, const std::string& v) {
 PhotometricOptions photometric_options(const Settings& settings) {
   PhotometricOptions o;
   for (const auto& [k, v] : settings) {
-    if (k == "levels") o.levels = static_cast<int>(number(k, v, 1, 5));
-    else if (k == "max_iterations") o.max_iterations = static_cast<int>(number(k, v, 1, 1000));
-    else if (k == "max_points") o.max_points = static_cast<int>(number(k, v, 20, 1e6));
-    else if (k == "cell_px") o.cell_px = static_cast<int>(number(k, v, 1, 64));
-    else if (k == "template_supersample") o.template_supersample = static_cast<int>(number(k, v, 1, 4));
-    else if (k == "smoothing_sigma") o.smoothing_sigma = number(k, v, 0, 10);
-    else if (k == "final_translation_m") o.final_translation_m = number(k, v, 0, 1);
-    else if (k == "final_rotation_rad") o.final_rotation_rad = number(k, v, 0, 3.2);
-    else if (k == "final_rerenders") o.final_rerenders = static_cast<int>(number(k, v, 0, 100));
-    else if (k == "min_gradient") o.min_gradient = number(k, v, 0, 1000);
-    else if (k == "refresh_translation_m") o.refresh_translation_m = number(k, v, 0, 1);
-    else if (k == "refresh_rotation_rad") o.refresh_rotation_rad = number(k, v, 0, 3.2);
-    else if (k == "tukey_c") o.tukey_c = number(k, v, 1, 1000);
-    else if (k == "min_sigma") o.min_sigma = number(k, v, 0.01, 255);
-    else if (k == "photometric") o.photometric = boolean(k, v);
-    else if (k == "predict") o.predict = boolean(k, v);
-    else if (k == "min_valid_fraction") o.min_valid_fraction = number(k, v, 0, 1);
-    else if (k == "min_inlier_fraction") o.min_inlier_fraction = number(k, v, 0, 1);
-    else if (k == "max_position_std_m") o.max_position_std_m = number(k, v, 0, 10);
-    else if (k == "search_radius_m") o.search_radius_m = number(k, v, 0, 1);
-    else if (k == "search_step_m") o.search_step_m = number(k, v, 1e-4, 1);
-    else throw std::invalid_argument("unknown setting '" + k + "' for method ours");
+    if (k == "levels")
+      o.levels = static_cast<int>(number(k, v, 1, 5));
+    else if (k == "max_iterations")
+      o.max_iterations = static_cast<int>(number(k, v, 1, 1000));
+    else if (k == "max_points")
+      o.max_points = static_cast<int>(number(k, v, 20, 1e6));
+    else if (k == "cell_px")
+      o.cell_px = static_cast<int>(number(k, v, 1, 64));
+    else if (k == "template_supersample")
+      o.template_supersample = static_cast<int>(number(k, v, 1, 4));
+    else if (k == "smoothing_sigma")
+      o.smoothing_sigma = number(k, v, 0, 10);
+    else if (k == "final_translation_m")
+      o.final_translation_m = number(k, v, 0, 1);
+    else if (k == "final_rotation_rad")
+      o.final_rotation_rad = number(k, v, 0, 3.2);
+    else if (k == "final_rerenders")
+      o.final_rerenders = static_cast<int>(number(k, v, 0, 100));
+    else if (k == "min_gradient")
+      o.min_gradient = number(k, v, 0, 1000);
+    else if (k == "refresh_translation_m")
+      o.refresh_translation_m = number(k, v, 0, 1);
+    else if (k == "refresh_rotation_rad")
+      o.refresh_rotation_rad = number(k, v, 0, 3.2);
+    else if (k == "tukey_c")
+      o.tukey_c = number(k, v, 1, 1000);
+    else if (k == "min_sigma")
+      o.min_sigma = number(k, v, 0.01, 255);
+    else if (k == "photometric")
+      o.photometric = boolean(k, v);
+    else if (k == "predict")
+      o.predict = boolean(k, v);
+    else if (k == "min_valid_fraction")
+      o.min_valid_fraction = number(k, v, 0, 1);
+    else if (k == "min_inlier_fraction")
+      o.min_inlier_fraction = number(k, v, 0, 1);
+    else if (k == "min_correlation")
+      o.min_correlation = number(k, v, -1, 1);
+    else if (k == "coarse_below_correlation")
+      o.coarse_below_correlation = number(k, v, -1, 1);
+    else if (k == "max_position_std_m")
+      o.max_position_std_m = number(k, v, 0, 10);
+    else if (k == "search_radius_m")
+      o.search_radius_m = number(k, v, 0, 1);
+    else if (k == "search_step_m")
+      o.search_step_m = number(k, v, 1e-4, 1);
+    else
+      throw std::invalid_argument("unknown setting '" + k + "' for method ours");
   }
   return o;
 }
@@ -57,15 +83,24 @@ PaperOptions paper_options(std::string mode, const Settings& settings) {
   PaperOptions o;
   o.mode = std::move(mode);
   for (const auto& [k, v] : settings) {
-    if (k == "max_iterations") o.max_iterations = static_cast<int>(number(k, v, 1, 10000));
-    else if (k == "h_t") o.h_t = number(k, v, 1e-7, 0.1);
-    else if (k == "h_r") o.h_r = number(k, v, 1e-6, 0.5);
-    else if (k == "eta_t") o.eta_t = number(k, v, 1e-20, 1);
-    else if (k == "eta_r") o.eta_r = number(k, v, 1e-20, 1);
-    else if (k == "min_step_t") o.min_step_t = number(k, v, 0, 1);
-    else if (k == "min_step_r") o.min_step_r = number(k, v, 0, 1);
-    else if (k == "roi_margin_px") o.roi_margin_px = static_cast<int>(number(k, v, 0, 1000));
-    else throw std::invalid_argument("unknown setting '" + k + "' for the paper's methods");
+    if (k == "max_iterations")
+      o.max_iterations = static_cast<int>(number(k, v, 1, 10000));
+    else if (k == "h_t")
+      o.h_t = number(k, v, 1e-7, 0.1);
+    else if (k == "h_r")
+      o.h_r = number(k, v, 1e-6, 0.5);
+    else if (k == "eta_t")
+      o.eta_t = number(k, v, 1e-20, 1);
+    else if (k == "eta_r")
+      o.eta_r = number(k, v, 1e-20, 1);
+    else if (k == "min_step_t")
+      o.min_step_t = number(k, v, 0, 1);
+    else if (k == "min_step_r")
+      o.min_step_r = number(k, v, 0, 1);
+    else if (k == "roi_margin_px")
+      o.roi_margin_px = static_cast<int>(number(k, v, 0, 1000));
+    else
+      throw std::invalid_argument("unknown setting '" + k + "' for the paper's methods");
   }
   return o;
 }
@@ -79,14 +114,12 @@ std::pair<std::string, std::string> parse_setting(std::string_view text) {
   return {std::string(text.substr(0, eq)), std::string(text.substr(eq + 1))};
 }
 
-std::unique_ptr<StereoEstimator> make_estimator(std::string_view method,
-                                                render::GlContext& context,
+std::unique_ptr<StereoEstimator> make_estimator(std::string_view method, render::GlContext& context,
                                                 const camera::StereoCalibration& rig,
                                                 const std::vector<parts::Mesh>& parts,
                                                 const Settings& settings) {
   if (method == "ours" || method == "gn")
-    return std::make_unique<PhotometricTracker>(context, rig, parts,
-                                                photometric_options(settings));
+    return std::make_unique<PhotometricTracker>(context, rig, parts, photometric_options(settings));
   if (method == "paper-wls" || method == "paper-hybrid" || method == "paper-hybrid-lsq")
     return std::make_unique<PaperVvs>(context, rig, parts,
                                       paper_options(std::string(method.substr(6)), settings));

@@ -48,7 +48,8 @@ struct PaperVvs::Impl {
       const camera::Intrinsics& k = j == 0 ? rig.left : rig.right;
       renderer[static_cast<std::size_t>(j)] = std::make_unique<render::PartRenderer>(ctx, k);
       for (const auto& mesh : m) renderer[static_cast<std::size_t>(j)]->add_part(mesh);
-      image[static_cast<std::size_t>(j)] = std::make_unique<render::GpuImage>(ctx, k.width, k.height);
+      image[static_cast<std::size_t>(j)] =
+          std::make_unique<render::GpuImage>(ctx, k.width, k.height);
     }
     ssd = std::make_unique<render::SsdKernel>(ctx, std::max(rig.left.width, rig.right.width),
                                               std::max(rig.left.height, rig.right.height));
@@ -64,11 +65,10 @@ struct PaperVvs::Impl {
     const camera::Intrinsics& k = j == 0 ? rig.left : rig.right;
     double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
     for (int c = 0; c < 8; ++c) {
-      const Eigen::Vector3d p =
-          e[static_cast<std::size_t>(j)] * x *
-          bounds[static_cast<std::size_t>(i)]
-              .corner(static_cast<Eigen::AlignedBox3f::CornerType>(c))
-              .cast<double>();
+      const Eigen::Vector3d p = e[static_cast<std::size_t>(j)] * x *
+                                bounds[static_cast<std::size_t>(i)]
+                                    .corner(static_cast<Eigen::AlignedBox3f::CornerType>(c))
+                                    .cast<double>();
       if (p.z() < 0.03) return {0, 0, k.width, k.height};
       const Eigen::Vector2d u = k.project(p);
       x0 = std::min(x0, u.x()), y0 = std::min(y0, u.y());
@@ -154,8 +154,9 @@ struct PaperVvs::Impl {
       if (!hybrid) {
         Eigen::Vector3d g_t;
         for (int a = 0; a < 3; ++a)
-          g_t(a) = (f(1 + 2 * static_cast<std::size_t>(a)) - f(2 + 2 * static_cast<std::size_t>(a))) /
-                   (2 * o.h_t);
+          g_t(a) =
+              (f(1 + 2 * static_cast<std::size_t>(a)) - f(2 + 2 * static_cast<std::size_t>(a))) /
+              (2 * o.h_t);
         step_t = -eta_t[ii] * g_t;
         x.translation() += step_t;
       } else {
@@ -196,7 +197,7 @@ PaperVvs::PaperVvs(render::GlContext& context, const camera::StereoCalibration& 
 PaperVvs::~PaperVvs() = default;
 
 std::string_view PaperVvs::name() const {
-  return impl_->o.mode == "wls" ? "paper-wls"
+  return impl_->o.mode == "wls"      ? "paper-wls"
          : impl_->o.mode == "hybrid" ? "paper-hybrid"
                                      : "paper-hybrid-lsq";
 }

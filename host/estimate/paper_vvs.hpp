@@ -23,14 +23,14 @@
 namespace vvs::estimate {
 
 struct PaperOptions {
-  std::string mode = "wls";     // wls | hybrid | hybrid-lsq
-  int max_iterations = 40;      // per frame
-  double h_t = 0.0005;          // central-difference steps, m...
-  double h_r = 0.005;           // ...and rad
-  double eta_t = 2e-9;          // initial step sizes: m per (grey² / m)...
-  double eta_r = 2e-7;          // ...and rad per (grey² / rad)
-  double min_step_t = 2e-6;     // stop when a step moves less than this (m)...
-  double min_step_r = 2e-5;     // ...and this (rad)
+  std::string mode = "wls";  // wls | hybrid | hybrid-lsq
+  int max_iterations = 40;   // per frame
+  double h_t = 0.0005;       // central-difference steps, m...
+  double h_r = 0.005;        // ...and rad
+  double eta_t = 1e-8;       // initial step sizes: m per (grey² / m)...
+  double eta_r = 1e-6;       // ...and rad per (grey² / rad)
+  double min_step_t = 2e-6;  // stop when a step moves less than this (m)...
+  double min_step_r = 2e-5;  // ...and this (rad)
   int roi_margin_px = 12;
 };
 

@@ -55,6 +55,9 @@ struct Eval {
   double cost = 0;
   int total = 0, valid = 0, inliers = 0;
   std::array<double, kCameras> sigma{};
+  // Zero-mean normalised cross-correlation of template and image per camera
+  // (independent of gain, bias and of σ): the absolute test of a fit.
+  std::array<double, kCameras> correlation{};
 };
 
 Eigen::Isometry3d exp_update(const Vec6& xi) {
@@ -85,8 +88,8 @@ struct PhotometricTracker::Impl {
   render::GlContext& ctx;
   camera::StereoCalibration rig;
   PhotometricOptions o;
-  std::array<Eigen::Isometry3d, kCameras> e;          // left -> camera j
-  std::array<std::vector<View>, kCameras> views;      // [camera][level]
+  std::array<Eigen::Isometry3d, kCameras> e;           // left -> camera j
+  std::array<std::vector<View>, kCameras> views;       // [camera][level]
   std::array<std::vector<cv::Mat>, kCameras> raw;      // CV_32F per level
   std::array<std::vector<cv::Mat>, kCameras> pyramid;  // the same, smoothed
   std::vector<PartState> parts;
@@ -110,8 +113,8 @@ struct PhotometricTracker::Impl {
        const PhotometricOptions& opt)
       : ctx(c), rig(r), o(opt) {
     if (o.levels < 1 || o.levels > 5) throw std::invalid_argument("ours: levels must be 1..5");
-    if (o.max_points < 20 || o.max_iterations < 1 || o.cell_px < 1 ||
-        o.template_supersample < 1 || o.template_supersample > 4)
+    if (o.max_points < 20 || o.max_iterations < 1 || o.cell_px < 1 || o.template_supersample < 1 ||
+        o.template_supersample > 4)
       throw std::invalid_argument(
           "ours: max_points >= 20, max_iterations >= 1, cell_px >= 1, template_supersample 1..4");
     e[0] = Eigen::Isometry3d::Identity();
@@ -123,8 +126,8 @@ struct PhotometricTracker::Impl {
         if (l > 0) k = k.scaled(0.5);  // a cv::pyrDown level
         View v;
         v.k = k;
-        v.renderer = std::make_unique<render::PartRenderer>(
-            ctx, k.scaled(o.template_supersample), 1, 0.02, 5.0);
+        v.renderer = std::make_unique<render::PartRenderer>(ctx, k.scaled(o.template_supersample),
+                                                            1, 0.02, 5.0);
         for (const auto& mesh : m) v.renderer->add_part(mesh);
         views[static_cast<std::size_t>(j)].push_back(std::move(v));
       }
@@ -153,8 +156,8 @@ struct PhotometricTracker::Impl {
     // The window: the projected bounding box, a margin, clipped to the image.
     double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
     for (int c = 0; c < 8; ++c) {
-      const Eigen::Vector3d p = xj * s.bounds.corner(static_cast<Eigen::AlignedBox3f::CornerType>(c))
-                                         .cast<double>();
+      const Eigen::Vector3d p =
+          xj * s.bounds.corner(static_cast<Eigen::AlignedBox3f::CornerType>(c)).cast<double>();
       if (p.z() < 0.03) return;  // behind or at the camera: no template
       const Eigen::Vector2d u = v.k.project(p);
       x0 = std::min(x0, u.x()), y0 = std::min(y0, u.y());
@@ -182,8 +185,10 @@ struct PhotometricTracker::Impl {
     cv::resize(fine_f, coverage, size, 0, 0, cv::INTER_AREA);
     cv::resize(fine_depth, depth, size, 0, 0, cv::INTER_AREA);
     // Off the part, the template shows what the camera shows there (the render
-    // is black): silhouette pixels then mix part and real background as the
-    // image does. Then the same smoothing as the images.
+    // is black): the image where no sample hit the part, and for a silhouette
+    // pixel (partly covered) the mean of its wholly uncovered neighbours, as
+    // its own image value already holds part of the part. Then the same
+    // smoothing as the images.
     const cv::Mat& img = raw[static_cast<std::size_t>(j)][static_cast<std::size_t>(l)];
     for (int y = 0; y < win.height; ++y) {
       float* t_row = intensity.ptr<float>(y);
@@ -191,12 +196,30 @@ struct PhotometricTracker::Impl {
       const float* c_row = coverage.ptr<float>(y);
       const float* i_row = img.ptr<float>(y + win.y0) + win.x0;
       for (int q = 0; q < win.width; ++q) {
-        t_row[q] += (1 - c_row[q]) * i_row[q];
-        d_row[q] = c_row[q] > 0 ? d_row[q] / c_row[q] : 0;  // the covered samples' mean
+        const float c = c_row[q];
+        if (c >= 1) continue;
+        float background = i_row[q];
+        if (c > 0) {
+          float sum = 0;
+          int n = 0;
+          for (int dy = -1; dy <= 1; ++dy) {
+            for (int dx = -1; dx <= 1; ++dx) {
+              const int yy = y + dy, xx = q + dx;
+              if (yy < 0 || xx < 0 || yy >= win.height || xx >= win.width) continue;
+              if (coverage.at<float>(yy, xx) > 0) continue;
+              sum += img.at<float>(yy + win.y0, xx + win.x0);
+              ++n;
+            }
+          }
+          if (n > 0) background = sum / static_cast<float>(n);
+        }
+        t_row[q] += (1 - c) * background;
+        d_row[q] = c > 0 ? d_row[q] / c : 0;  // the covered samples' mean
       }
     }
     if (o.smoothing_sigma > 0)
-      cv::GaussianBlur(intensity, intensity, cv::Size(), o.smoothing_sigma, 0, cv::BORDER_REPLICATE);
+      cv::GaussianBlur(intensity, intensity, cv::Size(), o.smoothing_sigma, 0,
+                       cv::BORDER_REPLICATE);
     cv::Sobel(intensity, tgrad_x, CV_32F, 1, 0, 3, 0.125);
     cv::Sobel(intensity, tgrad_y, CV_32F, 0, 1, 3, 0.125);
     // One candidate per cell: the strongest gradient on a pixel mostly on the part.
@@ -285,6 +308,18 @@ struct PhotometricTracker::Impl {
       }
     }
     out.valid = static_cast<int>(residuals.size());
+    for (int j = 0; j < kCameras; ++j) {
+      double n = 0, st = 0, si = 0, stt = 0, sii = 0, sti = 0;
+      const double aj = a[static_cast<std::size_t>(j)], bj = b[static_cast<std::size_t>(j)];
+      for (const Residual& r : residuals) {
+        if (r.camera != j) continue;
+        const double t = r.t, im = r.r + aj * r.t + bj;
+        n += 1, st += t, si += im, stt += t * t, sii += im * im, sti += t * im;
+      }
+      const double vt = stt - st * st / std::max(n, 1.0), vi = sii - si * si / std::max(n, 1.0);
+      out.correlation[static_cast<std::size_t>(j)] =
+          n > 10 && vt > 0 && vi > 0 ? (sti - st * si / n) / std::sqrt(vt * vi) : 0.0;
+    }
     for (int j = 0; j < kCameras; ++j) {
       if (sigma_in) {
         out.sigma[static_cast<std::size_t>(j)] = (*sigma_in)[static_cast<std::size_t>(j)];
@@ -455,10 +490,18 @@ struct PhotometricTracker::Impl {
     }
     int iterations = 0;
     Eval last;
-    // Coarse to fine where the start may be far off (first frame, re-init);
-    // while tracking, the prediction is close and the full-resolution level
-    // alone is both faster and free of a coarse level's own small bias.
-    const int top = s.measured ? 0 : o.levels - 1;
+    // Coarse to fine where the start may be far off (first frame, re-init) or
+    // where the last pose no longer fits the image (fast motion); otherwise
+    // the full-resolution level alone, faster and free of a coarse level's
+    // own small bias.
+    int top = o.levels - 1;
+    if (s.measured) {
+      ensure_templates(i, 0, x);
+      Eval probe;
+      evaluate(i, 0, x, s.a[0], s.b[0], nullptr, probe);
+      if (std::min(probe.correlation[0], probe.correlation[1]) >= o.coarse_below_correlation)
+        top = 0;
+    }
     for (int l = top; l >= 0; --l) iterations += refine(i, l, x, last);
     for (int k = 0; k < o.final_rerenders; ++k) {
       const Template& t0 = s.templates[0][0];
@@ -481,8 +524,11 @@ struct PhotometricTracker::Impl {
     }
     const Eigen::Matrix3d position_cov = out.covariance.topLeftCorner<3, 3>();
     const double position_std = std::sqrt(std::max(
-        0.0, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(position_cov).eigenvalues().maxCoeff()));
+        0.0,
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(position_cov).eigenvalues().maxCoeff()));
+    const double correlation = std::min(final_eval.correlation[0], final_eval.correlation[1]);
     const bool ok = final_eval.total > 0 && x.matrix().allFinite() && out.covariance.allFinite() &&
+                    correlation >= o.min_correlation &&
                     final_eval.valid >= o.min_valid_fraction * final_eval.total &&
                     final_eval.inliers >= o.min_inlier_fraction * final_eval.valid &&
                     position_std <= o.max_position_std_m;

@@ -7,10 +7,10 @@
 // over supersamples, the background filled from the camera image, smoothed as
 // the images are): the visible surface points with a strong intensity
 // gradient (at most max_points, one per small grid cell), each stored in the
-// part's frame with its template intensity T. It is reused across iterations and frames and re-rendered only
-// when the pose has moved more than refresh_* from where it was rendered.
-// For a pose X (left camera) a point P is at Q_L = X P, Q_j = E_j Q_L in camera j
-// (E_L = I, E_R = right_T_left), and its residual is
+// part's frame with its template intensity T. It is reused across iterations and frames and
+// re-rendered only when the pose has moved more than refresh_* from where it was rendered. For a
+// pose X (left camera) a point P is at Q_L = X P, Q_j = E_j Q_L in camera j (E_L = I, E_R =
+// right_T_left), and its residual is
 //   r = I_j(π_j(Q_j)) − (a_j T + b_j)
 // with a gain a_j and bias b_j per camera (illumination). The update is
 // ξ = (v, ω) on the left in the left camera frame, X ← exp(ξ) X, so
@@ -19,9 +19,9 @@
 // of camera j's residuals, and Tukey weights per point (occlusion, highlights);
 // one rigid pose seen through the calibrated extrinsics is the stereo constraint.
 // The pose covariance is the inverse of the weighted JᵀJ (pose block).
-// Loss: too few points in the images, too few inliers, or a too uncertain
-// position. While lost, each frame searches a grid of positions around the
-// last good pose on the coarsest level and refines the best.
+// Loss: too few points in the images, too few inliers, a template/image
+// correlation too low, or a too uncertain position. While lost, each frame searches a grid of
+// positions around the last good pose on the coarsest level and refines the best.
 //
 // Thread rule: the GlContext's owner only. track() allocates nothing once its
 // buffers have grown to the template sizes (renders aside).
@@ -36,10 +36,10 @@
 namespace vvs::estimate {
 
 struct PhotometricOptions {
-  int levels = 3;              // pyramid levels (0 = full resolution)
-  int max_iterations = 10;     // per level
-  int max_points = 1000;       // per camera and level
-  int cell_px = 2;             // one point per cell of this size (per level)
+  int levels = 3;           // pyramid levels (0 = full resolution)
+  int max_iterations = 10;  // per level
+  int max_points = 1000;    // per camera and level
+  int cell_px = 2;          // one point per cell of this size (per level)
   // Templates are rendered with s x s samples per pixel and area-averaged, as a
   // camera pixel integrates; only pixels wholly on the part become points.
   int template_supersample = 2;
@@ -48,7 +48,7 @@ struct PhotometricOptions {
   // camera would see at a sub-pixel shift, which biases the minimum towards
   // pixel-aligned poses. Template pixels off the part take the camera image.
   double smoothing_sigma = 1.0;
-  double min_gradient = 4.0;   // grey levels per pixel, in the template
+  double min_gradient = 4.0;             // grey levels per pixel, in the template
   double refresh_translation_m = 0.001;  // re-render the template past this...
   double refresh_rotation_rad = 0.02;    // ...or this (about 1.1°)
   // After converging, the full-resolution template is rendered again at the
@@ -58,15 +58,22 @@ struct PhotometricOptions {
   double final_translation_m = 0.0001;
   double final_rotation_rad = 0.002;
   int final_rerenders = 2;
-  double tukey_c = 4.685;      // in units of σ
-  double min_sigma = 0.5;      // grey levels (noise-free images)
-  bool photometric = true;     // estimate gain and bias per camera
-  // Constant-velocity prediction. Off: with it the tracker drifted off on
-  // static sequences (a feedback not yet understood); see docs/benchmarks.md.
+  double tukey_c = 4.685;   // in units of σ
+  double min_sigma = 0.5;   // grey levels (noise-free images)
+  bool photometric = true;  // estimate gain and bias per camera
+  // Constant-velocity prediction. Off by default: the optimiser converges
+  // slowly along weakly observed directions (a flat part's tilt), and
+  // extrapolating its partial corrections is unstable (seen diverging on a
+  // static sequence after 35 frames). Motion up to the table2-fast speed is
+  // tracked without it.
   bool predict = false;
   // Loss detection and re-initialisation.
   double min_valid_fraction = 0.4;
   double min_inlier_fraction = 0.5;
+  // Template/image correlation (ZNCC, per camera) a fit needs to count as
+  // tracked, and below which a frame starts coarse to fine.
+  double min_correlation = 0.7;
+  double coarse_below_correlation = 0.9;
   double max_position_std_m = 0.003;
   double search_radius_m = 0.06;
   double search_step_m = 0.01;

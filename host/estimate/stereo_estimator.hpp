@@ -25,9 +25,9 @@ namespace vvs::estimate {
 
 struct PartEstimate {
   Eigen::Isometry3d camera_T_part = Eigen::Isometry3d::Identity();
-  bool tracked = false;      // false: lost (the pose is the last good one)
-  int iterations = 0;        // optimiser iterations this frame
-  int renders = 0;           // model renders this frame (both cameras)
+  bool tracked = false;  // false: lost (the pose is the last good one)
+  int iterations = 0;    // optimiser iterations this frame
+  int renders = 0;       // model renders this frame (both cameras)
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();  // (v, ω), left
   std::array<double, 2> noise_sigma{};  // residual scale per camera (grey levels)
   std::array<double, 2> weight{};       // per-camera weight used in the joint cost
@@ -40,8 +40,7 @@ class StereoEstimator {
   // The initial pose of part `part` (index into the parts given at construction).
   virtual void start(int part, const Eigen::Isometry3d& camera_T_part) = 0;
   // One stereo frame (8-bit grey, the calibration's size): every started part.
-  virtual void track(const cv::Mat& left, const cv::Mat& right,
-                     std::vector<PartEstimate>& out) = 0;
+  virtual void track(const cv::Mat& left, const cv::Mat& right, std::vector<PartEstimate>& out) = 0;
 };
 
 // Method settings as "key=value" (the option structs' field names), so tools
@@ -51,8 +50,7 @@ using Settings = std::vector<std::pair<std::string, std::string>>;
 // "ours" (alias "gn"), "paper-wls", "paper-hybrid", "paper-hybrid-lsq". Throws
 // std::invalid_argument naming the methods for another name, and naming the
 // key for an unknown or out-of-range setting.
-std::unique_ptr<StereoEstimator> make_estimator(std::string_view method,
-                                                render::GlContext& context,
+std::unique_ptr<StereoEstimator> make_estimator(std::string_view method, render::GlContext& context,
                                                 const camera::StereoCalibration& rig,
                                                 const std::vector<parts::Mesh>& parts,
                                                 const Settings& settings = {});

@@ -57,8 +57,8 @@ std::string track_csv_line(int frame, const std::string& part, const Eigen::Isom
   const Eigen::Quaterniond q(pose.linear());
   const Eigen::Vector3d t = pose.translation();
   char s[400];
-  int n = std::snprintf(s, sizeof s, "%d,%s,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%d,%d,%d,%.3f", frame,
-                        part.c_str(), t.x(), t.y(), t.z(), q.w(), q.x(), q.y(), q.z(),
+  int n = std::snprintf(s, sizeof s, "%d,%s,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%d,%d,%d,%.3f",
+                        frame, part.c_str(), t.x(), t.y(), t.z(), q.w(), q.x(), q.y(), q.z(),
                         tracked ? 1 : 0, iterations, renders, time_ms);
   if (error) {
     std::snprintf(s + n, sizeof s - static_cast<std::size_t>(n), ",%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n",

@@ -2,8 +2,8 @@
 // and prints per-frame poses, the error against ground truth when there is
 // one, iterations, renders and time, then a summary per part.
 //   vvs-track --sequence /tmp/cd-table2 --method ours --out /tmp/ours.csv
-// Each part starts from its ground-truth pose in the first frame (or from
-// --start x,y,z,roll,pitch,yaw in mm/deg for the first part).
+// Each part starts from its ground-truth pose in the first frame (or off it by
+// --perturb mm deg, in a fixed mixed direction).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -25,19 +25,24 @@ int main(int argc, char** argv) {
   int frames = 0, first = 0;
   bool quiet = false;
   std::vector<std::string> settings;
+  std::vector<double> perturb;
   app.add_option("--sequence", sequence, "sequence folder (vvs-synth writes them)")->required();
   app.add_option("--method", method, "ours | paper-wls | paper-hybrid | paper-hybrid-lsq");
   app.add_option("--frames", frames, "frames to run (0: all)")->check(CLI::NonNegativeNumber);
   app.add_option("--first", first, "first frame")->check(CLI::NonNegativeNumber);
   app.add_option("--out", out_file, "per-frame CSV (track_report.hpp's columns)");
   app.add_flag("--quiet", quiet, "only the summary");
+  app.add_option("--perturb", perturb,
+                 "start every part this far off its first ground-truth pose: mm deg")
+      ->expected(2);
   app.add_option("--set", settings, "method setting key=value (repeatable), e.g. levels=2");
   app.add_option("--platform", platform, "EGL platform: auto | device | surfaceless");
   CLI11_PARSE(app, argc, argv);
   try {
     const vvs::synth::SequenceReader seq(sequence);
     std::vector<vvs::parts::Mesh> meshes;
-    for (const auto& p : seq.info().parts) meshes.push_back(vvs::parts::load_part(p.description).mesh);
+    for (const auto& p : seq.info().parts)
+      meshes.push_back(vvs::parts::load_part(p.description).mesh);
     vvs::render::GlContextOptions options;
     options.platform = vvs::render::parse_egl_platform(platform);
     vvs::render::GlContext ctx{options};
@@ -48,8 +53,16 @@ int main(int argc, char** argv) {
     if (!seq.truth(first, truth))
       throw std::runtime_error("frame " + std::to_string(first) +
                                " has no ground truth to start from");
-    for (std::size_t i = 0; i < meshes.size(); ++i)
-      estimator->start(static_cast<int>(i), truth.camera_T_part[i]);
+    for (std::size_t i = 0; i < meshes.size(); ++i) {
+      Eigen::Isometry3d x = truth.camera_T_part[i];
+      if (!perturb.empty()) {  // a fixed, mixed direction (as the tests use)
+        x.translation() += Eigen::Vector3d(0.6, -0.48, 0.64).normalized() * perturb[0] * 1e-3;
+        x.linear() = Eigen::AngleAxisd(perturb[1] * std::numbers::pi / 180,
+                                       Eigen::Vector3d(-0.3, 0.8, 0.52).normalized()) *
+                     x.linear();
+      }
+      estimator->start(static_cast<int>(i), x);
+    }
     const int last = frames > 0 ? std::min(seq.frames(), first + frames) : seq.frames();
     std::vector<vvs::estimate::ErrorStats> stats(meshes.size());
     std::vector<double> times_ms;
@@ -78,8 +91,8 @@ int main(int argc, char** argv) {
         iterations[i] += est[i].iterations;
         renders[i] += est[i].renders;
         const std::string line = vvs::estimate::track_csv_line(
-            k, seq.info().parts[i].name, est[i].camera_T_part, est[i].tracked,
-            est[i].iterations, est[i].renders, ms, has_truth ? &err : nullptr);
+            k, seq.info().parts[i].name, est[i].camera_T_part, est[i].tracked, est[i].iterations,
+            est[i].renders, ms, has_truth ? &err : nullptr);
         csv += line;
         if (!quiet) std::fputs(line.c_str(), stdout);
       }

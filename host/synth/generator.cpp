@@ -95,7 +95,8 @@ struct Generator::Impl {
   int background = -1, occluder = -1;
   cv::Mat fine, grey, noisy, noise;
   Impl(render::GlContext& ctx, const camera::StereoCalibration& rig, int s)
-      : left(ctx, rig.left.scaled(s), 1, 0.02, 5.0), right(ctx, rig.right.scaled(s), 1, 0.02, 5.0) {}
+      : left(ctx, rig.left.scaled(s), 1, 0.02, 5.0),
+        right(ctx, rig.right.scaled(s), 1, 0.02, 5.0) {}
   int add(const parts::Mesh& m) {
     const int a = left.add_part(m);
     const int b = right.add_part(m);
@@ -115,8 +116,8 @@ Generator::Generator(render::GlContext& ctx, const GeneratorSpec& spec) : spec_(
   info_.name = spec.scene + "-" + spec.motion;
   info_.motion = spec.motion;
   info_.fps = spec.fps;
-  info_.frames = spec.frames > 0 ? spec.frames
-                                 : static_cast<int>(std::lround(duration * spec.fps)) + 1;
+  info_.frames =
+      spec.frames > 0 ? spec.frames : static_cast<int>(std::lround(duration * spec.fps)) + 1;
   info_.noise_left = spec.noise_left;
   info_.noise_right = spec.noise_right;
   info_.illumination_change = spec.illumination_change;
@@ -138,14 +139,14 @@ Generator::Generator(render::GlContext& ctx, const GeneratorSpec& spec) : spec_(
   if (spec.scene == "cd") {
     // Label side (+z) towards the cameras, tilted; start so that the Table II
     // path stays in both images.
-    add_part("cd", "F",
-             pose(0.055, 0.065, 0.55, rot(180, {1, 0, 0}) * rot(20, {0, 1, 0}) *
-                                          rot(-15, {1, 0, 0})));
+    add_part(
+        "cd", "F",
+        pose(0.055, 0.065, 0.55, rot(180, {1, 0, 0}) * rot(20, {0, 1, 0}) * rot(-15, {1, 0, 0})));
   } else {
     add_part("jack", "F", pose(0.02, 0.01, 0.5, rot(180, {1, 0, 0}) * rot(25, {0, 1, 0})));
-    add_part("plug", "M",
-             pose(-0.035, -0.005, 0.47, rot(180, {1, 0, 0}) * rot(20, {0, 1, 0}) *
-                                            rot(30, {1, 0, 0})));
+    add_part(
+        "plug", "M",
+        pose(-0.035, -0.005, 0.47, rot(180, {1, 0, 0}) * rot(20, {0, 1, 0}) * rot(30, {1, 0, 0})));
   }
   if (spec.background)
     impl_->background = impl_->add(quad(3.0, 3.0, background_texture(spec.seed), {1, 1, 1}));
@@ -159,9 +160,8 @@ FrameTruth Generator::truth(int k) const {
   t.frame = k;
   t.time_s = k / info_.fps;
   for (std::size_t i = 0; i < impl_->base.size(); ++i)
-    t.camera_T_part.push_back(impl_->moving[i]
-                                  ? motion_pose(spec_.motion, t.time_s, impl_->base[i])
-                                  : impl_->base[i]);
+    t.camera_T_part.push_back(impl_->moving[i] ? motion_pose(spec_.motion, t.time_s, impl_->base[i])
+                                               : impl_->base[i]);
   return t;
 }
 

@@ -5,8 +5,8 @@
 // illumination change (gain 1 -> 0.7 and bias +8 grey levels over the middle
 // third), an optional occluding bar sweeping across the moving part, and
 // optional blur; every pixel is the area average of supersample² renders
-// (a sensor integrates over its pixel). Deterministic for a seed. Ground truth is the pose each part
-// was rendered at.
+// (a sensor integrates over its pixel). Deterministic for a seed. Ground truth is the pose each
+// part was rendered at.
 //
 // Thread rule: the GlContext's owner only (it renders). Set-up throws.
 

@@ -18,8 +18,8 @@ Eigen::Isometry3d moved(const Eigen::Isometry3d& base, const Eigen::Vector3d& dp
   Eigen::Isometry3d x = base;
   x.translation() += dp;
   if (rotation_vector.norm() > 0)
-    x.linear() = Eigen::AngleAxisd(rotation_vector.norm(), rotation_vector.normalized()) *
-                 base.linear();
+    x.linear() =
+        Eigen::AngleAxisd(rotation_vector.norm(), rotation_vector.normalized()) * base.linear();
   return x;
 }
 

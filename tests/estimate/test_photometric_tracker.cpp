@@ -24,7 +24,7 @@ TEST_F(EstimatorTest, OursConvergesFromFiveMillimetresAndThreeDegreesOff) {
     auto est = make_estimator("ours", ctx, g.rig(), testing::meshes(g.info()));
     synth::StereoFrame f;
     g.frame(0, f);
-        est->start(0, testing::perturbed(f.truth.camera_T_part[0], 5, 3));
+    est->start(0, testing::perturbed(f.truth.camera_T_part[0], 5, 3));
     std::vector<PartEstimate> out;
     for (int k = 1; k < g.info().frames; ++k) {
       g.frame(k, f);
