@@ -153,6 +153,7 @@ if(VVS_BUILD_HOST)
     LIBS vvs_part_renderer OpenCV::calib3d OpenCV::imgproc)
   # Pose estimators on synthetic stereo frames (issue 7).
   vvs_add_gtest(test_estimators LABEL estimate
-    SOURCES estimate/test_photometric_tracker.cpp
+    SOURCES estimate/test_photometric_tracker.cpp estimate/test_paper_vvs.cpp
+            estimate/test_paper_math.cpp
     LIBS vvs_estimate)
 endif()

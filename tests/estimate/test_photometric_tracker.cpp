@@ -38,5 +38,82 @@ TEST_F(EstimatorTest, OursConvergesFromFiveMillimetresAndThreeDegreesOff) {
   }
 }
 
+TEST_F(EstimatorTest, OursTracksTheFastTableTwoMotionInEveryFrame) {
+  // The Table II path in 3.5 s, at 25 frames/s: up to 4 mm and 2° per frame.
+  auto s = testing::spec("cd", "table2-fast", 2, 2, 0);
+  s.fps = 25;
+  synth::Generator g(ctx, s);
+  auto est = make_estimator("ours", ctx, g.rig(), testing::meshes(g.info()));
+  synth::StereoFrame f;
+  g.frame(0, f);
+  est->start(0, f.truth.camera_T_part[0]);
+  std::vector<PartEstimate> out;
+  ErrorStats stats;
+  for (int k = 1; k < g.info().frames; ++k) {
+    g.frame(k, f);
+    est->track(f.left, f.right, out);
+    if (out[0].tracked) {
+      stats.add(pose_error(out[0].camera_T_part, f.truth.camera_T_part[0]));
+    } else {
+      stats.add_lost();
+    }
+    EXPECT_TRUE(out[0].covariance.allFinite());
+  }
+  EXPECT_EQ(stats.tracked(), stats.frames()) << stats.summary();
+  const auto mean = stats.mean_abs();
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_LT(mean[static_cast<std::size_t>(a)], 0.05e-3) << stats.summary();
+    EXPECT_LT(mean[static_cast<std::size_t>(a) + 3], 0.1 * M_PI / 180) << stats.summary();
+  }
+}
+
+TEST_F(EstimatorTest, OursReportsLossWhenThePartLeavesAndRecoversWhenItReturns) {
+  auto s = testing::spec("cd", "leave-view", 2, 2, 0);
+  s.fps = 50;
+  synth::Generator g(ctx, s);
+  auto est = make_estimator("ours", ctx, g.rig(), testing::meshes(g.info()));
+  synth::StereoFrame f;
+  g.frame(0, f);
+  est->start(0, f.truth.camera_T_part[0]);
+  std::vector<PartEstimate> out;
+  const int n = g.info().frames;
+  int lost_mid = 0, wrong_but_tracked = 0;
+  bool tracked_at_end = false;
+  for (int k = 1; k < n; ++k) {
+    g.frame(k, f);
+    est->track(f.left, f.right, out);
+    const PoseError e = pose_error(out[0].camera_T_part, f.truth.camera_T_part[0]);
+    if (out[0].tracked && e.translation_m.norm() > 2e-3) ++wrong_but_tracked;
+    if (k > n * 2 / 5 && k < n * 3 / 5 && !out[0].tracked) ++lost_mid;
+    if (k == n - 1) {
+      tracked_at_end = out[0].tracked && e.translation_m.norm() < 0.1e-3;
+    }
+  }
+  EXPECT_GT(lost_mid, n / 10) << "the part was out of view: loss must be reported";
+  EXPECT_EQ(wrong_but_tracked, 0) << "a wrong pose was reported as tracked";
+  EXPECT_TRUE(tracked_at_end) << "tracking must recover when the part is back";
+}
+
+TEST_F(EstimatorTest, OursPerCameraNoiseEstimateFollowsTheInjectedNoise) {
+  synth::Generator g(ctx, testing::spec("plug-jack", "static", 1.0, 6.0, 3));
+  auto est = make_estimator("ours", ctx, g.rig(), testing::meshes(g.info()));
+  synth::StereoFrame f;
+  g.frame(0, f);
+  for (int i = 0; i < 2; ++i) est->start(i, f.truth.camera_T_part[static_cast<std::size_t>(i)]);
+  std::vector<PartEstimate> out;
+  for (int k = 1; k < 3; ++k) {
+    g.frame(k, f);
+    est->track(f.left, f.right, out);
+  }
+  ASSERT_EQ(out.size(), 2u);
+  for (const auto& e : out) {
+    EXPECT_TRUE(e.tracked);
+    // The right camera is 6x noisier: its residual scale is clearly larger and
+    // the (7)-style weight of the left camera near 36/37.
+    EXPECT_GT(e.noise_sigma[1], 2.0 * e.noise_sigma[0]);
+    EXPECT_GT(e.weight[0], 0.8);
+  }
+}
+
 }  // namespace
 }  // namespace vvs::estimate
