@@ -1,0 +1,62 @@
+#!/usr/bin/env bash
+# Tracking benchmark (issue 7): the same synthetic sequences through every
+# estimator in one run, as a Markdown table of mean/max error per axis,
+# tracked frames and time per stereo frame.
+#   tests/bench/track_benchmark.sh [BIN_DIR] [WORK_DIR] [PAPER_FRAMES]
+# The paper's methods take about a second per frame on llvmpipe, so every
+# method runs on the first PAPER_FRAMES frames of each sequence (default 60);
+# ours and the ViSP peer (build/bin/visp_track, when ViSP was found) also run
+# the whole sequences.
+set -euo pipefail
+bin=${1:-build/bin}
+work=${2:-/tmp/vvs-track-bench}
+paper_frames=${3:-60}
+mkdir -p "$work"
+
+seq() {  # name, then vvs-synth arguments
+  local name=$1; shift
+  [[ -f $work/$name/sequence.yaml ]] || "$bin/vvs-synth" --out "$work/$name" "$@" >/dev/null 2>&1
+}
+seq cd-table2 --scene cd --motion table2 --fps 25 --noise 2
+seq cd-table2-fast --scene cd --motion table2-fast --fps 25 --noise 2
+seq pj-static-n0 --scene plug-jack --motion static --frames 40 --noise 0
+seq pj-static-n2 --scene plug-jack --motion static --frames 40 --noise 2
+seq pj-static-n5 --scene plug-jack --motion static --frames 40 --noise 5
+seq cd-illumination --scene cd --motion table2-fast --fps 25 --noise 2 --illumination-change
+seq cd-occlusion --scene cd --motion table2-fast --fps 25 --noise 2 --occlusion
+
+echo "| sequence | method | frames run | part | tracked | mean x y z (mm) | mean rx ry rz (deg) | max x y z (mm) | max rx ry rz (deg) | median ms / stereo frame |"
+echo "|---|---|---|---|---|---|---|---|---|---|"
+row() {  # sequence, method label, frames label, then the tracker command
+  local s=$1 label=$2 frames=$3; shift 3
+  local out
+  if ! out=$("$@" 2>&1); then
+    echo "| $s | $label | $frames | - | failed: $(echo "$out" | tail -1) | | | | | |"
+    return
+  fi
+  local ms
+  ms=$(echo "$out" | sed -n 's/.*median \([0-9.]*\) ms.*/\1/p' | tail -1)
+  echo "$out" | grep ': mean ' | while read -r line; do
+    local part mean_t mean_r max_t max_r tracked
+    part=$(echo "$line" | sed 's/^[^ ]* \([^:]*\):.*/\1/')
+    mean_t=$(echo "$line" | sed 's/.*mean \([-0-9. ]*\) mm | \([-0-9. ]*\) deg; max.*/\1/')
+    mean_r=$(echo "$line" | sed 's/.*mean \([-0-9. ]*\) mm | \([-0-9. ]*\) deg; max.*/\2/')
+    max_t=$(echo "$line" | sed 's/.*max \([-0-9. ]*\) mm | \([-0-9. ]*\) deg;.*/\1/')
+    max_r=$(echo "$line" | sed 's/.*max \([-0-9. ]*\) mm | \([-0-9. ]*\) deg;.*/\2/')
+    tracked=$(echo "$line" | sed 's/.*tracked \([0-9]*\/[0-9]*\).*/\1/')
+    echo "| $s | $label | $frames | $part | $tracked | $mean_t | $mean_r | $max_t | $max_r | $ms |"
+  done
+}
+for s in cd-table2 cd-table2-fast pj-static-n0 pj-static-n2 pj-static-n5 cd-illumination cd-occlusion; do
+  for m in ours paper-wls paper-hybrid paper-hybrid-lsq; do
+    row "$s" "$m" "$paper_frames" "$bin/vvs-track" --sequence "$work/$s" --method "$m" \
+      --frames "$paper_frames" --quiet
+  done
+  if [[ -x $bin/visp_track ]]; then
+    row "$s" visp "$paper_frames" "$bin/visp_track" --sequence "$work/$s" --frames "$paper_frames"
+  fi
+  row "$s" ours all "$bin/vvs-track" --sequence "$work/$s" --method ours --quiet
+  if [[ -x $bin/visp_track ]]; then
+    row "$s" visp all "$bin/visp_track" --sequence "$work/$s"
+  fi
+done
