@@ -39,7 +39,7 @@ struct PhotometricOptions {
   int levels = 3;           // pyramid levels (0 = full resolution)
   int max_iterations = 10;  // per level
   int max_points = 1000;    // per camera and level
-  int cell_px = 2;          // one point per cell of this size (per level)
+  int cell_px = 1;          // one point per cell of this size (per level)
   // Templates are rendered with s x s samples per pixel and area-averaged, as a
   // camera pixel integrates; only pixels wholly on the part become points.
   int template_supersample = 2;
