@@ -51,6 +51,9 @@ if(VVS_BUILD_HOST)
   vvs_add_gtest(test_parts LABEL vision
     SOURCES vision/test_parts.cpp
     LIBS vvs_parts)
+  vvs_add_gtest(test_cao_writer LABEL vision
+    SOURCES vision/test_cao_writer.cpp
+    LIBS vvs_synth vvs_parts)
 endif()
 
 if(VVS_BUILD_HOST AND VVS_BUILD_CONTROLLER)

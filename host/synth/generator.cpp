@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "common/atomic_file.hpp"
+#include "host/synth/cao_writer.hpp"
 #include "host/synth/motion.hpp"
 
 namespace vvs::synth {
@@ -230,6 +231,10 @@ void write_sequence(render::GlContext& ctx, const GeneratorSpec& spec,
   std::filesystem::create_directories(dir / "right");
   std::filesystem::copy_file(spec.calibration, dir / "rig.yaml",
                              std::filesystem::copy_options::overwrite_existing);
+  std::filesystem::create_directories(dir / "models");  // ViSP models, for the peer benchmark
+  for (const auto& part : g.info().parts)
+    write_cao(parts::load_part(part.description).mesh, dir / "models" / (part.name + ".cao"),
+              part.name);
   SequenceInfo info = g.info();
   info.calibration = "rig.yaml";
   std::string csv = poses_csv_header();
