@@ -31,3 +31,25 @@ if(VVS_BUILD_HOST)
   target_compile_definitions(bench_render PRIVATE VVS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_link_libraries(bench_render PRIVATE vvs_part_renderer benchmark::benchmark vvs_warnings)
 endif()
+
+# The ViSP peer of the tracking benchmark (issue 7): optional, only where ViSP
+# 3.5 is installed (bringup/setup --bench); nothing else needs ViSP.
+# VISPConfig.cmake sets CMAKE_CXX_STANDARD (17) and CMAKE_CXX_FLAGS (-fPIC
+# -fopenmp) for the whole directory; found inside a function, those settings
+# stay in the function's scope and the imported targets are all that is kept.
+function(vvs_find_visp)
+  find_package(VISP 3.5 QUIET COMPONENTS visp_core visp_me visp_klt visp_mbt)
+  set(VISP_FOUND ${VISP_FOUND} PARENT_SCOPE)
+endfunction()
+if(VVS_BUILD_HOST)
+  vvs_find_visp()
+  if(VISP_FOUND)
+    add_executable(visp_track visp_track.cpp)
+    target_link_libraries(visp_track PRIVATE vvs_estimate CLI11::CLI11 visp_core visp_me visp_klt
+                                             visp_mbt vvs_warnings)
+    # ViSP 3.5's headers are not C++20 (constructors declared as vpArray2D<Type>()).
+    set_target_properties(visp_track PROPERTIES CXX_STANDARD 17)
+  else()
+    message(STATUS "ViSP not found: no visp_track (the ViSP peer benchmark)")
+  endif()
+endif()
