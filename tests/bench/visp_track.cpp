@@ -79,10 +79,9 @@ vpCameraParameters to_visp(const vvs::camera::Intrinsics& k) {
 }
 
 // Settings for 640x480 images of small textured parts at 0.47 to 0.55 m: the
-// plug's faces are 10-40 px, the jack's 15-70 px, the CD about 190 px across;
-// at 100 frames/s Table II moves them well under a pixel per frame (about
-// 1.5 px for table2-fast). Chosen by sweeping the plug-jack static and the CD
-// table2 sequences (noise σ = 2); docs/benchmarks.md has the figures.
+// plug's faces are 8-35 px across, the jack's 9-65 px, the CD 175 px; at 100
+// frames/s Table II moves them at most 0.6 px per frame, table2-fast 2.3 px. Chosen by sweeping the
+// plug-jack static and the CD table2 sequences (noise σ = 2); docs/benchmarks.md has the figures.
 void configure(vpMbGenericTracker& t, const vvs::camera::StereoCalibration& rig) {
   t.setCameraParameters(to_visp(rig.left), to_visp(rig.right));
   std::map<std::string, vpHomogeneousMatrix> c_M_cref;
@@ -94,8 +93,8 @@ void configure(vpMbGenericTracker& t, const vvs::camera::StereoCalibration& rig)
   // 5x5 oriented derivative masks, one per degree.
   me.setMaskSize(5);
   me.setMaskNumber(180);
-  // Search ±4 px along the edge normal: more than twice the fastest preset's
-  // motion per frame, and short of the neighbouring edge on the plug's faces.
+  // Search ±4 px along the edge normal: the fastest preset's motion per frame
+  // with margin, and short of the neighbouring edges on the plug's faces.
   me.setRange(4);
   // Likelihood threshold on ViSP 3.5's raw mask response (masks of ±100 per
   // cell, 10 cells a side for 5x5): 10000 is a step of about 5 grey levels,
@@ -154,7 +153,7 @@ void configure(vpMbGenericTracker& t, const vvs::camera::StereoCalibration& rig)
   t.setClipping(vpPolygon3D::NEAR_CLIPPING | vpPolygon3D::FAR_CLIPPING | vpPolygon3D::FOV_CLIPPING);
   // No scan-line visibility test: it would hide the jack's socket floor edges
   // behind its top face, but it made the errors no smaller and every frame
-  // 2.5 times slower (jack 2.0 -> 6.0 ms, CD 18 -> 49 ms); the robust
+  // 2.5 times slower (jack 2.2 -> 6.0 ms, CD 20 -> 49 ms); the robust
   // estimator drops those few hidden sites.
   t.setScanLineVisibilityTest(false);
   t.setMaxIter(30);
