@@ -80,8 +80,9 @@ vpCameraParameters to_visp(const vvs::camera::Intrinsics& k) {
 
 // Settings for 640x480 images of small textured parts at 0.47 to 0.55 m: the
 // plug's faces are 8-35 px across, the jack's 9-65 px, the CD 175 px; at 100
-// frames/s Table II moves them at most 0.6 px per frame, table2-fast 2.3 px. Chosen by sweeping the
-// plug-jack static and the CD table2 sequences (noise σ = 2); docs/benchmarks.md has the figures.
+// frames/s Table II moves them at most 0.6 px per frame, table2-fast 2.3 px.
+// Chosen by sweeping the plug-jack static and CD table2 sequences (noise
+// σ = 2, supersampled renders); the figures are in docs/benchmarks.md.
 void configure(vpMbGenericTracker& t, const vvs::camera::StereoCalibration& rig) {
   t.setCameraParameters(to_visp(rig.left), to_visp(rig.right));
   std::map<std::string, vpHomogeneousMatrix> c_M_cref;
@@ -98,16 +99,17 @@ void configure(vpMbGenericTracker& t, const vvs::camera::StereoCalibration& rig)
   me.setRange(4);
   // Likelihood threshold on ViSP 3.5's raw mask response (masks of ±100 per
   // cell, 10 cells a side for 5x5): 10000 is a step of about 5 grey levels,
-  // above what noise σ = 2 makes (about 1400) and below the parts' outlines
-  // against the background (30-60 levels). 2000 let noise sites in (worse
-  // static error), 20000 loses the weaker face-to-face edges; 5000-10000 tie.
+  // above what noise σ = 2 makes (about 900, one σ) and below the parts'
+  // outlines against the background (30-60 levels). 2000 did as well on these
+  // sequences; 20000 loses the weaker face-to-face edges (CD 0.27 0.30 0.98 mm
+  // off instead of 0.12 0.21 0.80).
   me.setThreshold(10000);
   // The contrast of a site may change by ±50 % between frames.
   me.setMu1(0.5);
   me.setMu2(0.5);
   // A site every 3 px: 3 to 20 on a plug or jack edge, one or two on each of
-  // the CD's 96 outline segments (5-6 px); 5 px halves the CD's cost but
-  // leaves the small faces with too few sites.
+  // the CD's 96 outline segments (5-6 px); 5 px cut the CD's time by a third
+  // but made its errors larger.
   me.setSampleStep(3);
   me.setStrip(2);
   t.setMovingEdge(me);
@@ -115,15 +117,16 @@ void configure(vpMbGenericTracker& t, const vvs::camera::StereoCalibration& rig)
   vpKltOpencv klt;
   // Up to 300 Harris corners per camera, quality 0.001 and 3 px apart: the
   // parts' faces are small, and the more corners the less each one's noise
-  // counts (ViSP counts 30 KLT features on the jack at quality 0.01 and 5 px
-  // apart, 400 with these).
+  // counts (with quality 0.01, 5 px apart and ViSP's 5 px mask border the
+  // static plug was 0.12 0.38 0.79 mm off instead of 0.05 0.08 0.18).
   klt.setMaxFeatures(300);
   klt.setQuality(0.001);
   klt.setMinDistance(3);
   klt.setHarrisFreeParameter(0.01);
   klt.setBlockSize(3);
   // 9x9 windows: at noise σ = 2 a 5x5 window's flow wanders (KLT tracks frame
-  // to frame, so that wander accumulates); 13x13 was no better and cost more.
+  // to frame, so that wander accumulates: the CD 0.96 mm off in depth instead
+  // of 0.80); 13x13 did about as well as 9x9.
   klt.setWindowSize(9);
   klt.setPyramidLevels(3);
   t.setKltOpencv(klt);
@@ -133,12 +136,13 @@ void configure(vpMbGenericTracker& t, const vvs::camera::StereoCalibration& rig)
   t.setKltMaskBorder(1);
 
   // ViSP 3.5 finds moving edges at whole-pixel steps along the normal (no
-  // sub-pixel fit), and on these aliased renders a step edge gives two equal
-  // responses, of which the first is taken: each edge is measured to ±0.5 px
-  // and biased, which on parts 40-70 px wide is worth 0.4-1 mm in depth
-  // (static jack: 0.44 mm in z with equal weights, 0.03 mm at 0.3). The edges
-  // are weighted 0.3 against KLT's sub-pixel flow: KLT carries the precision,
-  // the edges hold the outline against its drift.
+  // sub-pixel fit): each site is off by up to ±0.5 px, which on parts 40-70 px
+  // wide is worth about a millimetre in depth (static jack, edges alone: 1.07
+  // mm in z, though the renders' outlines lie within 0.1 px of the model;
+  // edges and KLT at equal weights: 0.40 mm; edges weighted 0.3: 0.02 mm).
+  // KLT's sub-pixel flow carries the precision; the edges hold the outline
+  // against KLT's drift (whole Table II path, CD: KLT alone ends up to 5.5 mm
+  // off in depth, with the edges at 0.3 at most 1.4 mm).
   std::map<vpMbGenericTracker::vpTrackerType, double> factors;
   factors[vpMbGenericTracker::EDGE_TRACKER] = 0.3;
   factors[vpMbGenericTracker::KLT_TRACKER] = 1.0;
@@ -153,7 +157,7 @@ void configure(vpMbGenericTracker& t, const vvs::camera::StereoCalibration& rig)
   t.setClipping(vpPolygon3D::NEAR_CLIPPING | vpPolygon3D::FAR_CLIPPING | vpPolygon3D::FOV_CLIPPING);
   // No scan-line visibility test: it would hide the jack's socket floor edges
   // behind its top face, but it made the errors no smaller and every frame
-  // 2.5 times slower (jack 2.2 -> 6.0 ms, CD 20 -> 49 ms); the robust
+  // 2.5 times slower (jack 2.2 -> 5.6 ms, CD 17 -> 45 ms); the robust
   // estimator drops those few hidden sites.
   t.setScanLineVisibilityTest(false);
   t.setMaxIter(30);
