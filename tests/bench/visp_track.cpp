@@ -289,9 +289,17 @@ int main(int argc, char** argv) {
       }
     }
 
-    for (const auto& r : runs)
-      std::printf("%s: %s; median %.2f ms per stereo frame\n", r.name.c_str(),
+    // As vvs-track prints them (tests/bench/track_benchmark.sh reads these
+    // lines): "<method> <part>: <summary>", then the time per stereo frame,
+    // here per part and for all parts together (the sum of their track() calls).
+    std::vector<double> all_ms(static_cast<std::size_t>(n), 0.0);
+    for (const auto& r : runs) {
+      std::printf("visp %s: %s; median %.2f ms per stereo frame\n", r.name.c_str(),
                   r.stats.summary().c_str(), median(r.times_ms));
+      for (std::size_t k = 0; k < r.times_ms.size(); ++k) all_ms[k] += r.times_ms[k];
+    }
+    std::printf("visp: %d stereo frames, median %.3f ms per stereo frame (all parts)\n", n,
+                median(all_ms));
     if (!out.empty()) {
       std::ofstream f(out);
       f << csv;
