@@ -92,6 +92,7 @@ struct PhotometricTracker::Impl {
   std::array<std::vector<View>, kCameras> views;       // [camera][level]
   std::array<std::vector<cv::Mat>, kCameras> raw;      // CV_32F per level
   std::array<std::vector<cv::Mat>, kCameras> pyramid;  // the same, smoothed
+  int levels_built = 0;                                // this frame's
   std::vector<PartState> parts;
   // Scratch reused every frame.
   cv::Mat fine_grey, fine_depth, fine_mask, fine_f, intensity, depth, coverage, tgrad_x, tgrad_y;
@@ -384,6 +385,7 @@ struct PhotometricTracker::Impl {
   // Levenberg-Marquardt on one level from x; returns iterations.
   int refine(int i, int l, Eigen::Isometry3d& x, Eval& last) {
     PartState& s = parts[static_cast<std::size_t>(i)];
+    ensure_level(l);
     ensure_templates(i, l, x);
     Eval cur, next;
     auto& sa = s.a[static_cast<std::size_t>(l)];
@@ -430,19 +432,28 @@ struct PhotometricTracker::Impl {
     return it;
   }
 
+  // Level 0 now; coarser levels only when a frame needs them (ensure_level).
   void build_pyramids(const cv::Mat& left, const cv::Mat& right) {
     for (int j = 0; j < kCameras; ++j) {
       const cv::Mat& img = j == 0 ? left : right;
       const camera::Intrinsics& k = j == 0 ? rig.left : rig.right;
       if (img.type() != CV_8UC1 || img.cols != k.width || img.rows != k.height)
         throw std::invalid_argument("ours: expected 8-bit grey images of the calibration's size");
-      auto& r = raw[static_cast<std::size_t>(j)];
-      auto& p = pyramid[static_cast<std::size_t>(j)];
-      r.resize(static_cast<std::size_t>(o.levels));
-      p.resize(static_cast<std::size_t>(o.levels));
-      img.convertTo(r[0], CV_32F);
-      for (std::size_t l = 1; l < r.size(); ++l) cv::pyrDown(r[l - 1], r[l]);
-      for (std::size_t l = 0; l < r.size(); ++l) {
+      raw[static_cast<std::size_t>(j)].resize(static_cast<std::size_t>(o.levels));
+      pyramid[static_cast<std::size_t>(j)].resize(static_cast<std::size_t>(o.levels));
+      img.convertTo(raw[static_cast<std::size_t>(j)][0], CV_32F);
+    }
+    levels_built = 0;
+    ensure_level(0);
+  }
+
+  void ensure_level(int level) {
+    for (; levels_built <= level; ++levels_built) {
+      const auto l = static_cast<std::size_t>(levels_built);
+      for (std::size_t j = 0; j < kCameras; ++j) {
+        auto& r = raw[j];
+        auto& p = pyramid[j];
+        if (l > 0) cv::pyrDown(r[l - 1], r[l]);
         if (o.smoothing_sigma > 0) {
           cv::GaussianBlur(r[l], p[l], cv::Size(), o.smoothing_sigma, 0, cv::BORDER_REPLICATE);
         } else {
@@ -456,6 +467,7 @@ struct PhotometricTracker::Impl {
   Eigen::Isometry3d search(int i) {
     PartState& s = parts[static_cast<std::size_t>(i)];
     const int l = o.levels - 1;
+    ensure_level(l);
     ensure_templates(i, l, s.last_good);
     const std::array<double, 2> sigma{10, 10};
     Eval e_c;
@@ -490,20 +502,22 @@ struct PhotometricTracker::Impl {
     }
     int iterations = 0;
     Eval last;
-    // Coarse to fine where the start may be far off (first frame, re-init) or
-    // where the last pose no longer fits the image (fast motion); otherwise
-    // the full-resolution level alone, faster and free of a coarse level's
-    // own small bias.
-    int top = o.levels - 1;
-    if (s.measured) {
-      ensure_templates(i, 0, x);
-      Eval probe;
-      evaluate(i, 0, x, s.a[0], s.b[0], nullptr, probe);
-      if (std::min(probe.correlation[0], probe.correlation[1]) >= o.coarse_below_correlation)
-        top = 0;
+    // The full-resolution level alone first: faster, and free of a coarse
+    // level's own small bias. Coarse to fine after a re-init search, or where
+    // the fine level alone did not reach a good fit (a start far off, fast
+    // motion), then from the last pose again.
+    bool fine_ok = false;
+    const bool searched = s.lost;
+    if (!searched) {
+      iterations += refine(i, 0, x, last);
+      fine_ok = std::min(last.correlation[0], last.correlation[1]) >= o.coarse_below_correlation;
+      if (!fine_ok) x = s.pose;
     }
-    for (int l = top; l >= 0; --l) iterations += refine(i, l, x, last);
-    for (int k = 0; k < o.final_rerenders; ++k) {
+    if (!fine_ok)
+      for (int l = o.levels - 1; l >= 0; --l) iterations += refine(i, l, x, last);
+    // Templates rendered far from the result (after a coarse start) are
+    // rendered again there: their off-part fill came from the wrong place.
+    for (int k = 0; !fine_ok && k < o.final_rerenders; ++k) {
       const Template& t0 = s.templates[0][0];
       if (!moved(x, t0.rendered_at, o.final_translation_m, o.final_rotation_rad)) break;
       for (int j = 0; j < kCameras; ++j) render_template(i, j, 0, x);
