@@ -67,6 +67,8 @@ PhotometricOptions photometric_options(const Settings& settings) {
       o.min_correlation = number(k, v, -1, 1);
     else if (k == "coarse_below_correlation")
       o.coarse_below_correlation = number(k, v, -1, 1);
+    else if (k == "max_rotation_std_rad")
+      o.max_rotation_std_rad = number(k, v, 0, 10);
     else if (k == "max_position_std_m")
       o.max_position_std_m = number(k, v, 0, 10);
     else if (k == "search_radius_m")

@@ -537,6 +537,10 @@ struct PhotometricTracker::Impl {
       out.weight[j] = (j == 0 ? v1 : v0) / (v0 + v1);  // the paper's (7), for comparison
     }
     const Eigen::Matrix3d position_cov = out.covariance.topLeftCorner<3, 3>();
+    const Eigen::Matrix3d rotation_cov = out.covariance.bottomRightCorner<3, 3>();
+    const double rotation_std = std::sqrt(std::max(
+        0.0,
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(rotation_cov).eigenvalues().maxCoeff()));
     const double position_std = std::sqrt(std::max(
         0.0,
         Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(position_cov).eigenvalues().maxCoeff()));
@@ -545,7 +549,7 @@ struct PhotometricTracker::Impl {
                     correlation >= o.min_correlation &&
                     final_eval.valid >= o.min_valid_fraction * final_eval.total &&
                     final_eval.inliers >= o.min_inlier_fraction * final_eval.valid &&
-                    position_std <= o.max_position_std_m;
+                    position_std <= o.max_position_std_m && rotation_std <= o.max_rotation_std_rad;
     out.iterations = iterations;
     out.renders = renders;
     if (ok) {

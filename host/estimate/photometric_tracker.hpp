@@ -20,8 +20,8 @@
 // one rigid pose seen through the calibrated extrinsics is the stereo constraint.
 // The pose covariance is the inverse of the weighted JᵀJ (pose block).
 // Loss: too few points in the images, too few inliers, a template/image
-// correlation too low, or a too uncertain position. While lost, each frame searches a grid of
-// positions around the last good pose on the coarsest level and refines the best.
+// correlation too low, or a too uncertain position or orientation. While lost, each frame searches
+// a grid of positions around the last good pose on the coarsest level and refines the best.
 //
 // Thread rule: the GlContext's owner only. track() allocates nothing once its
 // buffers have grown to the template sizes (renders aside).
@@ -77,6 +77,9 @@ struct PhotometricOptions {
   double min_correlation = 0.7;
   double coarse_below_correlation = 0.9;
   double max_position_std_m = 0.003;
+  // A direction the image no longer fixes (the CD's spin with its label
+  // hidden) shows as a large orientation standard deviation: not tracked.
+  double max_rotation_std_rad = 0.002;
   double search_radius_m = 0.06;
   double search_step_m = 0.01;
 };

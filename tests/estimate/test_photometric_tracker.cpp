@@ -94,6 +94,31 @@ TEST_F(EstimatorTest, OursReportsLossWhenThePartLeavesAndRecoversWhenItReturns) 
   EXPECT_TRUE(tracked_at_end) << "tracking must recover when the part is back";
 }
 
+TEST_F(EstimatorTest, OursNeverReportsAWrongPoseAsTrackedUnderOcclusion) {
+  // A bar sweeps across the CD and hides its label: the spin about its axis
+  // is then unobserved. Frames may be reported lost, never wrong.
+  auto s = testing::spec("cd", "table2-fast", 2, 2, 0);
+  s.fps = 25;
+  s.occlusion = true;
+  synth::Generator g(ctx, s);
+  auto est = make_estimator("ours", ctx, g.rig(), testing::meshes(g.info()));
+  synth::StereoFrame f;
+  g.frame(0, f);
+  est->start(0, f.truth.camera_T_part[0]);
+  std::vector<PartEstimate> out;
+  int tracked = 0;
+  for (int k = 1; k < g.info().frames; ++k) {
+    g.frame(k, f);
+    est->track(f.left, f.right, out);
+    if (!out[0].tracked) continue;
+    ++tracked;
+    const PoseError e = pose_error(out[0].camera_T_part, f.truth.camera_T_part[0]);
+    EXPECT_LT(e.translation_m.norm(), 0.5e-3) << "frame " << k;
+    EXPECT_LT(e.rotation_rad.norm(), 0.5 * M_PI / 180) << "frame " << k;
+  }
+  EXPECT_GT(tracked, g.info().frames / 3);  // before the bar arrives, at least
+}
+
 TEST_F(EstimatorTest, OursPerCameraNoiseEstimateFollowsTheInjectedNoise) {
   synth::Generator g(ctx, testing::spec("plug-jack", "static", 1.0, 6.0, 3));
   auto est = make_estimator("ours", ctx, g.rig(), testing::meshes(g.info()));
