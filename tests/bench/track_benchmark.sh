@@ -47,6 +47,12 @@ row() {  # sequence, method label, frames label, then the tracker command
     echo "| $s | $label | $frames | $part | $tracked | $mean_t | $mean_r | $max_t | $max_r | $ms |"
   done
 }
+# Static parts from a start 2 mm / 1° off (the peer has no such option: it
+# starts from the truth).
+for m in ours paper-wls paper-hybrid paper-hybrid-lsq; do
+  row "pj-static-n2, start 2 mm / 1° off" "$m" all "$bin/vvs-track" --sequence "$work/pj-static-n2" \
+    --method "$m" --perturb 2 1 --quiet
+done
 for s in cd-table2 cd-table2-fast pj-static-n0 pj-static-n2 pj-static-n5 cd-illumination cd-occlusion; do
   for m in ours paper-wls paper-hybrid paper-hybrid-lsq; do
     row "$s" "$m" "$paper_frames" "$bin/vvs-track" --sequence "$work/$s" --method "$m" \
