@@ -23,8 +23,8 @@
 // correlation too low, or a too uncertain position or orientation. While lost, each frame searches
 // a grid of positions around the last good pose on the coarsest level and refines the best.
 //
-// Thread rule: the GlContext's owner only. track() allocates nothing once its
-// buffers have grown to the template sizes (renders aside).
+// Thread rule: the GlContext's owner only. track() reuses its scratch buffers
+// across frames; it is host code, not real-time code (no allocation test).
 
 #include <array>
 #include <memory>
