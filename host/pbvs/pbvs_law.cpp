@@ -1,0 +1,54 @@
+#include "host/pbvs/pbvs_law.hpp"
+
+#include <cmath>
+
+namespace vvs::pbvs {
+namespace {
+
+Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d s;
+  s << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return s;
+}
+
+}  // namespace
+
+Eigen::Vector3d rpy(const Eigen::Matrix3d& r) {
+  // R = Rz(c) Ry(b) Rx(a): the common robotics convention.
+  const double b = std::atan2(-r(2, 0), std::hypot(r(0, 0), r(1, 0)));
+  const double a = std::atan2(r(2, 1), r(2, 2));
+  const double c = std::atan2(r(1, 0), r(0, 0));
+  return {a, b, c};
+}
+
+Eigen::Matrix3d from_rpy(const Eigen::Vector3d& v) {
+  return (Eigen::AngleAxisd(v.z(), Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(v.y(), Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(v.x(), Eigen::Vector3d::UnitX()))
+      .toRotationMatrix();
+}
+
+PbvsOutput pbvs_step(const PbvsParameters& k, const PbvsInput& in) {
+  PbvsOutput out;
+  if (k.orientation == OrientationError::kSo3) {
+    const Eigen::Isometry3d goal = in.left_T_f * in.f_T_goal;
+    out.error.head<3>() = in.left_T_m.translation() - goal.translation();
+    const Eigen::AngleAxisd aa(in.left_T_m.linear() * goal.linear().transpose());
+    out.error.tail<3>() = aa.angle() * aa.axis();
+  } else {
+    // s* = s_F + (p_r, o_r): positions and angle triples added as vectors.
+    out.error.head<3>() =
+        in.left_T_m.translation() - (in.left_T_f.translation() + in.f_T_goal.translation());
+    out.error.tail<3>() =
+        rpy(in.left_T_m.linear()) - (rpy(in.left_T_f.linear()) + rpy(in.f_T_goal.linear()));
+  }
+  // The hand moves so that the object's origin, T away from the hand's, makes
+  // the translation while the body turns: Δp_H = Δp_M + S(T) Δo.
+  const Eigen::Vector3d v = out.error.head<3>() + skew(in.hand_to_m_left) * out.error.tail<3>();
+  const Eigen::Matrix3d left_to_base = k.base_to_left.transpose();
+  out.dp = -k.gain * (left_to_base * v);
+  out.dw = -k.gain * (left_to_base * out.error.tail<3>());
+  return out;
+}
+
+}  // namespace vvs::pbvs
