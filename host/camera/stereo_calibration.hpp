@@ -14,8 +14,8 @@
 // shader would bend only vertices, not the long edges between them).
 // Set-up only: loading and validation throw; the structs are plain values.
 
-#include <cmath>
 #include <array>
+#include <cmath>
 #include <filesystem>
 #include <stdexcept>
 #include <vector>

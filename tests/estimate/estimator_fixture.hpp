@@ -1,6 +1,10 @@
 #pragma once
 // Shared set-up of the estimator tests: a GL context, the paper's rig, and
 // in-memory synthetic frames (no files) from the sequence generator.
+#include <memory>
+#include <string>
+#include <vector>
+
 #include <gtest/gtest.h>
 
 #include "host/estimate/stereo_estimator.hpp"
@@ -39,6 +43,33 @@ inline Eigen::Isometry3d perturbed(const Eigen::Isometry3d& x, double mm, double
 
 struct EstimatorTest : ::testing::Test {
   render::GlContext ctx{render::GlContextOptions{}};
+
+  // Runs `method` over the generated sequence: every part starts at
+  // start(its pose in frame 0), then per_frame(k, frame, estimates) sees
+  // frames 1 .. n-1. Returns the estimator (for its name).
+  template <class Start, class PerFrame>
+  std::unique_ptr<StereoEstimator> run(const synth::GeneratorSpec& spec, const std::string& method,
+                                       Start&& start, PerFrame&& per_frame) {
+    synth::Generator g(ctx, spec);
+    auto est = make_estimator(method, ctx, g.rig(), meshes(g.info()));
+    synth::StereoFrame f;
+    g.frame(0, f);
+    for (std::size_t i = 0; i < f.truth.camera_T_part.size(); ++i)
+      est->start(static_cast<int>(i), start(f.truth.camera_T_part[i]));
+    std::vector<PartEstimate> out;
+    for (int k = 1; k < g.info().frames; ++k) {
+      g.frame(k, f);
+      est->track(f.left, f.right, out);
+      per_frame(k, g.info().frames, f, out);
+    }
+    return est;
+  }
+  template <class PerFrame>
+  std::unique_ptr<StereoEstimator> run(const synth::GeneratorSpec& spec, const std::string& method,
+                                       PerFrame&& per_frame) {
+    return run(
+        spec, method, [](const Eigen::Isometry3d& x) { return x; }, per_frame);
+  }
 };
 
 }  // namespace vvs::estimate::testing

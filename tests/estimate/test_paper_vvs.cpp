@@ -11,28 +11,26 @@ TEST_F(EstimatorTest, ThePapersMethodsConvergeFromFiveMillimetresAndThreeDegrees
   for (const char* method : {"paper-wls", "paper-hybrid", "paper-hybrid-lsq"}) {
     for (double noise : {0.0, 5.0}) {
       SCOPED_TRACE(::testing::Message() << method << ", noise " << noise);
-      synth::Generator g(ctx, testing::spec("cd", "static", noise, noise, 9));
-      auto est = make_estimator(method, ctx, g.rig(), testing::meshes(g.info()));
+      Eigen::Isometry3d start, truth;
+      PartEstimate last;
+      const auto est = run(
+          testing::spec("cd", "static", noise, noise, 9), method,
+          [&](const Eigen::Isometry3d& x) { return start = testing::perturbed(x, 5, 3); },
+          [&](int, int, const synth::StereoFrame& f, const std::vector<PartEstimate>& out) {
+            EXPECT_GT(out[0].renders, 0);
+            last = out[0];
+            truth = f.truth.camera_T_part[0];
+          });
       EXPECT_EQ(est->name(), method);
-      synth::StereoFrame f;
-      g.frame(0, f);
-      const Eigen::Isometry3d start = testing::perturbed(f.truth.camera_T_part[0], 5, 3);
-      est->start(0, start);
-      std::vector<PartEstimate> out;
-      for (int k = 1; k < g.info().frames; ++k) {
-        g.frame(k, f);
-        est->track(f.left, f.right, out);
-        EXPECT_GT(out[0].renders, 0);
-      }
-      const PoseError before = pose_error(start, f.truth.camera_T_part[0]);
-      const PoseError after = pose_error(out[0].camera_T_part, f.truth.camera_T_part[0]);
+      const PoseError before = pose_error(start, truth);
+      const PoseError after = pose_error(last.camera_T_part, truth);
       EXPECT_LT(after.translation_m.norm(), 0.5e-3) << after.translation_m.transpose() * 1e3;
       EXPECT_LT(after.rotation_rad.norm(), 0.6 * M_PI / 180)
           << after.rotation_rad.transpose() * 180 / M_PI;
       EXPECT_LT(after.translation_m.norm(), 0.1 * before.translation_m.norm());
       // (7): equal noise in both cameras gives equal weights (none at frame 0).
       if (noise > 0) {
-        EXPECT_NEAR(out[0].weight[0], 0.5, 0.05);
+        EXPECT_NEAR(last.weight[0], 0.5, 0.05);
       }
     }
   }

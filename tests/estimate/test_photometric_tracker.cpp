@@ -20,21 +20,19 @@ void expect_close(const Eigen::Isometry3d& est, const Eigen::Isometry3d& truth, 
 TEST_F(EstimatorTest, OursConvergesFromFiveMillimetresAndThreeDegreesOff) {
   for (double noise : {0.0, 2.0, 5.0}) {
     SCOPED_TRACE(::testing::Message() << "noise " << noise);
-    synth::Generator g(ctx, testing::spec("cd", "static", noise, noise, 4));
-    auto est = make_estimator("ours", ctx, g.rig(), testing::meshes(g.info()));
-    synth::StereoFrame f;
-    g.frame(0, f);
-    est->start(0, testing::perturbed(f.truth.camera_T_part[0], 5, 3));
-    std::vector<PartEstimate> out;
-    for (int k = 1; k < g.info().frames; ++k) {
-      g.frame(k, f);
-      est->track(f.left, f.right, out);
-      ASSERT_EQ(out.size(), 1u);
-      EXPECT_TRUE(out[0].tracked) << "frame " << k;
-    }
+    Eigen::Isometry3d estimate, truth;
+    run(
+        testing::spec("cd", "static", noise, noise, 4), "ours",
+        [](const Eigen::Isometry3d& x) { return testing::perturbed(x, 5, 3); },
+        [&](int k, int, const synth::StereoFrame& f, const std::vector<PartEstimate>& out) {
+          ASSERT_EQ(out.size(), 1u);
+          EXPECT_TRUE(out[0].tracked) << "frame " << k;
+          estimate = out[0].camera_T_part;
+          truth = f.truth.camera_T_part[0];
+        });
     // Tilting the nearly frontal disc about an in-plane axis by 0.1° moves
     // its rim by about 0.015 px: rotation tolerances follow that physics.
-    expect_close(out[0].camera_T_part, f.truth.camera_T_part[0], 0.02 + 0.01 * noise, 0.3);
+    expect_close(estimate, truth, 0.02 + 0.01 * noise, 0.3);
   }
 }
 
@@ -42,23 +40,15 @@ TEST_F(EstimatorTest, OursTracksTheFastTableTwoMotionInEveryFrame) {
   // The Table II path in 3.5 s, at 25 frames/s: up to 4 mm and 2° per frame.
   auto s = testing::spec("cd", "table2-fast", 2, 2, 0);
   s.fps = 25;
-  synth::Generator g(ctx, s);
-  auto est = make_estimator("ours", ctx, g.rig(), testing::meshes(g.info()));
-  synth::StereoFrame f;
-  g.frame(0, f);
-  est->start(0, f.truth.camera_T_part[0]);
-  std::vector<PartEstimate> out;
   ErrorStats stats;
-  for (int k = 1; k < g.info().frames; ++k) {
-    g.frame(k, f);
-    est->track(f.left, f.right, out);
+  run(s, "ours", [&](int, int, const synth::StereoFrame& f, const std::vector<PartEstimate>& out) {
     if (out[0].tracked) {
       stats.add(pose_error(out[0].camera_T_part, f.truth.camera_T_part[0]));
     } else {
       stats.add_lost();
     }
     EXPECT_TRUE(out[0].covariance.allFinite());
-  }
+  });
   EXPECT_EQ(stats.tracked(), stats.frames()) << stats.summary();
   const auto mean = stats.mean_abs();
   for (int a = 0; a < 3; ++a) {
@@ -70,26 +60,17 @@ TEST_F(EstimatorTest, OursTracksTheFastTableTwoMotionInEveryFrame) {
 TEST_F(EstimatorTest, OursReportsLossWhenThePartLeavesAndRecoversWhenItReturns) {
   auto s = testing::spec("cd", "leave-view", 2, 2, 0);
   s.fps = 50;
-  synth::Generator g(ctx, s);
-  auto est = make_estimator("ours", ctx, g.rig(), testing::meshes(g.info()));
-  synth::StereoFrame f;
-  g.frame(0, f);
-  est->start(0, f.truth.camera_T_part[0]);
-  std::vector<PartEstimate> out;
-  const int n = g.info().frames;
-  int lost_mid = 0, wrong_but_tracked = 0;
+  int lost_mid = 0, wrong_but_tracked = 0, frames = 0;
   bool tracked_at_end = false;
-  for (int k = 1; k < n; ++k) {
-    g.frame(k, f);
-    est->track(f.left, f.right, out);
-    const PoseError e = pose_error(out[0].camera_T_part, f.truth.camera_T_part[0]);
-    if (out[0].tracked && e.translation_m.norm() > 2e-3) ++wrong_but_tracked;
-    if (k > n * 2 / 5 && k < n * 3 / 5 && !out[0].tracked) ++lost_mid;
-    if (k == n - 1) {
-      tracked_at_end = out[0].tracked && e.translation_m.norm() < 0.1e-3;
-    }
-  }
-  EXPECT_GT(lost_mid, n / 10) << "the part was out of view: loss must be reported";
+  run(s, "ours",
+      [&](int k, int n, const synth::StereoFrame& f, const std::vector<PartEstimate>& out) {
+        frames = n;
+        const PoseError e = pose_error(out[0].camera_T_part, f.truth.camera_T_part[0]);
+        if (out[0].tracked && e.translation_m.norm() > 2e-3) ++wrong_but_tracked;
+        if (k > n * 2 / 5 && k < n * 3 / 5 && !out[0].tracked) ++lost_mid;
+        if (k == n - 1) tracked_at_end = out[0].tracked && e.translation_m.norm() < 0.1e-3;
+      });
+  EXPECT_GT(lost_mid, frames / 10) << "the part was out of view: loss must be reported";
   EXPECT_EQ(wrong_but_tracked, 0) << "a wrong pose was reported as tracked";
   EXPECT_TRUE(tracked_at_end) << "tracking must recover when the part is back";
 }
@@ -100,36 +81,23 @@ TEST_F(EstimatorTest, OursNeverReportsAWrongPoseAsTrackedUnderOcclusion) {
   auto s = testing::spec("cd", "table2-fast", 2, 2, 0);
   s.fps = 25;
   s.occlusion = true;
-  synth::Generator g(ctx, s);
-  auto est = make_estimator("ours", ctx, g.rig(), testing::meshes(g.info()));
-  synth::StereoFrame f;
-  g.frame(0, f);
-  est->start(0, f.truth.camera_T_part[0]);
-  std::vector<PartEstimate> out;
-  int tracked = 0;
-  for (int k = 1; k < g.info().frames; ++k) {
-    g.frame(k, f);
-    est->track(f.left, f.right, out);
-    if (!out[0].tracked) continue;
-    ++tracked;
-    const PoseError e = pose_error(out[0].camera_T_part, f.truth.camera_T_part[0]);
-    EXPECT_LT(e.translation_m.norm(), 0.5e-3) << "frame " << k;
-    EXPECT_LT(e.rotation_rad.norm(), 0.5 * M_PI / 180) << "frame " << k;
-  }
-  EXPECT_GT(tracked, g.info().frames / 3);  // before the bar arrives, at least
+  int tracked = 0, frames = 0;
+  run(s, "ours",
+      [&](int k, int n, const synth::StereoFrame& f, const std::vector<PartEstimate>& out) {
+        frames = n;
+        if (!out[0].tracked) return;
+        ++tracked;
+        const PoseError e = pose_error(out[0].camera_T_part, f.truth.camera_T_part[0]);
+        EXPECT_LT(e.translation_m.norm(), 0.5e-3) << "frame " << k;
+        EXPECT_LT(e.rotation_rad.norm(), 0.5 * M_PI / 180) << "frame " << k;
+      });
+  EXPECT_GT(tracked, frames / 3);  // before the bar arrives, at least
 }
 
 TEST_F(EstimatorTest, OursPerCameraNoiseEstimateFollowsTheInjectedNoise) {
-  synth::Generator g(ctx, testing::spec("plug-jack", "static", 1.0, 6.0, 3));
-  auto est = make_estimator("ours", ctx, g.rig(), testing::meshes(g.info()));
-  synth::StereoFrame f;
-  g.frame(0, f);
-  for (int i = 0; i < 2; ++i) est->start(i, f.truth.camera_T_part[static_cast<std::size_t>(i)]);
   std::vector<PartEstimate> out;
-  for (int k = 1; k < 3; ++k) {
-    g.frame(k, f);
-    est->track(f.left, f.right, out);
-  }
+  run(testing::spec("plug-jack", "static", 1.0, 6.0, 3), "ours",
+      [&](int, int, const synth::StereoFrame&, const std::vector<PartEstimate>& o) { out = o; });
   ASSERT_EQ(out.size(), 2u);
   for (const auto& e : out) {
     EXPECT_TRUE(e.tracked);
