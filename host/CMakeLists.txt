@@ -21,10 +21,10 @@ target_link_libraries(vvs_parts PUBLIC OpenCV::core Eigen3::Eigen
 add_library(vvs_host host_config.cpp)
 target_link_libraries(vvs_host PUBLIC vvs_transport PRIVATE vvs_warnings)
 
-# The PBVS law (1)-(2): pure math on Eigen (issue 8).
-add_library(vvs_pbvs pbvs/pbvs_law.cpp)
+# The PBVS law (1)-(2), pure math on Eigen, and the taught-pose file (issue 8).
+add_library(vvs_pbvs pbvs/pbvs_law.cpp pbvs/taught_pose.cpp)
 target_include_directories(vvs_pbvs PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(vvs_pbvs PUBLIC Eigen3::Eigen PRIVATE vvs_warnings)
+target_link_libraries(vvs_pbvs PUBLIC Eigen3::Eigen PRIVATE vvs_common vvs_warnings)
 
 add_executable(vision-server vision_server_main.cpp)
 target_link_libraries(vision-server PRIVATE vvs_host CLI11::CLI11 spdlog::spdlog vvs_warnings)

@@ -44,7 +44,8 @@ endif()
 if(VVS_BUILD_HOST)
   vvs_add_gtest(test_vision LABEL vision
     SOURCES vision/test_host_config.cpp vision/test_cycle_average.cpp vision/test_pbvs_law.cpp
-    LIBS vvs_host vvs_pbvs)
+            vision/test_taught_pose.cpp
+    LIBS vvs_host vvs_pbvs vvs_common)
   vvs_add_gtest(test_camera LABEL vision
     SOURCES vision/test_camera.cpp vision/test_projection.cpp
     LIBS vvs_camera OpenCV::calib3d OpenCV::imgproc)
