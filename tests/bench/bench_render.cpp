@@ -14,6 +14,11 @@ namespace {
 
 using namespace vvs;
 
+// Wall time (llvmpipe renders on worker threads), medians of `reps` runs, in µs.
+#define VVS_RENDER_BENCHMARK(fn, reps)                                           \
+  BENCHMARK(fn)->Repetitions(reps)->ReportAggregatesOnly()->UseRealTime()->Unit( \
+      benchmark::kMicrosecond)
+
 struct Rig {
   render::GlContext ctx{render::GlContextOptions{}};
   camera::StereoCalibration cal =
@@ -77,16 +82,8 @@ void BM_Batch16OnePassRoi160x120(benchmark::State& s) {
 void BM_Batch16SeparateRoi160x120(benchmark::State& s) {
   batch(s, false);
 }
-BENCHMARK(BM_Batch16OnePassRoi160x120)
-    ->Repetitions(5)
-    ->ReportAggregatesOnly()
-    ->UseRealTime()
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Batch16SeparateRoi160x120)
-    ->Repetitions(5)
-    ->ReportAggregatesOnly()
-    ->UseRealTime()
-    ->Unit(benchmark::kMicrosecond);
+VVS_RENDER_BENCHMARK(BM_Batch16OnePassRoi160x120, 5);
+VVS_RENDER_BENCHMARK(BM_Batch16SeparateRoi160x120, 5);
 
 // The SSD of 16 hypotheses against a camera image, ROI 160x120: render batch +
 // GPU SSD (no image readback) against render batch + 16 readbacks + CPU SSD.
@@ -134,31 +131,11 @@ void BM_Ssd16Gpu640x480(benchmark::State& s) {
 void BM_Ssd1Gpu640x480(benchmark::State& s) {
   ssd(s, true, 1, 640, 480);
 }
-BENCHMARK(BM_Ssd16GpuRoi160x120)
-    ->Repetitions(5)
-    ->ReportAggregatesOnly()
-    ->UseRealTime()
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Ssd16ReadbackCpuRoi160x120)
-    ->Repetitions(5)
-    ->ReportAggregatesOnly()
-    ->UseRealTime()
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Ssd1GpuRoi160x120)
-    ->Repetitions(5)
-    ->ReportAggregatesOnly()
-    ->UseRealTime()
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Ssd16Gpu640x480)
-    ->Repetitions(3)
-    ->ReportAggregatesOnly()
-    ->UseRealTime()
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Ssd1Gpu640x480)
-    ->Repetitions(5)
-    ->ReportAggregatesOnly()
-    ->UseRealTime()
-    ->Unit(benchmark::kMicrosecond);
+VVS_RENDER_BENCHMARK(BM_Ssd16GpuRoi160x120, 5);
+VVS_RENDER_BENCHMARK(BM_Ssd16ReadbackCpuRoi160x120, 5);
+VVS_RENDER_BENCHMARK(BM_Ssd1GpuRoi160x120, 5);
+VVS_RENDER_BENCHMARK(BM_Ssd16Gpu640x480, 3);
+VVS_RENDER_BENCHMARK(BM_Ssd1Gpu640x480, 5);
 
 // Upload of a 640x480 camera frame and its gradients in the whole image or
 // in the part's window.
@@ -181,16 +158,8 @@ void BM_Gradients640x480(benchmark::State& s) {
 void BM_GradientsRoi160x120(benchmark::State& s) {
   gradients(s, 160, 120);
 }
-BENCHMARK(BM_Gradients640x480)
-    ->Repetitions(5)
-    ->ReportAggregatesOnly()
-    ->UseRealTime()
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_GradientsRoi160x120)
-    ->Repetitions(5)
-    ->ReportAggregatesOnly()
-    ->UseRealTime()
-    ->Unit(benchmark::kMicrosecond);
+VVS_RENDER_BENCHMARK(BM_Gradients640x480, 5);
+VVS_RENDER_BENCHMARK(BM_GradientsRoi160x120, 5);
 
 // One Gauss-Newton system (JᵀJ, Jᵀr) from a rendered template against the
 // camera frame: on the GPU (no readback), or read back and reduced on the CPU
@@ -235,21 +204,9 @@ void BM_NormalEquationsGpuRoi160x120(benchmark::State& s) {
 void BM_NormalEquationsReadbackCpuRoi160x120(benchmark::State& s) {
   normal_equations(s, 160, 120, false);
 }
-BENCHMARK(BM_NormalEquationsGpu640x480)
-    ->Repetitions(5)
-    ->ReportAggregatesOnly()
-    ->UseRealTime()
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_NormalEquationsGpuRoi160x120)
-    ->Repetitions(5)
-    ->ReportAggregatesOnly()
-    ->UseRealTime()
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_NormalEquationsReadbackCpuRoi160x120)
-    ->Repetitions(5)
-    ->ReportAggregatesOnly()
-    ->UseRealTime()
-    ->Unit(benchmark::kMicrosecond);
+VVS_RENDER_BENCHMARK(BM_NormalEquationsGpu640x480, 5);
+VVS_RENDER_BENCHMARK(BM_NormalEquationsGpuRoi160x120, 5);
+VVS_RENDER_BENCHMARK(BM_NormalEquationsReadbackCpuRoi160x120, 5);
 
 // Render + readback of intensity, depth and mask, 640x480: synchronous reads
 // against PBO reads finished one frame later (the copy overlaps the next render).
@@ -285,16 +242,8 @@ void BM_Render640x480SyncReadback(benchmark::State& s) {
 void BM_Render640x480PboReadback(benchmark::State& s) {
   readback(s, true);
 }
-BENCHMARK(BM_Render640x480SyncReadback)
-    ->Repetitions(5)
-    ->ReportAggregatesOnly()
-    ->UseRealTime()
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Render640x480PboReadback)
-    ->Repetitions(5)
-    ->ReportAggregatesOnly()
-    ->UseRealTime()
-    ->Unit(benchmark::kMicrosecond);
+VVS_RENDER_BENCHMARK(BM_Render640x480SyncReadback, 5);
+VVS_RENDER_BENCHMARK(BM_Render640x480PboReadback, 5);
 
 void BM_Render640x480(benchmark::State& s) {
   run(s, 640, 480, false);
@@ -308,26 +257,10 @@ void BM_RenderRoi160x120Readback(benchmark::State& s) {
 void BM_RenderRoi80x60Readback(benchmark::State& s) {
   run(s, 80, 60, true);
 }
-BENCHMARK(BM_Render640x480)
-    ->Repetitions(5)
-    ->ReportAggregatesOnly()
-    ->UseRealTime()
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Render640x480Readback)
-    ->Repetitions(5)
-    ->ReportAggregatesOnly()
-    ->UseRealTime()
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_RenderRoi160x120Readback)
-    ->Repetitions(5)
-    ->ReportAggregatesOnly()
-    ->UseRealTime()
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_RenderRoi80x60Readback)
-    ->Repetitions(5)
-    ->ReportAggregatesOnly()
-    ->UseRealTime()
-    ->Unit(benchmark::kMicrosecond);
+VVS_RENDER_BENCHMARK(BM_Render640x480, 5);
+VVS_RENDER_BENCHMARK(BM_Render640x480Readback, 5);
+VVS_RENDER_BENCHMARK(BM_RenderRoi160x120Readback, 5);
+VVS_RENDER_BENCHMARK(BM_RenderRoi80x60Readback, 5);
 
 }  // namespace
 
