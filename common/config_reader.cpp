@@ -282,6 +282,19 @@ std::string ConfigSection::text(std::string_view key) {
   return value.Scalar();
 }
 
+std::vector<std::string> ConfigSection::texts(std::string_view key, std::size_t max_items) {
+  const YAML::Node value = take(key);
+  const std::string what = "expected a list of at most " + std::to_string(max_items) + " strings";
+  if (!value.IsSequence() || value.size() > max_items) fail(key, what + ", got " + describe(value));
+  std::vector<std::string> out;
+  for (std::size_t i = 0; i < value.size(); ++i) {
+    if (!value[i].IsScalar() || value[i].Scalar().empty())
+      fail(key, what + ", element " + std::to_string(i) + " is " + describe(value[i]));
+    out.push_back(value[i].Scalar());
+  }
+  return out;
+}
+
 std::string ConfigSection::text(std::string_view key, std::string_view fallback) {
   return has(key) ? text(key) : std::string(fallback);
 }

@@ -76,6 +76,8 @@ class ConfigSection {
     read_numbers(key, min, max, out.data(), N);
     return out;
   }
+  // A list of 0..max_items non-empty strings.
+  std::vector<std::string> texts(std::string_view key, std::size_t max_items);
   bool boolean(std::string_view key);
   bool boolean(std::string_view key, bool fallback);
   std::string text(std::string_view key);

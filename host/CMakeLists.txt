@@ -18,16 +18,13 @@ target_link_libraries(vvs_parts PUBLIC OpenCV::core Eigen3::Eigen
                                 PRIVATE vvs_common assimp::assimp OpenCV::imgcodecs OpenCV::imgproc
                                         vvs_warnings)
 
-add_library(vvs_host host_config.cpp)
-target_link_libraries(vvs_host PUBLIC vvs_transport PRIVATE vvs_warnings)
-
 # The PBVS law (1)-(2), pure math on Eigen, and the taught-pose file (issue 8).
 add_library(vvs_pbvs pbvs/pbvs_law.cpp pbvs/taught_pose.cpp)
 target_include_directories(vvs_pbvs PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vvs_pbvs PUBLIC Eigen3::Eigen PRIVATE vvs_common vvs_warnings)
 
-add_executable(vision-server vision_server_main.cpp)
-target_link_libraries(vision-server PRIVATE vvs_host CLI11::CLI11 spdlog::spdlog vvs_warnings)
+add_library(vvs_host host_config.cpp)
+target_link_libraries(vvs_host PUBLIC vvs_transport vvs_pbvs PRIVATE vvs_common vvs_warnings)
 
 # Headless OpenGL 4.5 core through EGL (device platform, else Mesa surfaceless); GL
 # entry points from libepoxy. Host build only: the RT box has no OpenGL.
@@ -70,3 +67,22 @@ target_link_libraries(vvs_estimate PUBLIC vvs_synth vvs_part_renderer Eigen3::Ei
 
 add_executable(vvs-track estimate/vvs_track_main.cpp)
 target_link_libraries(vvs-track PRIVATE vvs_estimate CLI11::CLI11 vvs_warnings)
+
+# Camera sources (issue 8): OpenCV VideoCapture, recorded sequences, pairing by time.
+add_library(vvs_capture capture/stereo_pairer.cpp capture/sequence_source.cpp
+                        capture/video_capture_source.cpp)
+target_link_libraries(vvs_capture PUBLIC vvs_synth OpenCV::core OpenCV::videoio
+                                  PRIVATE vvs_common OpenCV::imgproc vvs_warnings)
+
+# The vision server's pipeline: set-up, the quality gate, the controller link,
+# per-frame logs, overlay, teaching (issue 8).
+add_library(vvs_server server/servo_gate.cpp server/controller_link.cpp server/vision_setup.cpp
+                       server/frame_log.cpp server/overlay.cpp server/vision_pipeline.cpp
+                       server/teach.cpp)
+target_link_libraries(vvs_server PUBLIC vvs_host vvs_capture vvs_estimate vvs_pbvs
+                                 PRIVATE vvs_common spdlog::spdlog OpenCV::imgproc
+                                         OpenCV::imgcodecs OpenCV::highgui vvs_warnings)
+
+add_executable(vision-server vision_server_main.cpp)
+target_link_libraries(vision-server PRIVATE vvs_server vvs_host CLI11::CLI11 spdlog::spdlog
+                                            vvs_warnings)

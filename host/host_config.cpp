@@ -6,6 +6,141 @@
 
 namespace vvs::host {
 
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+// {position_mm: [x, y, z], rpy_deg: [roll, pitch, yaw]} (R = Rz Ry Rx).
+Eigen::Isometry3d read_pose(ConfigSection s, double max_mm) {
+  const auto p = s.numbers<3>("position_mm", -max_mm, max_mm);
+  const auto r = s.numbers<3>("rpy_deg", -360.0, 360.0);
+  Eigen::Isometry3d x = Eigen::Isometry3d::Identity();
+  x.translation() = Eigen::Vector3d(p[0], p[1], p[2]) * 1e-3;
+  x.linear() = pbvs::from_rpy(Eigen::Vector3d(r[0], r[1], r[2]) * kDeg);
+  return x;
+}
+
+CameraConfig read_cameras(ConfigSection s) {
+  CameraConfig c;
+  const auto source = s.choice("source", {"sequence", "video", "shared_memory"});
+  if (source == "sequence") {
+    c.kind = CameraConfig::Kind::kSequence;
+    c.sequence = s.path("sequence");
+  } else if (source == "video") {
+    c.kind = CameraConfig::Kind::kVideo;
+    // Device numbers stay as written; files and patterns are relative to the config.
+    const auto stream = [&](std::string_view key) {
+      const std::string t = s.text(key);
+      const bool device =
+          t.rfind("/dev/", 0) == 0 || t.find_first_not_of("0123456789") == std::string::npos;
+      return device ? t : s.path(key).string();
+    };
+    c.left = stream("left");
+    c.right = stream("right");
+  } else {
+    c.kind = CameraConfig::Kind::kSharedMemory;
+    c.shared_memory = s.text("shared_memory");
+  }
+  c.fps = s.number("fps", 0.1, 1000.0, 25.0);
+  c.realtime = s.boolean("realtime", true);
+  c.max_skew_s = s.number("max_skew_ms", 0.0, 1000.0, 5.0) * 1e-3;
+  c.timeout_s = s.number("timeout_ms", 10.0, 60'000.0, 1000.0) * 1e-3;
+  c.first = static_cast<int>(s.integer("first_frame", 0, 10'000'000, 0));
+  c.frames = static_cast<int>(s.integer("frames", 0, 10'000'000, 0));
+  return c;
+}
+
+PartConfig read_part(ConfigSection s, bool may_start_at_hand, bool has_truth) {
+  PartConfig p;
+  p.description = s.path("description");
+  const auto initial = s.choice("initial", {"pose", "sequence_truth", "hand"});
+  if (initial == "pose") {
+    p.initial = PartConfig::Initial::kPose;
+    p.left_T_part = read_pose(s, 10'000.0);
+    if (p.left_T_part.translation().z() <= 0)
+      s.fail("position_mm", "must be in front of the camera (z > 0)");
+  } else if (initial == "sequence_truth") {
+    if (!has_truth) s.fail("initial", "sequence_truth needs cameras.source: sequence");
+    p.initial = PartConfig::Initial::kSequenceTruth;
+  } else {
+    if (!may_start_at_hand)
+      s.fail("initial", "only ObjectM (held by the hand) can start at the hand");
+    p.initial = PartConfig::Initial::kHand;
+  }
+  return p;
+}
+
+PbvsConfig read_pbvs(ConfigSection root) {
+  PbvsConfig p;
+  auto s = root.section("pbvs");
+  p.law.gain = s.number("gain", 0.001, 1.0);
+  p.law.orientation = s.choice("orientation_error", {"so3", "paper"}, "so3") == "paper"
+                          ? pbvs::OrientationError::kPaper
+                          : pbvs::OrientationError::kSo3;
+  p.taught_pose = s.path("taught_pose");
+  p.hand_T_m = read_pose(s.section("hand_T_m"), 2000.0);
+  p.base_T_left = read_pose(root.section("camera_to_base"), 10'000.0);
+  // R_L of (1)-(2) maps base-frame vectors into Σ_L.
+  p.law.base_to_left = p.base_T_left.linear().transpose();
+  p.max_step_m = s.number("max_step_mm", 0.001, 100.0, 5.0) * 1e-3;
+  p.max_step_rad = s.number("max_step_deg", 0.001, 30.0, 1.0) * kDeg;
+  p.max_position_std_m = s.number("max_position_std_mm", 0.0001, 100.0, 1.0) * 1e-3;
+  p.max_rotation_std_rad = s.number("max_rotation_std_deg", 0.0001, 30.0, 0.5) * kDeg;
+  p.settle_m = s.number("settle_mm", 0.0, 100.0, 0.1) * 1e-3;
+  p.settle_rad = s.number("settle_deg", 0.0, 30.0, 0.05) * kDeg;
+  p.cycle_window = static_cast<int>(s.integer("cycle_window", 1, 1000, 10));
+  return p;
+}
+
+OverlayConfig read_overlay(ConfigSection s) {
+  OverlayConfig o;
+  const auto mode = s.choice("mode", {"off", "auto", "window", "images", "video"});
+  using M = OverlayConfig::Mode;
+  o.mode = mode == "off"      ? M::kOff
+           : mode == "auto"   ? M::kAuto
+           : mode == "window" ? M::kWindow
+           : mode == "images" ? M::kImages
+                              : M::kVideo;
+  if (o.mode == M::kImages || o.mode == M::kVideo || (o.mode == M::kAuto && s.has("path")))
+    o.path = s.path("path");
+  if (o.mode == M::kAuto && o.path.empty())
+    s.fail("path", "auto needs a path for when there is no display");
+  o.every = static_cast<int>(s.integer("every", 1, 10'000, 1));
+  return o;
+}
+
+VisionConfig read_vision(ConfigSection root) {
+  VisionConfig v;
+  v.calibration = root.path("calibration");
+  v.cameras = read_cameras(root.section("cameras"));
+  const bool has_truth = v.cameras.kind == CameraConfig::Kind::kSequence;
+  auto parts = root.section("parts");
+  v.m = read_part(parts.section("M"), true, has_truth);
+  v.f = read_part(parts.section("F"), false, has_truth);
+  if (auto e = root.optional_section("estimator")) {
+    v.method =
+        e->choice("method", {"ours", "paper-wls", "paper-hybrid", "paper-hybrid-lsq"}, "ours");
+    if (e->has("settings")) {
+      for (const auto& t : e->texts("settings", 64)) {
+        const auto eq = t.find('=');
+        if (eq == 0 || eq == std::string::npos || eq + 1 == t.size())
+          e->fail("settings", "'" + t + "' is not key=value");
+        v.settings.emplace_back(t.substr(0, eq), t.substr(eq + 1));
+      }
+    }
+  }
+  v.pbvs = read_pbvs(root);
+  if (auto o = root.optional_section("overlay")) v.overlay = read_overlay(*o);
+  if (auto t = root.optional_section("telemetry")) {
+    if (t->has("frames_csv")) v.frames_csv = t->path("frames_csv");
+    if (t->has("controller_csv")) v.controller_csv = t->path("controller_csv");
+  }
+  v.egl_platform = root.choice("egl_platform", {"auto", "device", "surfaceless"}, "auto");
+  return v;
+}
+
+}  // namespace
+
 HostConfig load_host_config(const std::filesystem::path& file) {
   auto doc = ConfigFile::load(file);
   auto root = doc.root();
@@ -25,6 +160,8 @@ HostConfig load_host_config(const std::filesystem::path& file) {
     t.ack_timeout_s = s->number("ack_timeout_ms", 10.0, 60'000.0, 2000.0) * 1e-3;
     c.test_stream = t;
   }
+  // The camera pipeline's keys are all or nothing: `cameras:` opens it.
+  if (root.has("cameras")) c.vision = read_vision(root);
   c.log_level = root.choice("log_level", {"trace", "debug", "info", "warn", "error"}, "info");
   doc.finish();
   return c;

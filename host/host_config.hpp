@@ -6,7 +6,12 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
+#include <Eigen/Geometry>
+
+#include "host/pbvs/pbvs_law.hpp"
 #include "proto/link_config.hpp"
 
 namespace vvs::host {
@@ -22,9 +27,63 @@ struct TestStreamConfig {
   double ack_timeout_s = 2.0;
 };
 
+// Where the stereo pairs come from (host/capture/).
+struct CameraConfig {
+  enum class Kind { kSequence, kVideo, kSharedMemory };
+  Kind kind = Kind::kSequence;
+  std::filesystem::path sequence;  // kSequence: a folder as vvs-synth writes it
+  std::string left, right;         // kVideo: device, file or printf pattern each
+  std::string shared_memory;       // kSharedMemory: the frame object's name
+  double fps = 25;                 // recorded video streams' frame rate
+  bool realtime = true;            // recorded sources: pace at their frame rate
+  double max_skew_s = 0.005;       // live cameras: pairs further apart are dropped
+  double timeout_s = 1.0;          // no pair for this long: the camera is lost (hold)
+  int first = 0, frames = 0;       // recorded sources: first frame, how many (0: all)
+};
+
+// A part and where its tracking starts.
+struct PartConfig {
+  enum class Initial { kPose, kSequenceTruth, kHand };
+  std::filesystem::path description;  // hw/parts/*.yaml
+  Initial initial = Initial::kPose;
+  Eigen::Isometry3d left_T_part = Eigen::Isometry3d::Identity();  // kPose
+};
+
+struct PbvsConfig {
+  pbvs::PbvsParameters law;  // gain, R_L (from base_T_left), orientation mode
+  Eigen::Isometry3d base_T_left = Eigen::Isometry3d::Identity();  // camera-to-base
+  Eigen::Isometry3d hand_T_m = Eigen::Isometry3d::Identity();     // the grasp: T_M^H
+  std::filesystem::path taught_pose;                              // vision-server teach writes it
+  double max_step_m = 0.005, max_step_rad = 0.02;  // per command; keep below the controller's
+  double max_position_std_m = 0.001, max_rotation_std_rad = 0.01;  // gate: above, hold
+  double settle_m = 0.0001, settle_rad = 0.001;                    // |e| below both: settled
+  int cycle_window = 10;  // T: moving average of this many cycles
+};
+
+struct OverlayConfig {
+  enum class Mode { kOff, kAuto, kWindow, kImages, kVideo };
+  Mode mode = Mode::kOff;
+  std::filesystem::path path;  // kImages: a folder; kVideo: an .avi file (MJPG)
+  int every = 1;               // draw every n-th frame
+};
+
+// The camera pipeline (`vision-server run` and `teach`).
+struct VisionConfig {
+  std::filesystem::path calibration;  // OpenCV FileStorage stereo calibration
+  CameraConfig cameras;
+  PartConfig m, f;                                            // ObjectM (held by the hand), ObjectF
+  std::string method = "ours";                                // make_estimator's names
+  std::vector<std::pair<std::string, std::string>> settings;  // estimator key=value
+  PbvsConfig pbvs;
+  OverlayConfig overlay;
+  std::filesystem::path frames_csv, controller_csv;  // empty: not written
+  std::string egl_platform = "auto";
+};
+
 struct HostConfig {
   proto::LinkConfig link;
   std::optional<TestStreamConfig> test_stream;
+  std::optional<VisionConfig> vision;
   std::string log_level = "info";
 };
 

@@ -1,7 +1,10 @@
 // vision-server: estimates the parts' poses from the stereo cameras and streams
-// servo commands to the controller. Until the camera pipeline exists, only
-// --test-stream is available: a scripted command stream over the real,
-// authenticated link, acknowledged through the controller's telemetry.
+// servo commands to the controller.
+//   vision-server --config C [run]   the camera pipeline (host/server/vision_pipeline.hpp)
+//   vision-server --config C teach   store the parts' relative pose as the goal
+//   vision-server --config C --test-stream   a scripted command stream over the
+//     real, authenticated link, acknowledged through the controller's telemetry
+//     (a link check for bring-up, no cameras).
 #include <cstdio>
 #include <random>
 
@@ -11,8 +14,12 @@
 #include "common/clock.hpp"
 #include "common/config_reader.hpp"
 #include "common/process.hpp"
+#include "host/camera/stereo_calibration.hpp"
 #include "host/cycle_average.hpp"
 #include "host/host_config.hpp"
+#include "host/parts/part_model.hpp"
+#include "host/server/teach.hpp"
+#include "host/server/vision_pipeline.hpp"
 #include "proto/eigen_convert.hpp"
 #include "proto/link_config.hpp"
 #include "proto/link_summary.hpp"
@@ -176,6 +183,21 @@ int main(int argc, char** argv) {
   app.add_flag("--test-stream", test_stream,
                "send the scripted command stream of test_stream: and wait for the controller's "
                "acknowledgement");
+  vvs::server::RunOptions run;
+  auto* run_cmd = app.add_subcommand("run", "the camera pipeline (the default)");
+  run_cmd->add_option("--frames", run.max_frames, "stop after this many frames (0: all)")
+      ->check(CLI::NonNegativeNumber);
+  run_cmd
+      ->add_option("--until-settled", run.until_settled,
+                   "stop after this many settled frames in a row (0: never)")
+      ->check(CLI::NonNegativeNumber);
+  vvs::server::TeachOptions teach;
+  auto* teach_cmd = app.add_subcommand("teach", "store ObjectM's pose relative to ObjectF");
+  teach_cmd->add_option("--out", teach.out, "taught-pose file (default: pbvs.taught_pose)");
+  teach_cmd->add_option("--left", teach.left_image, "left image (default: the camera source)");
+  teach_cmd->add_option("--right", teach.right_image, "right image");
+  teach_cmd->add_option("--passes", teach.passes, "estimator passes over the pair")
+      ->check(CLI::Range(1, 1000));
   CLI11_PARSE(app, argc, argv);
 
   HostConfig cfg;
@@ -183,31 +205,46 @@ int main(int argc, char** argv) {
   try {
     cfg = vvs::host::load_host_config(config_file);
     link = vvs::proto::Link::prepare(cfg.link);
+    if (cfg.vision) {  // the files the pipeline reads at start, checked now
+      vvs::camera::load_stereo_calibration(cfg.vision->calibration);
+      vvs::parts::load_part(cfg.vision->m.description);
+      vvs::parts::load_part(cfg.vision->f.description);
+    }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "vision-server: %s\n", e.what());
     return 2;
   }
   if (check_only) {
-    std::printf("vision-server: %s is valid (key id %08x, listen %s, controller at %s)\n",
+    std::printf("vision-server: %s is valid (key id %08x, listen %s, controller at %s%s)\n",
                 config_file.c_str(), link->key.id(), link->bind.to_string().c_str(),
-                link->peer.to_string().c_str());
+                link->peer.to_string().c_str(), cfg.vision ? ", camera pipeline" : "");
     return 0;
-  }
-  if (!test_stream) {
-    std::fprintf(stderr,
-                 "vision-server: the camera pipeline is not in this build yet; run with "
-                 "--test-stream\n");
-    return 2;
-  }
-  if (!cfg.test_stream) {
-    std::fprintf(stderr, "vision-server: %s: --test-stream needs a test_stream: section\n",
-                 config_file.c_str());
-    return 2;
   }
   vvs::set_log_level(cfg.log_level);
   vvs::install_stop_signals();
+  if (test_stream) {
+    if (!cfg.test_stream) {
+      std::fprintf(stderr, "vision-server: %s: --test-stream needs a test_stream: section\n",
+                   config_file.c_str());
+      return 2;
+    }
+    try {
+      return run_test_stream(*cfg.test_stream, *link);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "vision-server: %s\n", e.what());
+      return 1;
+    }
+  }
+  if (!cfg.vision) {
+    std::fprintf(stderr,
+                 "vision-server: %s has no cameras: section (the camera pipeline); for a link "
+                 "check use --test-stream\n",
+                 config_file.c_str());
+    return 2;
+  }
   try {
-    return run_test_stream(*cfg.test_stream, *link);
+    if (*teach_cmd) return vvs::server::teach(cfg, &*link, teach);
+    return vvs::server::run_pipeline(cfg, *link, run);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "vision-server: %s\n", e.what());
     return 1;

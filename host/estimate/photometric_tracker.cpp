@@ -536,12 +536,8 @@ struct PhotometricTracker::Impl {
       const double v1 = final_eval.sigma[1] * final_eval.sigma[1];
       out.weight[j] = (j == 0 ? v1 : v0) / (v0 + v1);  // the paper's (7), for comparison
     }
-    const auto largest_std = [](const Eigen::Matrix3d& block) {
-      return std::sqrt(std::max(
-          0.0, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(block).eigenvalues().maxCoeff()));
-    };
-    const double position_std = largest_std(out.covariance.topLeftCorner<3, 3>());
-    const double rotation_std = largest_std(out.covariance.bottomRightCorner<3, 3>());
+    const double position_std = out.position_std();
+    const double rotation_std = out.rotation_std();
     const double correlation = std::min(final_eval.correlation[0], final_eval.correlation[1]);
     const bool ok = final_eval.total > 0 && x.matrix().allFinite() && out.covariance.allFinite() &&
                     correlation >= o.min_correlation &&

@@ -8,12 +8,16 @@
 // thread. Set-up (construction, start) allocates and throws; track() reuses
 // its buffers and reports trouble in PartEstimate, not by throwing.
 
+#include <algorithm>
+#include <array>
+#include <cmath>
 #include <memory>
 #include <string>
 #include <string_view>
 #include <utility>
 #include <vector>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
@@ -31,6 +35,15 @@ struct PartEstimate {
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();  // (v, ω), left
   std::array<double, 2> noise_sigma{};  // residual scale per camera (grey levels)
   std::array<double, 2> weight{};       // per-camera weight used in the joint cost
+
+  // The largest standard deviation along any direction, of position (m) and
+  // of orientation (rad): what loss detection and the servo gate compare.
+  double position_std() const { return largest_std(covariance.topLeftCorner<3, 3>()); }
+  double rotation_std() const { return largest_std(covariance.bottomRightCorner<3, 3>()); }
+  static double largest_std(const Eigen::Matrix3d& block) {
+    return std::sqrt(std::max(
+        0.0, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(block).eigenvalues().maxCoeff()));
+  }
 };
 
 class StereoEstimator {

@@ -1,0 +1,134 @@
+#include "host/server/controller_link.hpp"
+
+#include <cmath>
+
+#include <spdlog/spdlog.h>
+
+#include "common/clock.hpp"
+#include "proto/link_summary.hpp"
+
+namespace vvs::server {
+
+ControllerLink::ControllerLink(const proto::Link& link, const std::filesystem::path& csv)
+    : link_(link), endpoint_(link.open(proto::PeerRole::host, proto::PeerRole::controller)) {
+  if (!csv.empty()) {
+    csv_.open(csv);
+    if (!csv_) throw std::runtime_error("cannot write " + csv.string());
+    csv_ << "time_ns,sequence,state,last_command_sequence,commands_accepted,commands_refused,"
+            "hand_x_mm,hand_y_mm,hand_z_mm,q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,q7_deg,"
+            "loop_p99_us,faults\n";
+  }
+  sender_ = std::thread([this] { send_loop(); });
+  receiver_ = std::thread([this] { receive_loop(); });
+}
+
+ControllerLink::~ControllerLink() {
+  stop();
+}
+
+void ControllerLink::stop() {
+  {
+    std::lock_guard lock(mutex_);
+    stop_ = true;
+  }
+  changed_.notify_all();
+  if (sender_.joinable()) sender_.join();
+  if (receiver_.joinable()) receiver_.join();
+}
+
+void ControllerLink::send(const vvs::v1::Envelope& envelope) {
+  {
+    std::lock_guard lock(mutex_);
+    queue_.push_back(envelope);
+  }
+  changed_.notify_all();
+}
+
+void ControllerLink::send_loop() {
+  vvs::v1::Envelope env;
+  for (;;) {
+    {
+      std::unique_lock lock(mutex_);
+      changed_.wait(lock, [&] { return stop_ || !queue_.empty(); });
+      if (queue_.empty()) return;  // stopping, and everything was sent
+      env = std::move(queue_.front());
+      queue_.pop_front();
+    }
+    if (env.has_command()) env.mutable_command()->set_send_time_ns(wall_time_ns());
+    const bool ok = endpoint_->send(env, link_.peer);
+    std::lock_guard lock(mutex_);
+    if (ok) ++sent_;
+  }
+}
+
+void ControllerLink::receive_loop() {
+  proto::SecureEndpoint::Received in;
+  for (;;) {
+    {
+      std::lock_guard lock(mutex_);
+      if (stop_) return;
+    }
+    if (!endpoint_->receive(20, in) || !in.envelope.has_telemetry()) continue;
+    const auto& t = in.envelope.telemetry();
+    std::lock_guard lock(mutex_);
+    if (status_.seen && t.sequence() <= status_.latest.sequence()) continue;  // reordered
+    for (const auto& f : t.faults()) {
+      spdlog::error("controller fault (command {}): {} ({})", f.command_sequence(), f.reason(),
+                    vvs::v1::FaultCode_Name(f.code()));
+      status_.faulted = true;
+      status_.fault = f.reason();
+    }
+    if (t.state() == vvs::v1::SUPERVISOR_STATE_FAULT) {
+      status_.faulted = true;
+      if (status_.fault.empty()) status_.fault = t.active_fault().reason();
+    }
+    if (!status_.seen) status_.first = t;
+    status_.latest = t;
+    status_.seen = true;
+    ++status_.telemetry;
+    log_csv(t);
+    changed_.notify_all();
+  }
+}
+
+void ControllerLink::log_csv(const vvs::v1::Telemetry& t) {
+  if (!csv_.is_open()) return;
+  const auto& h = t.hand().position_m();
+  csv_ << t.time_ns() << ',' << t.sequence() << ',' << vvs::v1::SupervisorState_Name(t.state())
+       << ',' << t.last_command_sequence() << ',' << t.commands_accepted() << ','
+       << t.commands_refused() << ',' << h.x() * 1e3 << ',' << h.y() * 1e3 << ',' << h.z() * 1e3;
+  for (int j = 0; j < 7; ++j)
+    csv_ << ',' << (j < t.joint_position_rad_size() ? t.joint_position_rad(j) * 180 / M_PI : 0.0);
+  csv_ << ',' << static_cast<double>(t.loop().p99_ns()) * 1e-3 << ",\"";
+  for (int i = 0; i < t.faults_size(); ++i) csv_ << (i ? "; " : "") << t.faults(i).reason();
+  csv_ << "\"\n";
+}
+
+ControllerStatus ControllerLink::status() const {
+  std::lock_guard lock(mutex_);
+  return status_;
+}
+
+bool ControllerLink::wait(const std::function<bool(const ControllerStatus&)>& done,
+                          double timeout_s) const {
+  std::unique_lock lock(mutex_);
+  return changed_.wait_for(lock, std::chrono::duration<double>(timeout_s),
+                           [&] { return done(status_); });
+}
+
+void ControllerLink::clear_fault() {
+  std::lock_guard lock(mutex_);
+  status_.faulted = false;
+  status_.fault.clear();
+}
+
+std::uint64_t ControllerLink::sent() const {
+  std::lock_guard lock(mutex_);
+  return sent_;
+}
+
+std::string ControllerLink::reject_summary() const {
+  return proto::reject_summary(endpoint_->receiver());
+}
+
+}  // namespace vvs::server

@@ -1,0 +1,73 @@
+#pragma once
+// The vision server's side of the link to the servo controller, on two
+// threads of its own: a sender that seals and sends queued envelopes in order
+// (so estimation never waits on the socket), and a receiver that takes the
+// controller's telemetry, keeps the newest, logs it (CSV) and notices faults.
+// SecureEndpoint's send and receive paths share only the socket, so one
+// thread each may use them at once.
+//
+// Not real-time: the host side. Construction opens the socket and throws.
+
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "proto/link_config.hpp"
+#include "proto/vvs.pb.h"
+
+namespace vvs::server {
+
+struct ControllerStatus {
+  bool seen = false;                 // any telemetry yet
+  bool faulted = false;              // a fault reported since the last clear_fault()
+  std::string fault;                 // its reason, as the controller words it
+  vvs::v1::Telemetry first, latest;  // the first and the newest telemetry
+  std::uint64_t telemetry = 0;       // messages received
+};
+
+class ControllerLink {
+ public:
+  // `csv` (empty: none) gets one line per telemetry message.
+  ControllerLink(const proto::Link& link, const std::filesystem::path& csv);
+  ~ControllerLink();
+  ControllerLink(const ControllerLink&) = delete;
+  ControllerLink& operator=(const ControllerLink&) = delete;
+
+  // Queues a command; the sender stamps send_time_ns just before sealing it.
+  void send(const vvs::v1::Envelope& envelope);
+  ControllerStatus status() const;
+  // Waits until `done(status)` or the timeout; true if done.
+  bool wait(const std::function<bool(const ControllerStatus&)>& done, double timeout_s) const;
+  // Forgets a fault reported so far (the one an ENABLE is about to clear).
+  void clear_fault();
+  std::uint64_t sent() const;
+  // Sends what is queued, then stops both threads (idempotent; the destructor calls it).
+  void stop();
+  // The receiver's reject counters; call after stop().
+  std::string reject_summary() const;
+
+ private:
+  void send_loop();
+  void receive_loop();
+  void log_csv(const vvs::v1::Telemetry& t);
+
+  const proto::Link& link_;
+  std::unique_ptr<proto::SecureEndpoint> endpoint_;
+  mutable std::mutex mutex_;
+  mutable std::condition_variable changed_;
+  std::deque<vvs::v1::Envelope> queue_;
+  ControllerStatus status_;
+  std::uint64_t sent_ = 0;
+  bool stop_ = false;
+  std::ofstream csv_;
+  std::thread sender_, receiver_;
+};
+
+}  // namespace vvs::server

@@ -1,0 +1,62 @@
+#pragma once
+// Hands stereo pairs from the capture thread to the estimation thread: one
+// slot, newest wins. A pair the estimator had no time for is overwritten and
+// counted (like a camera's frame the pipeline was too slow for), so the
+// estimate always works on the freshest image. Buffers are swapped, not
+// copied, so the two threads reuse each other's images.
+
+#include <condition_variable>
+#include <cstdint>
+#include <mutex>
+
+#include "host/capture/camera_source.hpp"
+
+namespace vvs::server {
+
+class FrameMailbox {
+ public:
+  // Capture thread: deposit a pair (`frame` gets back an older buffer to reuse).
+  void put(capture::StereoFrame& frame) {
+    {
+      std::lock_guard lock(mutex_);
+      if (full_) ++overwritten_;
+      std::swap(slot_, frame);
+      full_ = true;
+    }
+    ready_.notify_one();
+  }
+  // Capture thread: the source ended or failed; take() reports it once empty.
+  void close(capture::ReadStatus why) {
+    {
+      std::lock_guard lock(mutex_);
+      closed_ = why;
+    }
+    ready_.notify_one();
+  }
+  // Estimation thread: kFrame with the newest pair, kTimeout, or why it closed.
+  capture::ReadStatus take(capture::StereoFrame& out, double timeout_s) {
+    std::unique_lock lock(mutex_);
+    ready_.wait_for(lock, std::chrono::duration<double>(timeout_s),
+                    [&] { return full_ || closed_ != capture::ReadStatus::kFrame; });
+    if (full_) {
+      std::swap(slot_, out);
+      full_ = false;
+      return capture::ReadStatus::kFrame;
+    }
+    return closed_ != capture::ReadStatus::kFrame ? closed_ : capture::ReadStatus::kTimeout;
+  }
+  std::uint64_t overwritten() const {
+    std::lock_guard lock(mutex_);
+    return overwritten_;
+  }
+
+ private:
+  mutable std::mutex mutex_;
+  std::condition_variable ready_;
+  capture::StereoFrame slot_;
+  bool full_ = false;
+  capture::ReadStatus closed_ = capture::ReadStatus::kFrame;  // kFrame: still open
+  std::uint64_t overwritten_ = 0;
+};
+
+}  // namespace vvs::server

@@ -1,0 +1,44 @@
+#pragma once
+// Whether a frame's estimates may move the robot, and how far: the quality
+// gate in front of the PBVS law. A frame whose estimate of either part is lost
+// or too uncertain sends HOLD, never motion; a displacement above the step
+// limit is shortened (never refused: the controller would fault on it). Pure
+// and allocation-free.
+
+#include <Eigen/Core>
+
+#include "host/estimate/stereo_estimator.hpp"
+
+namespace vvs::server {
+
+enum class HoldReason {
+  kNone,
+  kLostM,       // the estimator lost ObjectM
+  kLostF,       // ... ObjectF
+  kUncertainM,  // tracked, but the covariance is above the gate
+  kUncertainF,
+  kNotFinite,   // the law produced NaN/inf (never sent)
+  kCameraLost,  // no stereo pair within the camera timeout
+  kStarting,    // before the first estimate
+};
+const char* to_string(HoldReason reason);
+
+struct GateLimits {
+  double max_position_std_m = 0.001;
+  double max_rotation_std_rad = 0.01;
+};
+
+// kNone when both parts are tracked within the limits. Estimators that report
+// no covariance (all zeros) are gated on tracking alone.
+HoldReason gate(const estimate::PartEstimate& m, const estimate::PartEstimate& f,
+                const GateLimits& limits);
+
+// Scales dp and dw by one factor so that |dp| <= max_m and |dw| <= max_rad,
+// keeping the twist's direction (the hand still heads straight for the goal).
+// Returns the factor (1: unchanged).
+double limit_step(Eigen::Vector3d& dp, Eigen::Vector3d& dw, double max_m, double max_rad);
+
+// The PBVS error e (position m, orientation rad) is below both tolerances.
+bool settled(const Eigen::Matrix<double, 6, 1>& error, double tol_m, double tol_rad);
+
+}  // namespace vvs::server

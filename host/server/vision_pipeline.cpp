@@ -1,0 +1,311 @@
+#include "host/server/vision_pipeline.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <map>
+#include <numbers>
+#include <thread>
+
+#include <spdlog/spdlog.h>
+
+#include "common/clock.hpp"
+#include "common/process.hpp"
+#include "host/cycle_average.hpp"
+#include "host/pbvs/pbvs_law.hpp"
+#include "host/pbvs/taught_pose.hpp"
+#include "host/server/controller_link.hpp"
+#include "host/server/frame_log.hpp"
+#include "host/server/frame_mailbox.hpp"
+#include "host/server/overlay.hpp"
+#include "host/server/servo_gate.hpp"
+#include "host/server/vision_setup.hpp"
+#include "proto/eigen_convert.hpp"
+
+namespace vvs::server {
+
+using host::CameraConfig;
+using host::OverlayConfig;
+using host::PartConfig;
+using host::VisionConfig;
+
+namespace {
+
+constexpr double kDeg = 180.0 / std::numbers::pi;
+
+void set_vector(vvs::v1::Vector3* out, const Eigen::Vector3d& v) {
+  out->set_x(v.x());
+  out->set_y(v.y());
+  out->set_z(v.z());
+}
+
+// A command of `mode`; a HOLD or ENABLE carries no displacement.
+vvs::v1::Envelope make_command(std::uint64_t sequence, vvs::v1::CommandMode mode,
+                               std::int64_t capture_ns, double cycle_s, const Eigen::Vector3d& dp,
+                               const Eigen::Vector3d& dw, bool tracking, int iterations) {
+  vvs::v1::Envelope env;
+  auto& c = *env.mutable_command();
+  c.set_sequence(sequence);
+  c.set_capture_time_ns(capture_ns);
+  c.set_image_cycle_s(cycle_s);
+  c.set_mode(mode);
+  const bool moves = mode == vvs::v1::COMMAND_MODE_SERVO;
+  set_vector(c.mutable_delta_position_m(), moves ? dp : Eigen::Vector3d::Zero());
+  set_vector(c.mutable_delta_rotation_rad(), moves ? dw : Eigen::Vector3d::Zero());
+  c.mutable_quality()->set_tracking(tracking);
+  c.mutable_quality()->set_iterations(static_cast<std::uint32_t>(std::max(0, iterations)));
+  return env;
+}
+
+// ENABLE or HOLD: no displacement, no estimate behind it.
+vvs::v1::Envelope still_command(std::uint64_t sequence, vvs::v1::CommandMode mode, double cycle_s) {
+  const Eigen::Vector3d zero = Eigen::Vector3d::Zero();
+  return make_command(sequence, mode, wall_time_ns(), cycle_s, zero, zero, false, 0);
+}
+
+bool enabled_state(vvs::v1::SupervisorState s) {
+  return s == vvs::v1::SUPERVISOR_STATE_HOLDING || s == vvs::v1::SUPERVISOR_STATE_SERVOING ||
+         s == vvs::v1::SUPERVISOR_STATE_ENABLING;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+int run_pipeline(const host::HostConfig& config, const proto::Link& link,
+                 const RunOptions& options) {
+  const host::VisionConfig& v = *config.vision;
+  VisionSetup setup = set_up(v, true);
+  const pbvs::TaughtPose taught = pbvs::load_taught_pose(v.pbvs.taught_pose);
+  if (taught.object_m != setup.parts[0].name || taught.object_f != setup.parts[1].name)
+    throw std::runtime_error(v.pbvs.taught_pose.string() + ": taught for " + taught.object_m +
+                             " relative to " + taught.object_f + ", but the parts are " +
+                             setup.parts[0].name + " and " + setup.parts[1].name);
+  FrameLog log(v.frames_csv);
+  std::optional<Overlay> overlay;
+  if (v.overlay.mode != OverlayConfig::Mode::kOff)
+    overlay.emplace(v.overlay, *setup.gl, setup.rig,
+                    std::vector<parts::Mesh>{setup.parts[0].mesh, setup.parts[1].mesh});
+  ControllerLink ctl(link, v.controller_csv);
+  std::printf("vision-server: %s, %s estimating %s (M) and %s (F), controller at %s%s%s\n",
+              setup.source->describe().c_str(), std::string(setup.estimator->name()).c_str(),
+              setup.parts[0].name.c_str(), setup.parts[1].name.c_str(),
+              link.peer.to_string().c_str(), overlay ? ", overlay to " : "",
+              overlay ? overlay->describe().c_str() : "");
+  std::fflush(stdout);
+
+  // Enable. A fault the controller still reports from before is why it needs
+  // the ENABLE; one after it is this run's.
+  std::uint64_t sequence = 1;
+  const double nominal_cycle_s = 1.0 / std::max(1.0, v.cameras.fps);
+  ctl.send(still_command(sequence, vvs::v1::COMMAND_MODE_ENABLE, nominal_cycle_s));
+  if (!ctl.wait(
+          [](const ControllerStatus& s) {
+            return s.seen && s.latest.last_command_sequence() >= 1 &&
+                   enabled_state(s.latest.state());
+          },
+          options.ack_timeout_s)) {
+    std::fprintf(
+        stderr,
+        "vision-server: the controller at %s did not report itself enabled within %.0f ms\n",
+        link.peer.to_string().c_str(), options.ack_timeout_s * 1e3);
+    return 1;
+  }
+  ctl.clear_fault();
+  for (int i = 0; i < 2; ++i) setup.estimator->start(i, initial_pose(v, setup, i, &ctl));
+
+  // Capture thread.
+  FrameMailbox mailbox;
+  std::atomic<bool> stop_capture{false};
+  std::thread capture([&] {
+    capture::StereoFrame frame;
+    while (!stop_capture) {
+      const auto st = setup.source->read(frame, 100);
+      if (st == capture::ReadStatus::kFrame) {
+        mailbox.put(frame);
+      } else if (st != capture::ReadStatus::kTimeout) {
+        mailbox.close(st);
+        return;
+      }
+    }
+  });
+
+  const GateLimits limits{v.pbvs.max_position_std_m, v.pbvs.max_rotation_std_rad};
+  host::CycleAverage cycle(static_cast<std::size_t>(v.pbvs.cycle_window), nominal_cycle_s);
+  capture::StereoFrame frame;
+  cv::Mat left, right;
+  std::vector<estimate::PartEstimate> est;
+  std::vector<double> estimate_ms, latency_ms, cycle_ms;
+  std::map<HoldReason, std::uint64_t> holds;
+  std::uint64_t frames = 0, servo = 0, camera_timeouts = 0;
+  int settled_run = 0;
+  Eigen::Vector3d commanded = Eigen::Vector3d::Zero();
+  Eigen::Matrix<double, 6, 1> last_error = Eigen::Matrix<double, 6, 1>::Zero();
+  std::string failure;
+  bool faulted = false;
+  while (!stop_requested()) {
+    if (ctl.status().faulted) {
+      faulted = true;  // no motion command after a fault, not even the one in hand
+      break;
+    }
+    const auto st = mailbox.take(frame, v.cameras.timeout_s);
+    if (st == capture::ReadStatus::kTimeout) {
+      ++camera_timeouts;
+      ++holds[HoldReason::kCameraLost];
+      spdlog::warn("no stereo pair for {:.0f} ms: holding", v.cameras.timeout_s * 1e3);
+      ctl.send(still_command(++sequence, vvs::v1::COMMAND_MODE_HOLD, cycle.seconds()));
+      continue;
+    }
+    if (st == capture::ReadStatus::kEnd) break;
+    if (st == capture::ReadStatus::kFailed) {
+      failure = "camera source failed: " + setup.source->error();
+      break;
+    }
+    undistort(setup, frame, left, right);
+    const auto t0 = std::chrono::steady_clock::now();
+    setup.estimator->track(left, right, est);
+    const double est_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    cycle.tick(monotonic_ns());
+    ++frames;
+
+    FrameRecord rec;
+    rec.frame = frames;
+    rec.sequence_frame = frame.sequence_frame;
+    rec.capture_time_ns = frame.capture_time_ns();
+    rec.cycle_s = cycle.seconds();
+    rec.estimate_s = est_s;
+    rec.parts[0] = &est[0];
+    rec.parts[1] = &est[1];
+    rec.hold = gate(est[0], est[1], limits);
+
+    // T_M^H in Σ_L: the grasp's hand-to-object vector, turned with the hand's
+    // orientation as the estimate of ObjectM gives it.
+    pbvs::PbvsInput in;
+    in.left_T_m = est[0].camera_T_part;
+    in.left_T_f = est[1].camera_T_part;
+    in.f_T_goal = taught.f_T_m;
+    const Eigen::Matrix3d left_R_hand = in.left_T_m.linear() * v.pbvs.hand_T_m.linear().transpose();
+    in.hand_to_m_left = left_R_hand * v.pbvs.hand_T_m.translation();
+    const pbvs::PbvsOutput out = pbvs::pbvs_step(v.pbvs.law, in);
+    rec.error = out.error;
+    if (rec.hold == HoldReason::kNone && !(out.dp.allFinite() && out.dw.allFinite()))
+      rec.hold = HoldReason::kNotFinite;
+    if (rec.hold == HoldReason::kNone) {
+      rec.dp = out.dp;
+      rec.dw = out.dw;
+      limit_step(rec.dp, rec.dw, v.pbvs.max_step_m, v.pbvs.max_step_rad);
+      last_error = out.error;
+      rec.settled = settled(out.error, v.pbvs.settle_m, v.pbvs.settle_rad);
+    }
+    settled_run = rec.settled ? settled_run + 1 : 0;
+    const bool moves = rec.hold == HoldReason::kNone;
+    rec.mode = moves ? "SERVO" : "HOLD";
+    if (moves) {
+      ++servo;
+      commanded += rec.dp;
+    } else {
+      ++holds[rec.hold];
+    }
+    rec.latency_s = static_cast<double>(wall_time_ns() - rec.capture_time_ns) * 1e-9;
+    ctl.send(make_command(++sequence,
+                          moves ? vvs::v1::COMMAND_MODE_SERVO : vvs::v1::COMMAND_MODE_HOLD,
+                          rec.capture_time_ns, rec.cycle_s, rec.dp, rec.dw,
+                          est[0].tracked && est[1].tracked, est[0].iterations + est[1].iterations));
+    if (setup.sequence && frame.sequence_frame >= 0) {
+      synth::FrameTruth truth;
+      if (setup.sequence->truth(frame.sequence_frame, truth)) {
+        for (std::size_t i = 0; i < 2; ++i) {
+          const int k = setup.sequence->part_index(setup.parts[i].name);
+          rec.truth_error[i] = estimate::pose_error(
+              est[i].camera_T_part, truth.camera_T_part[static_cast<std::size_t>(k)]);
+        }
+      }
+    }
+    log.write(rec);
+    estimate_ms.push_back(est_s * 1e3);
+    latency_ms.push_back(rec.latency_s * 1e3);
+    if (cycle.samples() > 0) cycle_ms.push_back(rec.cycle_s * 1e3);
+    if (overlay) {
+      char caption[160];
+      std::snprintf(caption, sizeof caption, "frame %llu  %s%s%s  |e| %.2f mm %.2f deg  T %.1f ms",
+                    static_cast<unsigned long long>(frames), rec.mode, moves ? "" : ": ",
+                    moves ? "" : to_string(rec.hold), out.error.head<3>().norm() * 1e3,
+                    out.error.tail<3>().norm() * kDeg, rec.cycle_s * 1e3);
+      overlay->draw(frames, left, right, est, caption);
+    }
+    if (options.max_frames > 0 && frames >= static_cast<std::uint64_t>(options.max_frames)) break;
+    if (options.until_settled > 0 && settled_run >= options.until_settled) break;
+  }
+  stop_capture = true;
+  capture.join();
+  if (ctl.status().faulted) faulted = true;
+
+  // End at rest: a final HOLD the controller acknowledges (none after a fault).
+  bool acknowledged = false;
+  if (!faulted) {
+    const std::uint64_t last = ++sequence;
+    ctl.send(still_command(last, vvs::v1::COMMAND_MODE_HOLD, cycle.seconds()));
+    acknowledged = ctl.wait(
+        [last](const ControllerStatus& s) {
+          return s.faulted || (s.latest.last_command_sequence() == last &&
+                               s.latest.state() == vvs::v1::SUPERVISOR_STATE_HOLDING);
+        },
+        options.ack_timeout_s);
+    if (ctl.status().faulted) faulted = true, acknowledged = false;
+  }
+  ctl.stop();
+  const ControllerStatus cs = ctl.status();
+  const auto counters = setup.source->counters();
+  const Eigen::Vector3d hand = (proto::to_eigen(cs.latest.hand().position_m()) -
+                                proto::to_eigen(cs.first.hand().position_m())) *
+                               1e3;
+  std::string hold_text;
+  for (const auto& [reason, n] : holds)
+    hold_text +=
+        std::string(hold_text.empty() ? "" : ",") + to_string(reason) + ":" + std::to_string(n);
+  for (auto& c : hold_text)
+    if (c == ' ') c = '_';
+  std::printf(
+      "vision-server: summary frames=%llu servo=%llu hold=%llu holds=[%s] settled_run=%d "
+      "camera_timeouts=%llu dropped_stale=%llu dropped_skew=%llu missed=%llu sent=%llu "
+      "acknowledged=%s controller_accepted=%llu controller_refused=%llu controller_state=%s "
+      "controller_fault=\"%s\" hand_moved_mm=[%.3f, %.3f, %.3f] commanded_mm=[%.3f, %.3f, %.3f] "
+      "last_error_mm=[%.4f, %.4f, %.4f] last_error_deg=[%.4f, %.4f, %.4f] estimate_ms=%.2f "
+      "T_ms=%.2f latency_ms=%.2f %s\n",
+      static_cast<unsigned long long>(frames), static_cast<unsigned long long>(servo),
+      static_cast<unsigned long long>(frames - servo + camera_timeouts), hold_text.c_str(),
+      settled_run, static_cast<unsigned long long>(camera_timeouts),
+      static_cast<unsigned long long>(mailbox.overwritten() + counters.dropped_stale),
+      static_cast<unsigned long long>(counters.dropped_skew),
+      static_cast<unsigned long long>(counters.missed), static_cast<unsigned long long>(ctl.sent()),
+      acknowledged ? "yes" : "no", static_cast<unsigned long long>(cs.latest.commands_accepted()),
+      static_cast<unsigned long long>(cs.latest.commands_refused()),
+      vvs::v1::SupervisorState_Name(cs.latest.state()).c_str(), cs.fault.c_str(), hand.x(),
+      hand.y(), hand.z(), commanded.x() * 1e3, commanded.y() * 1e3, commanded.z() * 1e3,
+      last_error[0] * 1e3, last_error[1] * 1e3, last_error[2] * 1e3, last_error[3] * kDeg,
+      last_error[4] * kDeg, last_error[5] * kDeg, median(estimate_ms), median(cycle_ms),
+      median(latency_ms), ctl.reject_summary().c_str());
+  std::fflush(stdout);
+  if (faulted) {
+    std::fprintf(stderr, "vision-server: motion stopped: the controller reported a fault: %s\n",
+                 cs.fault.c_str());
+    return 3;
+  }
+  if (!failure.empty()) {
+    std::fprintf(stderr, "vision-server: %s\n", failure.c_str());
+    return 1;
+  }
+  if (!acknowledged) {
+    std::fprintf(stderr, "vision-server: the controller did not acknowledge the final hold\n");
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace vvs::server
