@@ -44,8 +44,11 @@ endif()
 if(VVS_BUILD_HOST)
   vvs_add_gtest(test_vision LABEL vision
     SOURCES vision/test_host_config.cpp vision/test_cycle_average.cpp vision/test_pbvs_law.cpp
-            vision/test_taught_pose.cpp
-    LIBS vvs_host vvs_pbvs vvs_common)
+            vision/test_taught_pose.cpp vision/test_stereo_pairer.cpp vision/test_servo_gate.cpp
+    LIBS vvs_host vvs_pbvs vvs_common vvs_server)
+  vvs_add_gtest(test_camera_sources LABEL vision
+    SOURCES vision/test_camera_sources.cpp
+    LIBS vvs_capture vvs_synth)
   vvs_add_gtest(test_camera LABEL vision
     SOURCES vision/test_camera.cpp vision/test_projection.cpp
     LIBS vvs_camera OpenCV::calib3d OpenCV::imgproc)

@@ -1,6 +1,7 @@
 #include "host/capture/sequence_source.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <thread>
 
 #include "common/clock.hpp"
@@ -38,8 +39,7 @@ ReadStatus SequenceSource::read(StereoFrame& out, int timeout_ms) {
     start_mono_ns_ = monotonic_ns();
     start_wall_ns_ = wall_time_ns();
   }
-  const auto offset_ns =
-      static_cast<std::int64_t>((frame_time_s(reader_, next_) - first_time_s_) * 1e9);
+  const std::int64_t offset_ns = std::llround((frame_time_s(reader_, next_) - first_time_s_) * 1e9);
   if (options_.realtime) {
     const std::int64_t due = start_mono_ns_ + offset_ns;
     const std::int64_t wait = due - monotonic_ns();

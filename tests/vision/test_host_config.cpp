@@ -1,4 +1,6 @@
 #include <cmath>
+#include <fstream>
+#include <iterator>
 
 #include <gtest/gtest.h>
 
@@ -48,6 +50,120 @@ test_stream: {commands: 5, cycle_ms: 10, jitter_percent: 95, step_mm: [1, 2, 3],
     EXPECT_NE(s.find("host.yaml: test_stream.jitter_percent: expected a number in [0, 90], got 95"),
               std::string::npos)
         << s;
+  }
+}
+
+}  // namespace
+
+namespace {
+
+constexpr const char* kPipeline = R"(
+link: {bind_port: 47002, peer_port: 47001, key_file: k}
+calibration: rig.yaml
+camera_to_base: {position_mm: [600, 0, 1000], rpy_deg: [180, 0, 90]}
+cameras: {source: sequence, sequence: seq, max_skew_ms: 4, timeout_ms: 500, frames: 20}
+parts:
+  M: {description: plug.yaml, initial: sequence_truth}
+  F: {description: jack.yaml, initial: pose, position_mm: [20, 10, 500], rpy_deg: [0, 90, 0]}
+estimator: {method: paper-wls, settings: ["eta_t=1e-9", "iterations=5"]}
+pbvs:
+  gain: 0.25
+  orientation_error: paper
+  taught_pose: taught.yaml
+  hand_T_m: {position_mm: [0, 0, 100], rpy_deg: [0, 0, 0]}
+  max_step_mm: 2
+  max_rotation_std_deg: 0.2
+overlay: {mode: video, path: out.avi, every: 3}
+telemetry: {frames_csv: frames.csv}
+)";
+
+TEST(HostConfig, CameraPipelineInSIUnits) {
+  vvs::test::TempDir dir;
+  vvs::test::write_key(dir.path(), "k");
+  const auto c = vvs::host::load_host_config(dir.write("host.yaml", kPipeline));
+  ASSERT_TRUE(c.vision);
+  const auto& v = *c.vision;
+  EXPECT_EQ(v.calibration, dir.path() / "rig.yaml");
+  EXPECT_EQ(v.cameras.kind, vvs::host::CameraConfig::Kind::kSequence);
+  EXPECT_EQ(v.cameras.sequence, dir.path() / "seq");
+  EXPECT_DOUBLE_EQ(v.cameras.max_skew_s, 0.004);
+  EXPECT_DOUBLE_EQ(v.cameras.timeout_s, 0.5);
+  EXPECT_EQ(v.cameras.frames, 20);
+  EXPECT_EQ(v.m.initial, vvs::host::PartConfig::Initial::kSequenceTruth);
+  EXPECT_EQ(v.f.initial, vvs::host::PartConfig::Initial::kPose);
+  EXPECT_TRUE(v.f.left_T_part.translation().isApprox(Eigen::Vector3d(0.02, 0.01, 0.5)));
+  EXPECT_TRUE((v.f.left_T_part.linear() * Eigen::Vector3d::UnitX())
+                  .isApprox(-Eigen::Vector3d::UnitZ(), 1e-12))
+      << "pitch 90°: x turns onto -z";
+  EXPECT_EQ(v.method, "paper-wls");
+  ASSERT_EQ(v.settings.size(), 2u);
+  EXPECT_EQ(v.settings[1].first, "iterations");
+  EXPECT_EQ(v.settings[1].second, "5");
+  EXPECT_DOUBLE_EQ(v.pbvs.law.gain, 0.25);
+  EXPECT_EQ(v.pbvs.law.orientation, vvs::pbvs::OrientationError::kPaper);
+  EXPECT_DOUBLE_EQ(v.pbvs.max_step_m, 0.002);
+  EXPECT_NEAR(v.pbvs.max_rotation_std_rad, 0.2 * M_PI / 180, 1e-15);
+  EXPECT_NEAR(v.pbvs.hand_T_m.translation().z(), 0.1, 1e-15);
+  // R_L maps base-frame vectors into Σ_L: the camera's z (down) is the base's -z.
+  EXPECT_TRUE((v.pbvs.law.base_to_left * Eigen::Vector3d(0, 0, -1)).isApprox(Eigen::Vector3d::UnitZ()));
+  EXPECT_EQ(v.overlay.mode, vvs::host::OverlayConfig::Mode::kVideo);
+  EXPECT_EQ(v.overlay.every, 3);
+  EXPECT_EQ(v.frames_csv, dir.path() / "frames.csv");
+  EXPECT_TRUE(v.controller_csv.empty());
+}
+
+TEST(HostConfig, ShippedCameraExampleIsValid) {
+  vvs::test::TempDir dir;
+  vvs::test::write_key(dir.path());
+  // The example's relative paths point into the source tree: read it where it is,
+  // with the key file beside a copy of its text.
+  std::ifstream in(VVS_SOURCE_DIR "/bringup/config/vision-server-cameras.yaml");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string root = VVS_SOURCE_DIR;
+  const std::string rel = "../../hw/";
+  for (auto at = text.find(rel); at != std::string::npos; at = text.find(rel))
+    text.replace(at, rel.size(), root + "/hw/");
+  const auto c = vvs::host::load_host_config(dir.write("vision-server-cameras.yaml", text));
+  ASSERT_TRUE(c.vision);
+  EXPECT_EQ(c.vision->cameras.kind, vvs::host::CameraConfig::Kind::kVideo);
+  EXPECT_EQ(c.vision->cameras.left, "/dev/video0");
+  EXPECT_EQ(c.vision->m.initial, vvs::host::PartConfig::Initial::kHand);
+}
+
+// Each broken variant must be refused with the dotted key and the reason.
+TEST(HostConfig, CameraPipelineErrorsNameTheKey) {
+  vvs::test::TempDir dir;
+  vvs::test::write_key(dir.path(), "k");
+  const std::string base = kPipeline;
+  const auto variant = [&](const std::string& from, const std::string& to) {
+    std::string t = base;
+    const auto at = t.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    return t.replace(at, from.size(), to);
+  };
+  const struct {
+    std::string text, expected;
+  } cases[] = {
+      {variant("source: sequence, sequence: seq", "source: video, left: 0, right: 1"),
+       "parts.M.initial: sequence_truth needs cameras.source: sequence"},
+      {variant("initial: pose, position_mm", "initial: hand, position_mm"),
+       "parts.F.initial: only ObjectM"},
+      {variant("\"iterations=5\"", "\"iterations\""), "estimator.settings: 'iterations' is not key=value"},
+      {variant("gain: 0.25", "gain: 2"), "pbvs.gain: expected a number in [0.001, 1]"},
+      {variant("max_step_mm: 2", "max_step_mm: 2\n  step: 1"), "pbvs.step"},
+      {variant("mode: video, path: out.avi,", "mode: auto,"), "overlay.path: auto needs a path"},
+      {variant("position_mm: [20, 10, 500]", "position_mm: [20, 10, -500]"),
+       "parts.F.position_mm: must be in front of the camera"},
+      {variant("camera_to_base: {position_mm: [600, 0, 1000], rpy_deg: [180, 0, 90]}\n", ""),
+       "camera_to_base"},
+  };
+  for (const auto& c : cases) {
+    try {
+      vvs::host::load_host_config(dir.write("host.yaml", c.text));
+      ADD_FAILURE() << "accepted; expected: " << c.expected;
+    } catch (const vvs::ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(c.expected), std::string::npos) << e.what();
+    }
   }
 }
 

@@ -1,0 +1,58 @@
+# vision-server configuration with the camera pipeline (`vision-server run`,
+# `vision-server teach`): every key, with its range. Strict: unknown keys and
+# out-of-range values are errors. Units: mm, deg, ms. Relative paths are
+# relative to this file.
+link:
+  bind_address: 127.0.0.1     # where controller telemetry arrives
+  bind_port: 47002            # [0, 65535]
+  peer_address: 127.0.0.1     # the servo controller
+  peer_port: 47001            # [1, 65535]
+  key_file: link.key          # mode 0600 (make it: vvs-keygen)
+calibration: ../../hw/cameras/paper-stereo.yaml  # stereo calibration (vvs-calibrate stereo)
+# Σ_L in the robot base frame (vvs-calibrate hand-eye measures it): R_L of the PBVS law.
+camera_to_base: {position_mm: [600, 0, 1000], rpy_deg: [180, 0, 90]}
+cameras:
+  source: video               # video | sequence | shared_memory
+  left: /dev/video0           # video: a V4L2 device (or its number), a file, or a
+  right: /dev/video1          #   printf pattern such as left/%06d.png
+  # sequence: /path/to/seq    # sequence: a folder as vvs-synth writes it
+  # shared_memory: /vvs-frames-cell  # shared_memory: the cell simulator's frames
+  fps: 25                     # asked of live devices; frame times of recorded ones, [0.1, 1000]
+  realtime: true              # recorded sources: pace at fps (false: as fast as estimated)
+  max_skew_ms: 5              # live devices: pairs further apart are dropped, [0, 1000]
+  timeout_ms: 1000            # no pair this long: the camera is lost, hold, [10, 60000]
+  first_frame: 0              # recorded sources: where to start, [0, 1e7]
+  frames: 0                   # recorded sources: how many (0: all), [0, 1e7]
+parts:                        # initial: pose (position_mm, rpy_deg in Σ_L) | hand (M only:
+  M:                          #   from the controller's hand pose and hand_T_m) |
+    description: ../../hw/parts/plug.yaml  # sequence_truth (sequence sources)
+    initial: hand
+  F:
+    description: ../../hw/parts/jack.yaml
+    initial: pose
+    position_mm: [20, 10, 500]
+    rpy_deg: [180, -25, 0]
+estimator:
+  method: ours                # ours | paper-wls | paper-hybrid | paper-hybrid-lsq
+  settings: []                # method options as key=value, e.g. ["levels=2"]
+pbvs:
+  gain: 0.3                   # λ per command, [0.001, 1]
+  orientation_error: so3      # so3 | paper (the paper's angle arithmetic)
+  taught_pose: taught.yaml    # written by `vision-server teach`
+  hand_T_m: {position_mm: [0, 0, 100], rpy_deg: [0, 0, 0]}  # the grasp: ObjectM in the hand frame
+  max_step_mm: 5              # per command, [0.001, 100]; keep below the controller's max_step_mm
+  max_step_deg: 1             # [0.001, 30]; likewise max_step_deg
+  max_position_std_mm: 1      # quality gate: a less certain estimate sends HOLD, [0.0001, 100]
+  max_rotation_std_deg: 0.5   # [0.0001, 30]
+  settle_mm: 0.1              # |e| below both: settled (run --until-settled N), [0, 100]
+  settle_deg: 0.05            # [0, 30]
+  cycle_window: 10            # T: moving average over this many image cycles, [1, 1000]
+overlay:
+  mode: auto                  # off | auto (a window if there is a display, else images) |
+  path: overlay               #   window | images (a folder of PNGs) | video (an MJPG .avi)
+  every: 5                    # draw every n-th frame, [1, 10000]
+telemetry:
+  frames_csv: frames.csv      # one line per frame (docs/architecture.md lists the columns)
+  controller_csv: controller.csv  # one line per controller telemetry message
+egl_platform: auto            # auto | device (NVIDIA) | surfaceless (Mesa)
+log_level: info

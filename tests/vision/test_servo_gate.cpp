@@ -1,0 +1,82 @@
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "host/server/servo_gate.hpp"
+
+namespace {
+
+using vvs::estimate::PartEstimate;
+using vvs::server::gate;
+using vvs::server::GateLimits;
+using vvs::server::HoldReason;
+
+PartEstimate tracked(double position_std_m, double rotation_std_rad) {
+  PartEstimate e;
+  e.tracked = true;
+  e.camera_T_part.translation() = Eigen::Vector3d(0, 0, 0.5);
+  e.covariance.topLeftCorner<3, 3>() = Eigen::Vector3d(1e-12, position_std_m * position_std_m, 0).asDiagonal();
+  e.covariance.bottomRightCorner<3, 3>() = Eigen::Vector3d(0, 0, rotation_std_rad * rotation_std_rad).asDiagonal();
+  return e;
+}
+
+TEST(ServoGate, MovesOnlyWhenBothPartsAreTrackedAndCertain) {
+  const GateLimits limits{0.001, 0.01};
+  const PartEstimate good = tracked(0.0002, 0.002);
+  EXPECT_EQ(gate(good, good, limits), HoldReason::kNone);
+  PartEstimate lost = good;
+  lost.tracked = false;
+  EXPECT_EQ(gate(lost, good, limits), HoldReason::kLostM);
+  EXPECT_EQ(gate(good, lost, limits), HoldReason::kLostF);
+  EXPECT_EQ(gate(tracked(0.002, 0.002), good, limits), HoldReason::kUncertainM);
+  EXPECT_EQ(gate(good, tracked(0.0002, 0.02), limits), HoldReason::kUncertainF);
+  PartEstimate nan = good;
+  nan.camera_T_part.translation().x() = std::nan("");
+  EXPECT_EQ(gate(nan, good, limits), HoldReason::kLostM);
+  PartEstimate bad_cov = good;
+  bad_cov.covariance(0, 0) = std::nan("");
+  EXPECT_EQ(gate(good, bad_cov, limits), HoldReason::kUncertainF);
+  // Estimators without a covariance (the paper's) are gated on tracking alone.
+  PartEstimate no_cov = good;
+  no_cov.covariance.setZero();
+  EXPECT_EQ(gate(no_cov, no_cov, limits), HoldReason::kNone);
+}
+
+TEST(ServoGate, TheLargestStdIsAlongTheWorstDirection) {
+  PartEstimate e;
+  Eigen::Matrix3d c;  // correlated: the worst direction is off the axes
+  c << 2, 1.9, 0, 1.9, 2, 0, 0, 0, 0.1;
+  e.covariance.topLeftCorner<3, 3>() = c * 1e-6;
+  EXPECT_NEAR(e.position_std(), std::sqrt(3.9e-6), 1e-12);
+}
+
+TEST(ServoGate, StepLimitKeepsTheTwistsDirection) {
+  Eigen::Vector3d dp(0.003, 0.004, 0), dw(0, 0, 0.01);
+  EXPECT_DOUBLE_EQ(vvs::server::limit_step(dp, dw, 0.0025, 1.0), 0.5);
+  EXPECT_NEAR(dp.norm(), 0.0025, 1e-15);
+  EXPECT_NEAR(dp.x() / dp.y(), 0.75, 1e-12);
+  EXPECT_NEAR(dw.z(), 0.005, 1e-15) << "the rotation shrinks by the same factor";
+  // The rotation limit binds.
+  dp = {0.001, 0, 0};
+  dw = {0, 0.04, 0};
+  EXPECT_DOUBLE_EQ(vvs::server::limit_step(dp, dw, 0.01, 0.01), 0.25);
+  EXPECT_NEAR(dp.x(), 0.00025, 1e-15);
+  // Within both limits: untouched.
+  dp = {0.001, 0, 0};
+  dw = {0, 0.001, 0};
+  EXPECT_DOUBLE_EQ(vvs::server::limit_step(dp, dw, 0.01, 0.01), 1.0);
+  EXPECT_DOUBLE_EQ(dp.x(), 0.001);
+}
+
+TEST(ServoGate, SettledNeedsBothPositionAndOrientation) {
+  Eigen::Matrix<double, 6, 1> e;
+  e << 0.00005, 0, 0, 0, 0, 0.0005;
+  EXPECT_TRUE(vvs::server::settled(e, 0.0001, 0.001));
+  e[0] = 0.0002;
+  EXPECT_FALSE(vvs::server::settled(e, 0.0001, 0.001));
+  e[0] = 0;
+  e[5] = 0.002;
+  EXPECT_FALSE(vvs::server::settled(e, 0.0001, 0.001));
+}
+
+}  // namespace
