@@ -78,6 +78,11 @@ if(VVS_BUILD_HOST AND VVS_BUILD_CONTROLLER)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/loopback_link_test.sh
                    ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
   set_tests_properties(loopback_link PROPERTIES LABELS "bringup;proto" TIMEOUT 120)
+  # The camera pipeline: a synthetic sequence -> vision-server -> servo-controller --dry-run.
+  add_test(NAME vision_pipeline
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/vision_pipeline_test.sh
+                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+  set_tests_properties(vision_pipeline PROPERTIES LABELS "vision;bringup" TIMEOUT 240)
 endif()
 
 add_subdirectory(tools)

@@ -2,8 +2,10 @@
 // Hands stereo pairs from the capture thread to the estimation thread: one
 // slot, newest wins. A pair the estimator had no time for is overwritten and
 // counted (like a camera's frame the pipeline was too slow for), so the
-// estimate always works on the freshest image. Buffers are swapped, not
-// copied, so the two threads reuse each other's images.
+// estimate always works on the freshest image. A lossless mailbox (recorded
+// sources read as fast as they are estimated) makes the capture thread wait
+// instead, so every frame is estimated. Buffers are swapped, not copied, so
+// the two threads reuse each other's images.
 
 #include <condition_variable>
 #include <cstdint>
@@ -15,15 +17,29 @@ namespace vvs::server {
 
 class FrameMailbox {
  public:
-  // Capture thread: deposit a pair (`frame` gets back an older buffer to reuse).
-  void put(capture::StereoFrame& frame) {
+  explicit FrameMailbox(bool lossless = false) : lossless_(lossless) {}
+
+  // Capture thread: deposit a pair (`frame` gets back an older buffer to
+  // reuse). False once stop() was called (a lossless put waits until then).
+  bool put(capture::StereoFrame& frame) {
     {
-      std::lock_guard lock(mutex_);
+      std::unique_lock lock(mutex_);
+      if (lossless_) taken_.wait(lock, [&] { return !full_ || stopped_; });
+      if (stopped_) return false;
       if (full_) ++overwritten_;
       std::swap(slot_, frame);
       full_ = true;
     }
     ready_.notify_one();
+    return true;
+  }
+  // Estimation thread: no more takes; releases a waiting put().
+  void stop() {
+    {
+      std::lock_guard lock(mutex_);
+      stopped_ = true;
+    }
+    taken_.notify_all();
   }
   // Capture thread: the source ended or failed; take() reports it once empty.
   void close(capture::ReadStatus why) {
@@ -41,6 +57,8 @@ class FrameMailbox {
     if (full_) {
       std::swap(slot_, out);
       full_ = false;
+      lock.unlock();
+      taken_.notify_one();
       return capture::ReadStatus::kFrame;
     }
     return closed_ != capture::ReadStatus::kFrame ? closed_ : capture::ReadStatus::kTimeout;
@@ -52,7 +70,9 @@ class FrameMailbox {
 
  private:
   mutable std::mutex mutex_;
-  std::condition_variable ready_;
+  std::condition_variable ready_, taken_;
+  bool lossless_;
+  bool stopped_ = false;
   capture::StereoFrame slot_;
   bool full_ = false;
   capture::ReadStatus closed_ = capture::ReadStatus::kFrame;  // kFrame: still open

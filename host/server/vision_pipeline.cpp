@@ -12,6 +12,7 @@
 
 #include "common/clock.hpp"
 #include "common/process.hpp"
+#include "host/capture/video_capture_source.hpp"
 #include "host/cycle_average.hpp"
 #include "host/pbvs/pbvs_law.hpp"
 #include "host/pbvs/taught_pose.hpp"
@@ -120,14 +121,18 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
   for (int i = 0; i < 2; ++i) setup.estimator->start(i, initial_pose(v, setup, i, &ctl));
 
   // Capture thread.
-  FrameMailbox mailbox;
+  // A live camera (or a recorded one paced like it) drops what the estimator
+  // has no time for; a free-running recording is estimated frame by frame.
+  FrameMailbox mailbox(
+      !v.cameras.realtime && v.cameras.kind != CameraConfig::Kind::kSharedMemory &&
+      !(v.cameras.kind == CameraConfig::Kind::kVideo && capture::is_live_device(v.cameras.left)));
   std::atomic<bool> stop_capture{false};
   std::thread capture([&] {
     capture::StereoFrame frame;
     while (!stop_capture) {
       const auto st = setup.source->read(frame, 100);
       if (st == capture::ReadStatus::kFrame) {
-        mailbox.put(frame);
+        if (!mailbox.put(frame)) return;
       } else if (st != capture::ReadStatus::kTimeout) {
         mailbox.close(st);
         return;
@@ -243,6 +248,7 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
     if (options.until_settled > 0 && settled_run >= options.until_settled) break;
   }
   stop_capture = true;
+  mailbox.stop();
   capture.join();
   if (ctl.status().faulted) faulted = true;
 

@@ -129,7 +129,8 @@ TEST_F(CameraSources, ACameraThatStopsEarlyFailsTheSource) {
   EXPECT_EQ(src.read(f, 100), ReadStatus::kFrame);
   EXPECT_EQ(src.read(f, 100), ReadStatus::kFrame);
   EXPECT_EQ(src.read(f, 100), ReadStatus::kFailed);
-  EXPECT_NE(src.error().find("the right stream ended at frame 2"), std::string::npos) << src.error();
+  EXPECT_NE(src.error().find("the right stream ended at frame 2"), std::string::npos)
+      << src.error();
 }
 
 TEST_F(CameraSources, RefusesWhatItCannotOpen) {
@@ -142,7 +143,8 @@ TEST_F(CameraSources, RefusesWhatItCannotOpen) {
     vvs::capture::VideoCaptureSource src(o);
     FAIL() << "opened a pattern that matches no file";
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("cannot open camera stream"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("cannot open camera stream"), std::string::npos)
+        << e.what();
   }
   o.right = "0";
   EXPECT_THROW(vvs::capture::VideoCaptureSource{o}, std::runtime_error) << "one live, one recorded";

@@ -105,7 +105,8 @@ TEST(HostConfig, CameraPipelineInSIUnits) {
   EXPECT_NEAR(v.pbvs.max_rotation_std_rad, 0.2 * M_PI / 180, 1e-15);
   EXPECT_NEAR(v.pbvs.hand_T_m.translation().z(), 0.1, 1e-15);
   // R_L maps base-frame vectors into Σ_L: the camera's z (down) is the base's -z.
-  EXPECT_TRUE((v.pbvs.law.base_to_left * Eigen::Vector3d(0, 0, -1)).isApprox(Eigen::Vector3d::UnitZ()));
+  EXPECT_TRUE(
+      (v.pbvs.law.base_to_left * Eigen::Vector3d(0, 0, -1)).isApprox(Eigen::Vector3d::UnitZ()));
   EXPECT_EQ(v.overlay.mode, vvs::host::OverlayConfig::Mode::kVideo);
   EXPECT_EQ(v.overlay.every, 3);
   EXPECT_EQ(v.frames_csv, dir.path() / "frames.csv");
@@ -148,7 +149,8 @@ TEST(HostConfig, CameraPipelineErrorsNameTheKey) {
        "parts.M.initial: sequence_truth needs cameras.source: sequence"},
       {variant("initial: pose, position_mm", "initial: hand, position_mm"),
        "parts.F.initial: only ObjectM"},
-      {variant("\"iterations=5\"", "\"iterations\""), "estimator.settings: 'iterations' is not key=value"},
+      {variant("\"iterations=5\"", "\"iterations\""),
+       "estimator.settings: 'iterations' is not key=value"},
       {variant("gain: 0.25", "gain: 2"), "pbvs.gain: expected a number in [0.001, 1]"},
       {variant("max_step_mm: 2", "max_step_mm: 2\n  step: 1"), "pbvs.step"},
       {variant("mode: video, path: out.avi,", "mode: auto,"), "overlay.path: auto needs a path"},

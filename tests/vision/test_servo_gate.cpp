@@ -15,8 +15,10 @@ PartEstimate tracked(double position_std_m, double rotation_std_rad) {
   PartEstimate e;
   e.tracked = true;
   e.camera_T_part.translation() = Eigen::Vector3d(0, 0, 0.5);
-  e.covariance.topLeftCorner<3, 3>() = Eigen::Vector3d(1e-12, position_std_m * position_std_m, 0).asDiagonal();
-  e.covariance.bottomRightCorner<3, 3>() = Eigen::Vector3d(0, 0, rotation_std_rad * rotation_std_rad).asDiagonal();
+  e.covariance.topLeftCorner<3, 3>() =
+      Eigen::Vector3d(1e-12, position_std_m * position_std_m, 0).asDiagonal();
+  e.covariance.bottomRightCorner<3, 3>() =
+      Eigen::Vector3d(0, 0, rotation_std_rad * rotation_std_rad).asDiagonal();
   return e;
 }
 

@@ -11,7 +11,9 @@ using vvs::capture::StereoPairer;
 constexpr std::int64_t kMs = 1'000'000;
 
 // An image whose one pixel says which frame it came from.
-cv::Mat tagged(int tag) { return cv::Mat(2, 2, CV_8UC1, cv::Scalar(tag)); }
+cv::Mat tagged(int tag) {
+  return cv::Mat(2, 2, CV_8UC1, cv::Scalar(tag));
+}
 
 TEST(StereoPairer, PairsFramesWithinTheSkew) {
   StereoPairer p(5 * kMs);
