@@ -4,7 +4,8 @@
 # vision-server teaches on it and streams one command per frame to
 # servo-controller --dry-run.
 #   1. taught on frame 0: every frame servoes, every command is accepted, the
-#      final hold is acknowledged, and the hand barely moves (the error is noise);
+#      final hold is acknowledged, the hand barely moves (the error is noise),
+#      and the per-frame CSV, the controller CSV and the overlay are written;
 #   2. a taught pose 4 mm away: the error is 4 mm on every frame, the hand moves
 #      as commanded (through OTG and IK), 40 x gain x 4 mm in all;
 #   3. a black image pair: teach refuses (both parts lost), the taught file is unchanged;
@@ -63,6 +64,7 @@ server_config() {  # server_config TAUGHT [CAMERAS [M_START F_START]]
   printf 'pbvs: {gain: 0.2, taught_pose: %s, max_step_mm: 5,\n' "$1"
   printf '       hand_T_m: {position_mm: [0, 0, 100], rpy_deg: [0, 0, 0]}}\n'
   printf 'telemetry: {frames_csv: frames.csv, controller_csv: controller.csv}\n'
+  printf 'overlay: {mode: images, path: overlay, every: 10}\n'
 }
 start_controller() {  # start_controller MAX_STEP_MM NAME
   controller_config "$1" > "$2.yaml"
@@ -103,6 +105,8 @@ check "hand moved (mm) by noise only" "v[1]^2 + v[2]^2 + v[3]^2 < 2^2" $(vec run
 lines=$(($(wc -l < frames.csv) - 1))
 [ "$lines" -eq 40 ] && ok "frames.csv has 40 frames" || bad "frames.csv has $lines frames"
 [ "$(wc -l < controller.csv)" -gt 10 ] && ok "controller.csv logged telemetry" || bad "controller.csv is empty"
+n=$(ls overlay/*.png 2>/dev/null | wc -l)
+[ "$n" -eq 4 ] && ok "overlay drew every 10th of 40 frames" || bad "overlay wrote $n images, expected 4"
 
 echo "== 2. the goal 4 mm away along ObjectF's x"
 awk -F'[][, ]+' '/^translation_m:/ { printf "translation_m: [%.9f, %s, %s]\n", $2 + 0.004, $3, $4; next } { print }' \
