@@ -47,8 +47,8 @@ if(VVS_BUILD_HOST)
             vision/test_taught_pose.cpp vision/test_stereo_pairer.cpp vision/test_servo_gate.cpp
     LIBS vvs_host vvs_pbvs vvs_common vvs_server)
   vvs_add_gtest(test_camera_sources LABEL vision
-    SOURCES vision/test_camera_sources.cpp
-    LIBS vvs_capture vvs_synth)
+    SOURCES vision/test_camera_sources.cpp vision/test_overlay.cpp
+    LIBS vvs_capture vvs_synth vvs_server OpenCV::imgcodecs OpenCV::imgproc)
   vvs_add_gtest(test_camera LABEL vision
     SOURCES vision/test_camera.cpp vision/test_projection.cpp
     LIBS vvs_camera OpenCV::calib3d OpenCV::imgproc)

@@ -83,7 +83,8 @@ int teach(const host::HostConfig& config, const proto::Link* link, const TeachOp
       throw std::runtime_error("teach: no telemetry from the controller at " +
                                link->peer.to_string() + " (the hand's pose is needed)");
   }
-  for (int i = 0; i < 2; ++i) setup.estimator->start(i, initial_pose(v, setup, i, ctl.get()));
+  for (int i = 0; i < 2; ++i)
+    setup.estimator->start(i, initial_pose(v, setup, i, ctl ? reported_hand(*ctl) : std::nullopt));
 
   cv::Mat left, right;
   undistort(setup, frame, left, right);

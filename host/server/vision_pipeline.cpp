@@ -118,7 +118,8 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
     return 1;
   }
   ctl.clear_fault();
-  for (int i = 0; i < 2; ++i) setup.estimator->start(i, initial_pose(v, setup, i, &ctl));
+  for (int i = 0; i < 2; ++i)
+    setup.estimator->start(i, initial_pose(v, setup, i, reported_hand(ctl)));
 
   // Capture thread.
   // A live camera (or a recorded one paced like it) drops what the estimator

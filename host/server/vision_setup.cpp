@@ -64,8 +64,14 @@ VisionSetup set_up(const host::VisionConfig& config, bool open_source) {
   return s;
 }
 
+std::optional<Eigen::Isometry3d> reported_hand(const ControllerLink& link) {
+  const auto st = link.status();
+  if (!st.seen) return std::nullopt;
+  return proto::to_eigen(st.latest.hand());
+}
+
 Eigen::Isometry3d initial_pose(const host::VisionConfig& config, const VisionSetup& setup,
-                               int index, const ControllerLink* link) {
+                               int index, const std::optional<Eigen::Isometry3d>& base_T_hand) {
   const PartConfig& p = index == 0 ? config.m : config.f;
   switch (p.initial) {
     case PartConfig::Initial::kPose:
@@ -78,15 +84,11 @@ Eigen::Isometry3d initial_pose(const host::VisionConfig& config, const VisionSet
       const int k = setup.sequence->part_index(setup.parts[static_cast<std::size_t>(index)].name);
       return truth.camera_T_part[static_cast<std::size_t>(k)];
     }
-    case PartConfig::Initial::kHand: {
-      if (link == nullptr)
-        throw std::runtime_error("ObjectM starts at the hand: needs the controller");
-      const auto st = link->status();
-      if (!st.seen)
-        throw std::runtime_error("no telemetry from the controller: the hand's pose is unknown");
-      const Eigen::Isometry3d base_T_hand = proto::to_eigen(st.latest.hand());
-      return config.pbvs.base_T_left.inverse() * base_T_hand * config.pbvs.hand_T_m;
-    }
+    case PartConfig::Initial::kHand:
+      if (!base_T_hand)
+        throw std::runtime_error(
+            "ObjectM starts at the hand, but the controller has reported no hand pose");
+      return config.pbvs.base_T_left.inverse() * *base_T_hand * config.pbvs.hand_T_m;
   }
   throw std::logic_error("initial_pose");
 }

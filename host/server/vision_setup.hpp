@@ -40,10 +40,14 @@ std::unique_ptr<capture::CameraSource> open_camera_source(const host::CameraConf
                                                           int width, int height);
 
 // Where part `index` (0 = M, 1 = F) starts: its configured pose, the sequence's
-// ground truth at the first frame, or (ObjectM) the hand's pose from the
-// controller's telemetry through the grasp and the camera-to-base calibration.
+// ground truth at the first frame, or (ObjectM) the hand's pose as the
+// controller reports it (`base_T_hand`), through the grasp and the
+// camera-to-base calibration: left_T_m = base_T_left⁻¹ · base_T_hand · hand_T_m.
 Eigen::Isometry3d initial_pose(const host::VisionConfig& config, const VisionSetup& setup,
-                               int index, const ControllerLink* link);
+                               int index, const std::optional<Eigen::Isometry3d>& base_T_hand);
+
+// The hand's pose in the controller's newest telemetry, if there is any.
+std::optional<Eigen::Isometry3d> reported_hand(const ControllerLink& link);
 
 // Undistorts a pair into `left`/`right` (the estimator's input).
 void undistort(const VisionSetup& setup, const capture::StereoFrame& in, cv::Mat& left,
