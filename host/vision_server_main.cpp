@@ -17,6 +17,7 @@
 #include "host/camera/stereo_calibration.hpp"
 #include "host/cycle_average.hpp"
 #include "host/host_config.hpp"
+#include "host/estimate/stereo_estimator.hpp"
 #include "host/parts/part_model.hpp"
 #include "host/server/teach.hpp"
 #include "host/server/vision_pipeline.hpp"
@@ -209,6 +210,11 @@ int main(int argc, char** argv) {
       vvs::camera::load_stereo_calibration(cfg.vision->calibration);
       vvs::parts::load_part(cfg.vision->m.description);
       vvs::parts::load_part(cfg.vision->f.description);
+      try {
+        vvs::estimate::check_settings(cfg.vision->method, cfg.vision->settings);
+      } catch (const std::invalid_argument& e) {
+        throw vvs::ConfigError(config_file.string() + ": estimator.settings: " + e.what());
+      }
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "vision-server: %s\n", e.what());

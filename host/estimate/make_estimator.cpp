@@ -116,17 +116,26 @@ std::pair<std::string, std::string> parse_setting(std::string_view text) {
   return {std::string(text.substr(0, eq)), std::string(text.substr(eq + 1))};
 }
 
+void check_settings(std::string_view method, const Settings& settings) {
+  if (method == "ours" || method == "gn") {
+    photometric_options(settings);
+  } else if (method == "paper-wls" || method == "paper-hybrid" || method == "paper-hybrid-lsq") {
+    paper_options(std::string(method.substr(6)), settings);
+  } else {
+    throw std::invalid_argument("unknown method '" + std::string(method) +
+                                "' (ours, paper-wls, paper-hybrid, paper-hybrid-lsq)");
+  }
+}
+
 std::unique_ptr<StereoEstimator> make_estimator(std::string_view method, render::GlContext& context,
                                                 const camera::StereoCalibration& rig,
                                                 const std::vector<parts::Mesh>& parts,
                                                 const Settings& settings) {
+  check_settings(method, settings);
   if (method == "ours" || method == "gn")
     return std::make_unique<PhotometricTracker>(context, rig, parts, photometric_options(settings));
-  if (method == "paper-wls" || method == "paper-hybrid" || method == "paper-hybrid-lsq")
-    return std::make_unique<PaperVvs>(context, rig, parts,
-                                      paper_options(std::string(method.substr(6)), settings));
-  throw std::invalid_argument("unknown method '" + std::string(method) +
-                              "' (ours, paper-wls, paper-hybrid, paper-hybrid-lsq)");
+  return std::make_unique<PaperVvs>(context, rig, parts,
+                                    paper_options(std::string(method.substr(6)), settings));
 }
 
 }  // namespace vvs::estimate

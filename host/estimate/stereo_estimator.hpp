@@ -68,6 +68,10 @@ std::unique_ptr<StereoEstimator> make_estimator(std::string_view method, render:
                                                 const std::vector<parts::Mesh>& parts,
                                                 const Settings& settings = {});
 
+// The checks make_estimator does on the method and its settings, without a GL
+// context (configuration checks): throws the same std::invalid_argument.
+void check_settings(std::string_view method, const Settings& settings);
+
 // Parses "key=value" (throws std::invalid_argument otherwise).
 std::pair<std::string, std::string> parse_setting(std::string_view text);
 
