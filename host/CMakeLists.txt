@@ -11,6 +11,13 @@ target_include_directories(vvs_camera PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vvs_camera PUBLIC OpenCV::core Eigen3::Eigen
                                  PRIVATE OpenCV::imgproc OpenCV::calib3d vvs_warnings)
 
+# Stereo frames in shared memory between cell-sim (writer) and the vision server
+# (reader). Standard library and POSIX only (no OpenCV), so a writer can be embedded
+# anywhere; the reader's caller wraps the pixels in a cv::Mat.
+add_library(vvs_shm_frames camera/shm_frames.cpp)
+target_include_directories(vvs_shm_frames PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(vvs_shm_frames PRIVATE vvs_warnings)
+
 # Parts: meshes (assimp) and their description files.
 add_library(vvs_parts parts/part_model.cpp)
 target_include_directories(vvs_parts PUBLIC ${PROJECT_SOURCE_DIR})
