@@ -58,6 +58,10 @@ if(VVS_BUILD_HOST)
   vvs_add_gtest(test_cao_writer LABEL vision
     SOURCES vision/test_cao_writer.cpp
     LIBS vvs_synth vvs_parts)
+  # Shared-memory stereo frames (forks writer processes; no OpenCV).
+  vvs_add_gtest(test_shm_frames LABEL vision
+    SOURCES vision/test_shm_frames.cpp
+    LIBS vvs_shm_frames)
 endif()
 
 if(VVS_BUILD_HOST AND VVS_BUILD_CONTROLLER)
