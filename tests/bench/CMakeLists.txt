@@ -32,6 +32,12 @@ if(VVS_BUILD_HOST)
   target_link_libraries(bench_render PRIVATE vvs_part_renderer benchmark::benchmark vvs_warnings)
 endif()
 
+# Shared-memory stereo frames: publish and read+copy of a 640x480 pair.
+if(VVS_BUILD_HOST)
+  add_executable(bench_shm_frames bench_shm_frames.cpp)
+  target_link_libraries(bench_shm_frames PRIVATE vvs_shm_frames benchmark::benchmark vvs_warnings)
+endif()
+
 # The ViSP peer of the tracking benchmark (issue 7): optional, only where ViSP
 # 3.5 is installed (bringup/setup --bench); nothing else needs ViSP.
 # VISPConfig.cmake sets CMAKE_CXX_STANDARD (17) and CMAKE_CXX_FLAGS (-fPIC
