@@ -16,16 +16,17 @@
 //   written through std::atomic_ref, relaxed, inside acquire/release fences as the
 //   seqlock needs (Boehm, "Can seqlocks get along with programming language memory
 //   models?", 2012). Plain memcpy of the pixels would be the usual data race that
-//   "works"; 8-byte relaxed atomics compile to plain moves and are well defined.
+//   "works"; 8-byte relaxed atomics compile to plain moves and are well defined, at
+//   2.4x a memcpy's time (24 against 10 us for a 640x480 pair, docs/benchmarks.md).
 //   Pixel rows in shared memory are padded to 64 bytes and every camera plane starts on
 //   a page, so word copies are aligned and a GPU consumer could register a plane.
 // - Readers map the object read-only: nothing a reader does (or a crashed or buggy one
 //   leaves behind) can corrupt frames or stall the writer. The price is that the writer
 //   cannot know whether anyone sleeps, so each publish ends with one FUTEX_WAKE syscall
-//   on a 32-bit word in the header (about 1 us on the 2-core VM, docs/benchmarks.md:
-//   a few per cent of a 640x480 publish). Readers
-//   sleep on that word (FUTEX_WAIT, not private: it is shared between processes) rather
-//   than polling, so a new frame wakes them at once.
+//   on a 32-bit word in the header (about 1.3 us on the 2-core VM, 5 % of a 640x480
+//   publish; docs/benchmarks.md). Readers sleep on that word (FUTEX_WAIT, not private:
+//   it is shared between processes) rather than polling, so a new frame wakes them at
+//   once.
 // - "No new frame yet" and "the writer is gone" are told apart by a closed flag (set by
 //   the writer's destructor, or by a new writer that takes the name over) and a
 //   heartbeat (CLOCK_MONOTONIC, written at each publish and by heartbeat()); a writer
@@ -41,8 +42,9 @@
 // unlinks it before making a fresh one with a new session id. The reader's answer to
 // kWriterClosed is to open the name again; after kWriterStale, to retry opening now and
 // then (it finds the same dead object, session_id() unchanged, until a new writer
-// replaces it, whose readers then get kWriterClosed). Two live writers on one name
-// is a configuration error that is not detected: the second one simply takes the name.
+// replaces it; a reader still on the dead object then gets kWriterClosed). Two live
+// writers on one name is a configuration error that is not detected: the second one
+// simply takes the name.
 //
 // Unlinking: the writer's destructor (or a replacing writer) unlinks the name, but a
 // reader's mapping stays valid until the reader is destroyed (POSIX keeps the memory
