@@ -77,8 +77,8 @@ target_link_libraries(vvs-track PRIVATE vvs_estimate CLI11::CLI11 vvs_warnings)
 
 # Camera sources (issue 8): OpenCV VideoCapture, recorded sequences, pairing by time.
 add_library(vvs_capture capture/stereo_pairer.cpp capture/sequence_source.cpp
-                        capture/video_capture_source.cpp)
-target_link_libraries(vvs_capture PUBLIC vvs_synth OpenCV::core OpenCV::videoio
+                        capture/video_capture_source.cpp capture/shm_source.cpp)
+target_link_libraries(vvs_capture PUBLIC vvs_synth vvs_shm_frames OpenCV::core OpenCV::videoio
                                   PRIVATE vvs_common OpenCV::imgproc vvs_warnings)
 
 # The vision server's pipeline: set-up, the quality gate, the controller link,
@@ -93,3 +93,8 @@ target_link_libraries(vvs_server PUBLIC vvs_host vvs_capture vvs_estimate vvs_pb
 add_executable(vision-server vision_server_main.cpp)
 target_link_libraries(vision-server PRIVATE vvs_server vvs_host CLI11::CLI11 spdlog::spdlog
                                             vvs_warnings)
+
+# A recorded sequence as shared-memory camera frames (bring-up and tests).
+add_executable(vvs-shm-play capture/vvs_shm_play_main.cpp)
+target_link_libraries(vvs-shm-play PRIVATE vvs_synth vvs_shm_frames vvs_common CLI11::CLI11
+                                           vvs_warnings)

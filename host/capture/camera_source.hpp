@@ -22,7 +22,9 @@ struct StereoFrame {
   cv::Mat left, right;                               // CV_8UC1
   std::int64_t left_time_ns = 0, right_time_ns = 0;  // capture, CLOCK_REALTIME
   std::uint64_t index = 0;                           // the source's pair counter
-  int sequence_frame = -1;  // frame number in a recorded sequence (ground truth), else -1
+  // The source's own frame number, where it has one that ground truth refers to:
+  // a recorded sequence's frame, the cell simulator's frame index; else -1.
+  int sequence_frame = -1;
   // The pair's capture time: the later camera's (what the estimate can be as old as).
   std::int64_t capture_time_ns() const { return std::max(left_time_ns, right_time_ns); }
 };

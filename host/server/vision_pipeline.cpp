@@ -163,6 +163,8 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
     if (st == capture::ReadStatus::kTimeout) {
       ++camera_timeouts;
       ++holds[HoldReason::kCameraLost];
+      // The gap is no image cycle: T restarts from its last value when frames return.
+      cycle = host::CycleAverage(static_cast<std::size_t>(v.pbvs.cycle_window), cycle.seconds());
       spdlog::warn("no stereo pair for {:.0f} ms: holding", v.cameras.timeout_s * 1e3);
       ctl.send(still_command(++sequence, vvs::v1::COMMAND_MODE_HOLD, cycle.seconds()));
       continue;

@@ -3,6 +3,7 @@
 #include <stdexcept>
 
 #include "host/capture/sequence_source.hpp"
+#include "host/capture/shm_source.hpp"
 #include "host/capture/video_capture_source.hpp"
 #include "host/server/controller_link.hpp"
 #include "proto/eigen_convert.hpp"
@@ -32,10 +33,9 @@ std::unique_ptr<capture::CameraSource> open_camera_source(const host::CameraConf
       return std::make_unique<capture::VideoCaptureSource>(o);
     }
     case CameraConfig::Kind::kSharedMemory:
-      break;
+      return std::make_unique<capture::ShmSource>(c.shared_memory, width, height);
   }
-  throw std::runtime_error("camera source shared_memory '" + c.shared_memory +
-                           "': not in this build");
+  throw std::logic_error("open_camera_source");
 }
 
 VisionSetup set_up(const host::VisionConfig& config, bool open_source) {

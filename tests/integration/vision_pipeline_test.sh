@@ -13,7 +13,10 @@
 #      vision-server stops all motion at once and exits 3 with the reason; a
 #      restarted vision-server re-enables the controller and runs cleanly;
 #   5. a right camera that stops delivering: the source fails by name, the run
-#      ends in an acknowledged hold, exit 1.
+#      ends in an acknowledged hold, exit 1;
+#   6. shared-memory frames (vvs-shm-play, as the cell simulator publishes them)
+#      with a 1.5 s camera dropout: the server holds ("camera lost") and servoes
+#      again when frames return; the writer's orderly end ends the run cleanly.
 set -euo pipefail
 bin=$(cd "${1:?usage: vision_pipeline_test.sh BIN_DIR}" && pwd)
 src=$(cd "$(dirname "$0")/../.." && pwd)
@@ -174,6 +177,29 @@ grep -q "camera source failed: the right stream ended at frame 6" run5.err && ok
   bad "no camera failure on stderr"
 expect run5.out frames 6
 expect run5.out acknowledged yes
+stop_controller
+
+echo "== 6. shared-memory frames with a camera dropout"
+shm="/vvs-test-$base"
+server_config taught.yaml "{source: shared_memory, shared_memory: $shm, timeout_ms: 400}" \
+  "initial: pose, position_mm: [-35, -5, 470], rpy_deg: [-150, -20, 0]" \
+  "initial: pose, position_mm: [20, 10, 500], rpy_deg: [180, -25, 0]" > server-shm.yaml
+start_controller 20 controller-shm
+"$bin/vvs-shm-play" --sequence seq --name "$shm" --start-delay 1 --pause-at 20 --pause-ms 1500 > play.out 2>&1 &
+play_pid=$!; pids+=("$play_pid")
+run_server server-shm.yaml run6.out run
+wait "$play_pid" || bad "vvs-shm-play failed: $(cat play.out)"
+cat run6.out
+[ $rc -eq 0 ] && ok "run exited 0 when the writer ended" || { cat run6.err; bad "run exited $rc"; }
+check "frames estimated or dropped: all 40 published" "v[1] + v[2] == 40" \
+  "$(value run6.out frames)" "$(value run6.out dropped_stale)"
+check "the dropout was seen as lost camera time-outs" "v[1] >= 2" "$(value run6.out camera_timeouts)"
+grep -q "holds=\[camera_lost:" run6.out && ok "held while the camera was lost" || bad "no camera-lost holds"
+check "servoed on every frame it estimated" "v[1] == v[2]" "$(value run6.out servo)" "$(value run6.out frames)"
+expect run6.out acknowledged yes
+# T is the image cycle: a 1.5 s gap without images must not enter its average.
+check "largest T in frames.csv (ms) stays near 40" "v[1] < 60" \
+  "$(awk -F, 'NR > 1 && $7 > x { x = $7 } END { print x + 0 }' frames.csv)"
 stop_controller
 
 [ $fail -eq 0 ] || { echo "vision pipeline: FAILED"; exit 1; }

@@ -1,0 +1,77 @@
+#include "host/capture/shm_source.hpp"
+
+#include <chrono>
+#include <cstring>
+#include <thread>
+
+namespace vvs::capture {
+
+ShmSource::ShmSource(const std::string& name, int width, int height, int stale_timeout_ms)
+    : name_(camera::normalize_shm_name(name)),
+      width_(width),
+      height_(height),
+      stale_timeout_ms_(stale_timeout_ms) {}
+
+std::string ShmSource::describe() const {
+  return "shared-memory frames " + name_;
+}
+
+bool ShmSource::try_open(int timeout_ms) {
+  try {
+    reader_.emplace(camera::ShmFrameReader::open(name_, {stale_timeout_ms_}));
+  } catch (const camera::ShmOpenError& e) {
+    if (e.reason() == camera::ShmOpenError::Reason::kIncompatible) {
+      error_ = e.what();
+    } else {
+      std::this_thread::sleep_for(std::chrono::milliseconds(std::min(timeout_ms, 20)));
+    }
+    return false;
+  }
+  if (reader_->width() != width_ || reader_->height() != height_) {
+    error_ = name_ + ": frames are " + std::to_string(reader_->width()) + "x" +
+             std::to_string(reader_->height()) + ", the calibration is " + std::to_string(width_) +
+             "x" + std::to_string(height_);
+    reader_.reset();
+    return false;
+  }
+  reader_->prepare(frame_);
+  seen_writer_ = true;
+  return true;
+}
+
+ReadStatus ShmSource::read(StereoFrame& out, int timeout_ms) {
+  if (!error_.empty()) return ReadStatus::kFailed;
+  if (!reader_ && !try_open(timeout_ms))
+    return error_.empty() ? ReadStatus::kTimeout : ReadStatus::kFailed;
+  switch (reader_->wait_next(timeout_ms, frame_)) {
+    case camera::ShmReadStatus::kFrame:
+      break;
+    case camera::ShmReadStatus::kTimeout:
+    case camera::ShmReadStatus::kWriterStale:
+      // Silent or killed: the camera is lost for now. A new writer flags this
+      // object replaced, which the next read sees as kWriterClosed.
+      return ReadStatus::kTimeout;
+    case camera::ShmReadStatus::kWriterClosed: {
+      // Replaced by a new writer (reopen it), or ended and gone (the source ends).
+      reader_.reset();
+      if (try_open(0)) return ReadStatus::kTimeout;
+      return error_.empty() ? ReadStatus::kEnd : ReadStatus::kFailed;
+    }
+  }
+  counters_.missed += frame_.missed;
+  out.left.create(height_, width_, CV_8UC1);
+  out.right.create(height_, width_, CV_8UC1);
+  for (int r = 0; r < height_; ++r) {
+    const auto row = static_cast<std::size_t>(r) * frame_.stride;
+    std::memcpy(out.left.ptr(r), frame_.left() + row, static_cast<std::size_t>(width_));
+    std::memcpy(out.right.ptr(r), frame_.right() + row, static_cast<std::size_t>(width_));
+  }
+  out.left_time_ns = frame_.capture_ns[0];
+  out.right_time_ns = frame_.capture_ns[1];
+  out.index = frame_.index;
+  out.sequence_frame = static_cast<int>(frame_.index);  // joins the writer's ground-truth log
+  ++counters_.pairs;
+  return ReadStatus::kFrame;
+}
+
+}  // namespace vvs::capture

@@ -1,0 +1,39 @@
+#pragma once
+// The cell simulator's cameras (or any writer of host/camera/shm_frames.hpp)
+// as a CameraSource. The writer may start after the vision server and may
+// restart: until a writer is there, and while it is silent or stale, read()
+// times out (the pipeline holds: camera lost); a writer that replaced the old
+// one is reopened; a writer that closed and left ends the source (kEnd). A
+// writer of another size than the calibration, or a foreign object, fails it.
+
+#include <optional>
+#include <string>
+
+#include "host/camera/shm_frames.hpp"
+#include "host/capture/camera_source.hpp"
+
+namespace vvs::capture {
+
+class ShmSource final : public CameraSource {
+ public:
+  // `name` as normalize_shm_name() accepts it (throws std::invalid_argument).
+  ShmSource(const std::string& name, int width, int height, int stale_timeout_ms = 1000);
+  std::string describe() const override;
+  ReadStatus read(StereoFrame& out, int timeout_ms) override;
+  SourceCounters counters() const override { return counters_; }
+  std::string error() const override { return error_; }
+
+ private:
+  // Opens the object if it is there; false (and sleeps up to timeout_ms) if not yet.
+  bool try_open(int timeout_ms);
+
+  std::string name_;
+  int width_, height_, stale_timeout_ms_;
+  std::optional<camera::ShmFrameReader> reader_;
+  camera::ShmFrame frame_;
+  bool seen_writer_ = false;
+  SourceCounters counters_;
+  std::string error_;
+};
+
+}  // namespace vvs::capture
