@@ -55,8 +55,8 @@ add_executable(vvs-gl-info render/vvs_gl_info_main.cpp)
 target_link_libraries(vvs-gl-info PRIVATE vvs_render CLI11::CLI11 vvs_warnings)
 
 # Synthetic stereo sequences with ground truth (issue 7), on the renderer.
-add_library(vvs_synth synth/sequence.cpp synth/motion.cpp synth/generator.cpp
-                      synth/cao_writer.cpp)
+add_library(vvs_synth synth/sequence.cpp synth/motion.cpp synth/stereo_scene.cpp
+                      synth/generator.cpp synth/cao_writer.cpp)
 target_link_libraries(vvs_synth PUBLIC vvs_part_renderer vvs_camera
                                 PRIVATE vvs_common OpenCV::imgcodecs OpenCV::imgproc vvs_warnings)
 
