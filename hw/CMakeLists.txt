@@ -61,3 +61,14 @@ if(VVS_BUILD_CONTROLLER)
   target_link_libraries(sim-modbus-drives PRIVATE vvs_modbus PkgConfig::MODBUS CLI11::CLI11
                                                   vvs_warnings)
 endif()
+
+# The simulated cell (issue 9): layout, cameras rendering the arm's pose from
+# the drives' actual positions into shared memory, the fault script, the
+# ground-truth log. Needs both sides: the controller's kinematics and the
+# host's renderer.
+if(VVS_BUILD_CONTROLLER AND VVS_BUILD_HOST)
+  add_library(vvs_cell cell/cell_config.cpp cell/cell_script.cpp cell/cell_cameras.cpp
+                       cell/truth_log.cpp)
+  target_link_libraries(vvs_cell PUBLIC vvs_kinematics vvs_synth vvs_shm_frames vvs_common
+                                 PRIVATE vvs_warnings)
+endif()

@@ -1,0 +1,38 @@
+#pragma once
+// The simulated cell's layout and cameras (hw/cells/*.yaml): which arm, which
+// stereo rig where, the grasp that holds ObjectM, where ObjectF stands and how
+// it moves, the arm's start joints, and the cameras' rate, noise and output.
+// Read strictly (ConfigFile); set-up only.
+
+#include <array>
+#include <filesystem>
+#include <string>
+
+#include <Eigen/Geometry>
+
+#include "common/config_reader.hpp"
+
+namespace vvs::cell {
+
+struct CellConfig {
+  std::filesystem::path robot, stereo, object_m, object_f;
+  Eigen::Isometry3d base_T_left = Eigen::Isometry3d::Identity();  // camera-to-base
+  Eigen::Isometry3d hand_T_m = Eigen::Isometry3d::Identity();     // the grasp
+  Eigen::Isometry3d base_T_f = Eigen::Isometry3d::Identity();     // ObjectF at rest
+  std::string motion = "static";                                  // synth/motion.hpp, in Σ_L
+  double motion_start_s = 0;
+  std::array<double, 7> start_joints_rad{};
+  double fps = 25;
+  std::array<double, 2> noise{2, 2};
+  int supersample = 3;
+  std::uint64_t seed = 1;
+  std::string shared_memory = "/vvs-frames-cell";
+};
+
+// {position_mm: [x, y, z], rpy_deg: [r, p, y]} (R = Rz Ry Rx).
+Eigen::Isometry3d read_pose_mm_deg(ConfigSection s);
+
+// Throws vvs::ConfigError naming the file and key.
+CellConfig load_cell_config(const std::filesystem::path& file);
+
+}  // namespace vvs::cell

@@ -1,0 +1,142 @@
+#include <numbers>
+
+#include <gtest/gtest.h>
+
+#include "common/config_reader.hpp"
+#include "controller/kinematics/forward_kinematics.hpp"
+#include "hw/cell/cell_cameras.hpp"
+#include "hw/cell/cell_config.hpp"
+#include "hw/cell/cell_script.hpp"
+#include "support/temp_dir.hpp"
+
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180;
+const char* const kCell = VVS_SOURCE_DIR "/hw/cells/paper-cell.yaml";
+
+bool in_view(const vvs::camera::Intrinsics& c, const Eigen::Vector3d& p, double margin) {
+  if (p.z() <= 0) return false;
+  const Eigen::Vector2d uv = c.project(p);
+  return uv.x() > margin && uv.y() > margin && uv.x() < c.width - margin &&
+         uv.y() < c.height - margin;
+}
+
+TEST(CellLayout, BothPartsAreInViewOfBothCamerasAtTheStart) {
+  const auto cell = vvs::cell::load_cell_config(kCell);
+  const auto robot = vvs::kin::load_robot(cell.robot);
+  const auto rig = vvs::camera::load_stereo_calibration(cell.stereo);
+  vvs::kin::Joints q;
+  for (int i = 0; i < 7; ++i) q[i] = cell.start_joints_rad[static_cast<std::size_t>(i)];
+  ASSERT_TRUE(robot.within_limits(q));
+  const Eigen::Isometry3d left_T_m =
+      cell.base_T_left.inverse() * vvs::kin::fk_tool(robot, q) * cell.hand_T_m;
+  const Eigen::Isometry3d left_T_f = cell.base_T_left.inverse() * cell.base_T_f;
+  for (const auto& x : {left_T_m, left_T_f}) {
+    EXPECT_TRUE(in_view(rig.left, x.translation(), 60)) << x.translation().transpose();
+    EXPECT_TRUE(in_view(rig.right, rig.right_T_left * x.translation(), 60));
+    EXPECT_NEAR(x.translation().z(), 0.5, 0.05) << "the paper's working distance";
+  }
+  // The camera looks down on the cell from above the parts.
+  EXPECT_GT(cell.base_T_left.translation().z(), cell.base_T_f.translation().z() + 0.3);
+  EXPECT_LT((cell.base_T_left.linear() * Eigen::Vector3d::UnitZ()).z(), -0.5);
+}
+
+TEST(CellLayout, ObjectFFollowsItsPathInTheLeftCameraFrame) {
+  auto cell = vvs::cell::load_cell_config(kCell);
+  cell.motion = "table2";
+  cell.shared_memory = "/vvs-test-cell-path";
+  vvs::render::GlContext gl;
+  const auto robot = vvs::kin::load_robot(cell.robot);
+  vvs::cell::CellCameras cams(cell, robot, gl);
+  const vvs::cell::CameraEffects none;
+  const Eigen::Isometry3d start = cams.object_f(0, none);
+  const Eigen::Isometry3d end = cams.object_f(100, none);  // the path ends at 14 s and stays
+  EXPECT_TRUE((end.translation() - start.translation())
+                  .isApprox(Eigen::Vector3d(-0.125, -0.152, -0.066), 1e-9));
+  EXPECT_TRUE(start.isApprox(cell.base_T_left.inverse() * cell.base_T_f, 1e-12));
+  vvs::cell::CameraEffects leave;
+  leave.motion = "leave-view";
+  leave.motion_start_s = 10;
+  EXPECT_TRUE(cams.object_f(10, leave).isApprox(start, 1e-12)) << "the new path starts at rest";
+  EXPECT_GT((cams.object_f(11.5, leave).translation() - start.translation()).norm(), 0.3);
+}
+
+TEST(CellCameras, PublishesWhatTheArmHoldsWithItsTruth) {
+  auto cell = vvs::cell::load_cell_config(kCell);
+  cell.shared_memory = "/vvs-test-cell-shoot";
+  cell.supersample = 1;
+  vvs::render::GlContext gl;
+  const auto robot = vvs::kin::load_robot(cell.robot);
+  vvs::cell::CellCameras cams(cell, robot, gl);
+  auto reader = vvs::camera::ShmFrameReader::open(cell.shared_memory);
+  vvs::camera::ShmFrame f;
+  std::array<double, 7> q = cell.start_joints_rad;
+  q[0] += 2 * kDeg;
+  const vvs::cell::CellTruth truth = cams.shoot(q, 0.0, {});
+  ASSERT_EQ(reader.wait_next(1000, f), vvs::camera::ShmReadStatus::kFrame);
+  EXPECT_EQ(f.index, truth.frame);
+  EXPECT_EQ(f.capture_ns[0], truth.capture_ns);
+  vvs::kin::Joints qj;
+  for (int i = 0; i < 7; ++i) qj[i] = q[static_cast<std::size_t>(i)];
+  EXPECT_TRUE(truth.left_T_m.isApprox(
+      cell.base_T_left.inverse() * vvs::kin::fk_tool(robot, qj) * cell.hand_T_m, 1e-12));
+  // The plug is drawn where its truth projects: the pixels there differ from the
+  // same view with the arm elsewhere (the plug moved out of the way).
+  const cv::Mat with(f.height, f.width, CV_8UC1, const_cast<std::uint8_t*>(f.left()), f.stride);
+  const cv::Mat first = with.clone();
+  std::array<double, 7> away = q;
+  away[0] += 25 * kDeg;
+  cams.shoot(away, 0.04, {});
+  ASSERT_EQ(reader.wait_next(1000, f), vvs::camera::ShmReadStatus::kFrame);
+  const cv::Mat second(f.height, f.width, CV_8UC1, const_cast<std::uint8_t*>(f.left()), f.stride);
+  const Eigen::Vector2d uv = cams.rig().left.project(truth.left_T_m.translation());
+  const cv::Rect around(static_cast<int>(uv.x()) - 8, static_cast<int>(uv.y()) - 8, 16, 16);
+  EXPECT_GT(cv::norm(first(around), second(around), cv::NORM_L1) / 256, 10.0)
+      << "the plug is not where its truth says";
+}
+
+TEST(CellScript, EventsAreSplitSortedAndCheckedByName) {
+  vvs::test::TempDir dir;
+  const auto script = vvs::cell::load_cell_script(dir.write("s.yaml", R"(
+events:
+  - {at_s: 3.0, camera_dropout_ms: 800}
+  - {at_s: 2.0, drive_fault: {joint: 5, code: "0x7305"}}
+  - {at_s: 1.0, occlusion_ms: 500}
+  - {at_s: 0.5, drive_silent: {joint: 3}}
+  - {at_s: 4.0, object_f_motion: leave-view}
+)"));
+  ASSERT_EQ(script.drive.size(), 2u);
+  ASSERT_EQ(script.camera.size(), 3u);
+  EXPECT_EQ(script.drive[0].kind, vvs::cell::CellEvent::Kind::kDriveSilent);
+  EXPECT_EQ(script.drive[0].joint, 2);
+  EXPECT_EQ(script.drive[1].code, 0x7305);
+  EXPECT_EQ(script.drive[1].joint, 4);
+  EXPECT_DOUBLE_EQ(script.camera[0].duration_s, 0.5);
+  EXPECT_EQ(script.camera[2].motion, "leave-view");
+  auto events = script.camera;
+  EXPECT_EQ(vvs::cell::next_due(events, 0.9), nullptr);
+  EXPECT_EQ(vvs::cell::next_due(events, 3.5)->kind, vvs::cell::CellEvent::Kind::kOcclusion);
+  EXPECT_EQ(vvs::cell::next_due(events, 3.5)->kind, vvs::cell::CellEvent::Kind::kCameraDropout);
+  EXPECT_EQ(vvs::cell::next_due(events, 3.5), nullptr);
+
+  const struct {
+    const char* text;
+    const char* expected;
+  } bad[] = {
+      {"events:\n  - {at_s: 1, drive_fault: {joint: 5, code: \"7305\"}}\n", "drive_fault.code"},
+      {"events:\n  - {at_s: 1, drive_fault: {joint: 8, code: \"0x7305\"}}\n", "joint"},
+      {"events:\n  - {at_s: 1, occlusion_ms: 10, camera_dropout_ms: 5}\n", "exactly one of"},
+      {"events:\n  - {at_s: 1, object_f_motion: wander}\n", "object_f_motion"},
+      {"events:\n  - {at_s: 1, teleport: 3}\n", "teleport"},
+  };
+  for (const auto& b : bad) {
+    try {
+      vvs::cell::load_cell_script(dir.write("bad.yaml", b.text));
+      ADD_FAILURE() << "accepted: " << b.text;
+    } catch (const vvs::ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(b.expected), std::string::npos) << e.what();
+    }
+  }
+}
+
+}  // namespace
