@@ -16,8 +16,8 @@
 #include "common/process.hpp"
 #include "host/camera/stereo_calibration.hpp"
 #include "host/cycle_average.hpp"
-#include "host/host_config.hpp"
 #include "host/estimate/stereo_estimator.hpp"
+#include "host/host_config.hpp"
 #include "host/parts/part_model.hpp"
 #include "host/server/teach.hpp"
 #include "host/server/vision_pipeline.hpp"
@@ -199,7 +199,17 @@ int main(int argc, char** argv) {
   teach_cmd->add_option("--right", teach.right_image, "right image");
   teach_cmd->add_option("--passes", teach.passes, "estimator passes over the pair")
       ->check(CLI::Range(1, 1000));
+  std::vector<double> goal;
+  teach_cmd
+      ->add_option("--goal", goal,
+                   "store this goal instead of estimating one: ObjectM in ObjectF's frame, "
+                   "x y z mm and roll pitch yaw deg")
+      ->expected(6);
   CLI11_PARSE(app, argc, argv);
+  if (goal.size() == 6) {
+    teach.goal.emplace();
+    std::copy(goal.begin(), goal.end(), teach.goal->begin());
+  }
 
   HostConfig cfg;
   std::optional<vvs::proto::Link> link;

@@ -9,6 +9,7 @@
 
 #include "common/atomic_file.hpp"
 #include "host/estimate/track_report.hpp"
+#include "host/parts/part_model.hpp"
 #include "host/pbvs/pbvs_law.hpp"
 #include "host/pbvs/taught_pose.hpp"
 #include "host/server/controller_link.hpp"
@@ -56,6 +57,22 @@ cv::Mat read_grey(const std::filesystem::path& file, const camera::Intrinsics& c
 
 int teach(const host::HostConfig& config, const proto::Link* link, const TeachOptions& options) {
   const host::VisionConfig& v = *config.vision;
+  if (options.goal) {
+    const auto& g = *options.goal;
+    pbvs::TaughtPose t;
+    t.object_m = parts::load_part(v.m.description).name;
+    t.object_f = parts::load_part(v.f.description).name;
+    t.f_T_m.translation() = Eigen::Vector3d(g[0], g[1], g[2]) * 1e-3;
+    t.f_T_m.linear() = pbvs::from_rpy(Eigen::Vector3d(g[3], g[4], g[5]) / kDeg);
+    t.taught_at = utc_now();
+    const std::filesystem::path out = options.out.empty() ? v.pbvs.taught_pose : options.out;
+    pbvs::save_taught_pose(out, t);
+    std::printf(
+        "vision-server teach: stored %s: %s in %s's frame: position_mm=[%.3f, %.3f, %.3f] "
+        "rpy_deg=[%.3f, %.3f, %.3f] (given)\n",
+        out.c_str(), t.object_m.c_str(), t.object_f.c_str(), g[0], g[1], g[2], g[3], g[4], g[5]);
+    return 0;
+  }
   const bool from_files = !options.left_image.empty();
   if (from_files != !options.right_image.empty())
     throw std::invalid_argument("teach: give both --left and --right, or neither");

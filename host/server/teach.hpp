@@ -7,7 +7,9 @@
 // repeatedly (the parts are still), and the result is refused, changing
 // nothing, when either part is lost or too uncertain for the servo gate.
 
+#include <array>
 #include <filesystem>
+#include <optional>
 
 #include "host/host_config.hpp"
 #include "proto/link_config.hpp"
@@ -18,6 +20,10 @@ struct TeachOptions {
   std::filesystem::path out;                      // empty: the config's pbvs.taught_pose
   std::filesystem::path left_image, right_image;  // empty: from the camera source
   int passes = 15;                                // estimator passes over the pair
+  // A goal given as numbers instead (the paper's Table I task: 10, 10, 10 mm,
+  // 0, 0, 0 deg): ObjectM in ObjectF's frame, mm and roll/pitch/yaw deg. No
+  // images are estimated or stored.
+  std::optional<std::array<double, 6>> goal;
 };
 
 // Exit code: 0 stored; 1 refused or failed (named on stderr). `link` serves

@@ -147,6 +147,9 @@ run_server server.yaml teach-black.out teach --left black.pgm --right black.pgm
 grep -q "refused (ObjectM lost); .*taught.yaml is unchanged" teach-black.err && ok "$(cat teach-black.err)" ||
   { cat teach-black.err; bad "no refusal message"; }
 cmp -s taught.yaml taught.before && ok "taught.yaml unchanged" || bad "taught.yaml changed"
+run_server server.yaml teach-goal.out teach --goal 10 10 10 0 0 0 --out goal.yaml
+grep -q '^translation_m: \[0.01, 0.01, 0.01\]$' goal.yaml && grep -q '^rotation_wxyz: \[1, 0, 0, 0\]$' goal.yaml &&
+  ok "teach --goal stored the Table I goal" || { cat teach-goal.out teach-goal.err goal.yaml; bad "teach --goal"; }
 stop_controller
 
 echo "== 4. a controller fault stops all motion"
