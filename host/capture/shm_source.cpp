@@ -4,6 +4,8 @@
 #include <cstring>
 #include <thread>
 
+#include "common/clock.hpp"
+
 namespace vvs::capture {
 
 ShmSource::ShmSource(const std::string& name, int width, int height, int stale_timeout_ms)
@@ -27,6 +29,11 @@ bool ShmSource::try_open(int timeout_ms) {
     }
     return false;
   }
+  if (closed_session_ != 0 && reader_->session_id() == closed_session_) {
+    reader_.reset();  // the closed writer's object, not yet unlinked
+    std::this_thread::sleep_for(std::chrono::milliseconds(std::min(timeout_ms, 20)));
+    return false;
+  }
   if (reader_->width() != width_ || reader_->height() != height_) {
     error_ = name_ + ": frames are " + std::to_string(reader_->width()) + "x" +
              std::to_string(reader_->height()) + ", the calibration is " + std::to_string(width_) +
@@ -35,14 +42,18 @@ bool ShmSource::try_open(int timeout_ms) {
     return false;
   }
   reader_->prepare(frame_);
-  seen_writer_ = true;
+  closed_session_ = 0;
   return true;
 }
 
 ReadStatus ShmSource::read(StereoFrame& out, int timeout_ms) {
   if (!error_.empty()) return ReadStatus::kFailed;
-  if (!reader_ && !try_open(timeout_ms))
-    return error_.empty() ? ReadStatus::kTimeout : ReadStatus::kFailed;
+  if (!reader_ && !try_open(timeout_ms)) {
+    if (!error_.empty()) return ReadStatus::kFailed;
+    if (closed_session_ != 0 && monotonic_ns() - closed_at_ns_ > kRestartGraceNs)
+      return ReadStatus::kEnd;
+    return ReadStatus::kTimeout;
+  }
   switch (reader_->wait_next(timeout_ms, frame_)) {
     case camera::ShmReadStatus::kFrame:
       break;
@@ -51,12 +62,12 @@ ReadStatus ShmSource::read(StereoFrame& out, int timeout_ms) {
       // Silent or killed: the camera is lost for now. A new writer flags this
       // object replaced, which the next read sees as kWriterClosed.
       return ReadStatus::kTimeout;
-    case camera::ShmReadStatus::kWriterClosed: {
-      // Replaced by a new writer (reopen it), or ended and gone (the source ends).
+    case camera::ShmReadStatus::kWriterClosed:
+      // Replaced by a new writer (the next reads open it), or ended (they end).
+      closed_session_ = reader_->session_id();
+      closed_at_ns_ = monotonic_ns();
       reader_.reset();
-      if (try_open(0)) return ReadStatus::kTimeout;
-      return error_.empty() ? ReadStatus::kEnd : ReadStatus::kFailed;
-    }
+      return ReadStatus::kTimeout;
   }
   counters_.missed += frame_.missed;
   out.left.create(height_, width_, CV_8UC1);

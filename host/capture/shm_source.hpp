@@ -3,8 +3,10 @@
 // as a CameraSource. The writer may start after the vision server and may
 // restart: until a writer is there, and while it is silent or stale, read()
 // times out (the pipeline holds: camera lost); a writer that replaced the old
-// one is reopened; a writer that closed and left ends the source (kEnd). A
-// writer of another size than the calibration, or a foreign object, fails it.
+// one is reopened; a writer that closed, with no new one within kRestartGrace,
+// ends the source (kEnd). Only a new session counts: the closing writer's own
+// object, still there until it is unlinked, is never read twice. A writer of
+// another size than the calibration, or a foreign object, fails the source.
 
 #include <optional>
 #include <string>
@@ -27,11 +29,14 @@ class ShmSource final : public CameraSource {
   // Opens the object if it is there; false (and sleeps up to timeout_ms) if not yet.
   bool try_open(int timeout_ms);
 
+  static constexpr std::int64_t kRestartGraceNs = 200'000'000;
+
   std::string name_;
   int width_, height_, stale_timeout_ms_;
   std::optional<camera::ShmFrameReader> reader_;
   camera::ShmFrame frame_;
-  bool seen_writer_ = false;
+  std::uint64_t closed_session_ = 0;  // the session that closed (0: none)
+  std::int64_t closed_at_ns_ = 0;
   SourceCounters counters_;
   std::string error_;
 };

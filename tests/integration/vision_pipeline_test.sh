@@ -169,7 +169,7 @@ echo "== 5. the right camera stops"
 mkdir -p cut/left cut/right
 for k in $(seq 0 9); do f=$(printf '%06d.png' "$k"); cp "seq/left/$f" cut/left/; [ "$k" -lt 6 ] && cp "seq/right/$f" cut/right/; done
 # Image files carry no ground truth: the parts start where the sequence put them.
-server_config taught.yaml "{source: video, left: cut/left/%06d.png, right: cut/right/%06d.png, fps: 25}" \
+server_config taught.yaml "{source: video, left: cut/left/%06d.png, right: cut/right/%06d.png, realtime: false}" \
   "initial: pose, position_mm: [-35, -5, 470], rpy_deg: [-150, -20, 0]" \
   "initial: pose, position_mm: [20, 10, 500], rpy_deg: [180, -25, 0]" > server-cut.yaml
 start_controller 20 controller-cut
@@ -200,8 +200,9 @@ check "the dropout was seen as lost camera time-outs" "v[1] >= 2" "$(value run6.
 grep -q "holds=\[camera_lost:" run6.out && ok "held while the camera was lost" || bad "no camera-lost holds"
 check "servoed on every frame it estimated" "v[1] == v[2]" "$(value run6.out servo)" "$(value run6.out frames)"
 expect run6.out acknowledged yes
-# T is the image cycle: a 1.5 s gap without images must not enter its average.
-check "largest T in frames.csv (ms) stays near 40" "v[1] < 60" \
+# T is the image cycle: a 1.5 s gap without images must not enter its average
+# (in a 10-cycle average it alone would add 150 ms to the 40 ms frame period).
+check "largest T in frames.csv (ms) shows no gap" "v[1] < 150" \
   "$(awk -F, 'NR > 1 && $7 > x { x = $7 } END { print x + 0 }' frames.csv)"
 stop_controller
 

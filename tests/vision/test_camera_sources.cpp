@@ -2,8 +2,10 @@
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
+#include <unistd.h>
 
 #include "host/capture/sequence_source.hpp"
+#include "host/capture/shm_source.hpp"
 #include "host/capture/video_capture_source.hpp"
 #include "host/synth/generator.hpp"
 #include "support/temp_dir.hpp"
@@ -151,6 +153,62 @@ TEST_F(CameraSources, RefusesWhatItCannotOpen) {
   EXPECT_TRUE(vvs::capture::is_live_device("2"));
   EXPECT_TRUE(vvs::capture::is_live_device("/dev/video1"));
   EXPECT_FALSE(vvs::capture::is_live_device("left.avi"));
+}
+
+}  // namespace
+
+namespace {
+
+using vvs::capture::ReadStatus;
+using vvs::capture::StereoFrame;
+
+// The cell simulator's frames: each published pair is delivered once, a
+// restarted writer is followed, and a writer that leaves ends the source.
+TEST(ShmSource, FollowsItsWriterAndNeverRepeatsAFrame) {
+  const std::string name = "/vvs-test-shm-source-" + std::to_string(::getpid());
+  vvs::capture::ShmSource src(name, 8, 4);
+  StereoFrame f;
+  EXPECT_EQ(src.read(f, 10), ReadStatus::kTimeout) << "no writer yet: the camera is lost";
+  std::vector<std::uint8_t> l(32), r(32);
+  std::vector<std::uint64_t> seen;
+  {
+    auto w = vvs::camera::ShmFrameWriter::create(name, 8, 4);
+    for (int k = 0; k < 3; ++k) {
+      std::fill(l.begin(), l.end(), static_cast<std::uint8_t>(k));
+      std::fill(r.begin(), r.end(), static_cast<std::uint8_t>(k + 100));
+      w.publish(l.data(), r.data(), 8, 1000 + k, 2000 + k);
+      ASSERT_EQ(src.read(f, 500), ReadStatus::kFrame) << k;
+      EXPECT_EQ(f.left.at<std::uint8_t>(3, 7), k);
+      EXPECT_EQ(f.right.at<std::uint8_t>(0, 0), k + 100);
+      EXPECT_EQ(f.left_time_ns, 1000 + k);
+      EXPECT_EQ(f.right_time_ns, 2000 + k);
+      seen.push_back(f.index);
+    }
+    EXPECT_EQ(src.read(f, 10), ReadStatus::kTimeout) << "nothing new: no repeat";
+    // A new writer takes the name over: the source follows it.
+    auto w2 = vvs::camera::ShmFrameWriter::create(name, 8, 4);
+    w2.publish(l.data(), r.data(), 8, 5000, 5000);
+    ReadStatus st = ReadStatus::kTimeout;
+    for (int i = 0; i < 50 && st != ReadStatus::kFrame; ++i) st = src.read(f, 20);
+    ASSERT_EQ(st, ReadStatus::kFrame);
+    EXPECT_EQ(f.left_time_ns, 5000);
+  }  // both writers close and leave
+  ReadStatus st = ReadStatus::kTimeout;
+  int reads = 0;
+  for (; reads < 100 && st == ReadStatus::kTimeout; ++reads) st = src.read(f, 20);
+  EXPECT_EQ(st, ReadStatus::kEnd) << "after " << reads << " reads";
+  EXPECT_EQ(src.counters().pairs, 4u);
+  EXPECT_EQ(seen, (std::vector<std::uint64_t>{0, 1, 2}));
+}
+
+TEST(ShmSource, AWriterOfAnotherSizeFailsTheSource) {
+  const std::string name = "/vvs-test-shm-size-" + std::to_string(::getpid());
+  auto w = vvs::camera::ShmFrameWriter::create(name, 16, 4);
+  vvs::capture::ShmSource src(name, 8, 4);
+  StereoFrame f;
+  EXPECT_EQ(src.read(f, 10), ReadStatus::kFailed);
+  EXPECT_NE(src.error().find("frames are 16x4, the calibration is 8x4"), std::string::npos)
+      << src.error();
 }
 
 }  // namespace
