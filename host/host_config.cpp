@@ -53,8 +53,11 @@ CameraConfig read_cameras(ConfigSection s) {
 PartConfig read_part(ConfigSection s, bool may_start_at_hand, bool has_truth) {
   PartConfig p;
   p.description = s.path("description");
-  const auto initial = s.choice("initial", {"pose", "sequence_truth", "hand"});
-  if (initial == "pose") {
+  const auto initial = s.choice("initial", {"pose", "base_pose", "sequence_truth", "hand"});
+  if (initial == "base_pose") {
+    p.initial = PartConfig::Initial::kBasePose;
+    p.base_T_part = read_pose(s, 10'000.0);
+  } else if (initial == "pose") {
     p.initial = PartConfig::Initial::kPose;
     p.left_T_part = read_pose(s, 10'000.0);
     if (p.left_T_part.translation().z() <= 0)

@@ -43,10 +43,11 @@ struct CameraConfig {
 
 // A part and where its tracking starts.
 struct PartConfig {
-  enum class Initial { kPose, kSequenceTruth, kHand };
+  enum class Initial { kPose, kBasePose, kSequenceTruth, kHand };
   std::filesystem::path description;  // hw/parts/*.yaml
   Initial initial = Initial::kPose;
-  Eigen::Isometry3d left_T_part = Eigen::Isometry3d::Identity();  // kPose
+  Eigen::Isometry3d left_T_part = Eigen::Isometry3d::Identity();  // kPose: in Σ_L
+  Eigen::Isometry3d base_T_part = Eigen::Isometry3d::Identity();  // kBasePose: a fixture's pose
 };
 
 struct PbvsConfig {

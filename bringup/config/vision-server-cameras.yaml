@@ -23,15 +23,16 @@ cameras:
   timeout_ms: 1000            # no pair this long: the camera is lost, hold, [10, 60000]
   first_frame: 0              # recorded sources: where to start, [0, 1e7]
   frames: 0                   # recorded sources: how many (0: all), [0, 1e7]
-parts:                        # initial: pose (position_mm, rpy_deg in Σ_L) | hand (M only:
+parts:                        # initial: pose (position_mm, rpy_deg in Σ_L) | base_pose (the
+                              #   same in the base frame, e.g. a fixture) | hand (M only:
   M:                          #   from the controller's hand pose and hand_T_m) |
     description: ../../hw/parts/plug.yaml  # sequence_truth (sequence sources)
     initial: hand
   F:
     description: ../../hw/parts/jack.yaml
-    initial: pose
-    position_mm: [20, 10, 500]
-    rpy_deg: [180, -25, 0]
+    initial: base_pose        # the fixture, in the base frame
+    position_mm: [554.4, 17.7, 255.1]
+    rpy_deg: [-30.09, 4.33, 177.50]
 estimator:
   method: ours                # ours | paper-wls | paper-hybrid | paper-hybrid-lsq
   settings: []                # method options as key=value, e.g. ["levels=2"]

@@ -76,6 +76,8 @@ Eigen::Isometry3d initial_pose(const host::VisionConfig& config, const VisionSet
   switch (p.initial) {
     case PartConfig::Initial::kPose:
       return p.left_T_part;
+    case PartConfig::Initial::kBasePose:
+      return config.pbvs.base_T_left.inverse() * p.base_T_part;
     case PartConfig::Initial::kSequenceTruth: {
       synth::FrameTruth truth;
       if (!setup.sequence || !setup.sequence->truth(config.cameras.first, truth))

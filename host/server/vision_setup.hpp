@@ -39,7 +39,8 @@ VisionSetup set_up(const host::VisionConfig& config, bool open_source);
 std::unique_ptr<capture::CameraSource> open_camera_source(const host::CameraConfig& config,
                                                           int width, int height);
 
-// Where part `index` (0 = M, 1 = F) starts: its configured pose, the sequence's
+// Where part `index` (0 = M, 1 = F) starts: its configured pose (in Σ_L, or in
+// the base frame through the camera-to-base calibration), the sequence's
 // ground truth at the first frame, or (ObjectM) the hand's pose as the
 // controller reports it (`base_T_hand`), through the grasp and the
 // camera-to-base calibration: left_T_m = base_T_left⁻¹ · base_T_hand · hand_T_m.
