@@ -122,6 +122,11 @@ if(VVS_BUILD_CONTROLLER)
     SOURCES drives/test_canopen_no_alloc.cpp
     LIBS vvs_sim_drives)
 endif()
+# The lock-free joint snapshot the simulated drive racks publish (two threads).
+find_package(Threads REQUIRED)
+vvs_add_gtest(test_joint_snapshot LABEL drives
+  SOURCES drives/test_joint_snapshot.cpp
+  LIBS vvs_drive_base Threads::Threads)
 # Its own binary: it replaces the global operator new to count allocations.
 vvs_add_gtest(test_drives_no_alloc LABEL drives
   SOURCES drives/test_can_no_alloc.cpp
