@@ -3,7 +3,8 @@
 # fakecan-hub (a socketcand-protocol bus on loopback with fault injection),
 # fakecan-fault and vvs-candump; what the drive backends share (vvs_drive_base),
 # the CANopen / CiA 402 master (vvs_canopen) and the simulated drives
-# (vvs_sim_drives, sim-drives). cell-sim follows.
+# (vvs_sim_drives: SimCia402Drive and the seven-drive SimDriveRack; sim-drives).
+# cell-sim follows.
 add_library(vvs_can can/socketcand_codec.cpp can/socketcand_bus.cpp can/socketcan_bus.cpp
                     can/open_bus.cpp can/candump_format.cpp)
 target_include_directories(vvs_can PUBLIC ${PROJECT_SOURCE_DIR})
@@ -35,7 +36,7 @@ if(VVS_BUILD_CONTROLLER)
                           canopen/canopen_config.cpp canopen/cia402_master.cpp)
   target_link_libraries(vvs_canopen PUBLIC vvs_can vvs_drive_base vvs_kinematics
                         PRIVATE vvs_warnings)
-  add_library(vvs_sim_drives canopen/sim_cia402_drive.cpp)
+  add_library(vvs_sim_drives canopen/sim_cia402_drive.cpp canopen/sim_drive_rack.cpp)
   target_link_libraries(vvs_sim_drives PUBLIC vvs_canopen PRIVATE vvs_warnings)
 endif()
 

@@ -117,6 +117,7 @@ add_dependencies(test_drives fakecan-hub fakecan-fault vvs-candump)
 if(VVS_BUILD_CONTROLLER)
   vvs_add_gtest(test_canopen LABEL drives
     SOURCES drives/test_canopen.cpp drives/test_sim_axis.cpp drives/test_joint_scaling.cpp
+            drives/test_sim_drive_rack.cpp
     LIBS vvs_sim_drives)
   vvs_add_gtest(test_canopen_no_alloc LABEL drives
     SOURCES drives/test_canopen_no_alloc.cpp

@@ -7,7 +7,8 @@
 //              [--faults-on-sigusr1]
 // Prints "sim-drives: ready" when every drive is powered, and on SIGINT /
 // SIGTERM a summary: final joints, the largest following error, per-drive state.
-#include <algorithm>
+// A thin wrapper: the drives, their scaling and the timed faults are a
+// canopen::SimDriveRack (hw/canopen/sim_drive_rack.hpp), which cell-sim hosts too.
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -24,8 +25,7 @@
 #include "controller/kinematics/robot_model.hpp"
 #include "controller/rt/clock.hpp"
 #include "controller/rt/rt_loop.hpp"
-#include "hw/can/open_bus.hpp"
-#include "hw/canopen/sim_cia402_drive.hpp"
+#include "hw/canopen/sim_drive_rack.hpp"
 
 namespace {
 
@@ -34,13 +34,6 @@ std::atomic<bool> armed_by_signal{false};
 void on_usr1(int) {
   armed_by_signal = true;
 }
-
-struct Timed {
-  int joint = 0;
-  std::uint16_t code = 0;
-  double after_s = 0;
-  bool done = false;
-};
 
 std::vector<double> parse_list(const std::string& s) {
   std::vector<double> v;
@@ -82,12 +75,24 @@ int main(int argc, char** argv) {
     const auto start_deg = parse_list(start);
     if (start_deg.size() != vvs::kin::kJoints)
       throw std::invalid_argument("--start-deg: expected 7 angles");
+    vvs::canopen::SimRackParams params;
+    for (int j = 0; j < vvs::kin::kJoints; ++j)
+      params.start_rad[static_cast<std::size_t>(j)] = start_deg[static_cast<std::size_t>(j)] * kDeg;
+    params.max_acceleration_rad_s2 = accel_deg_s2 * kDeg;
+    params.lag_s = lag_ms / 1e3;
+    // The command line whole before any bus is opened.
+    struct Timed {
+      int joint;
+      std::uint16_t code;  // 0: silence
+      double after_s;
+    };
     std::vector<Timed> timed;
     for (const auto& f : faults) {
       unsigned j = 0, code = 0;
       double ms = 0;
       if (std::sscanf(f.c_str(), "%u:%x:%lf", &j, &code, &ms) != 3 || j < 1 || j > 7)
         throw std::invalid_argument("--fault " + f + ": expected JOINT:CODE:AFTER_MS");
+      // As sim-drives always did: the code is taken modulo 2^16, and 0 silences the drive.
       timed.push_back({static_cast<int>(j) - 1, static_cast<std::uint16_t>(code), ms / 1e3});
     }
     for (const auto& f : silences) {
@@ -98,25 +103,12 @@ int main(int argc, char** argv) {
       timed.push_back({static_cast<int>(j) - 1, 0, ms / 1e3});
     }
 
-    std::vector<std::unique_ptr<vvs::can::CanBus>> links;
-    std::vector<std::unique_ptr<vvs::canopen::SimCia402Drive>> drives;
-    std::vector<int> joint_of;
-    for (const auto& bus : cfg.canopen.buses) {
-      for (std::size_t k = 0; k < bus.joints.size(); ++k) {
-        const auto j = static_cast<std::size_t>(bus.joints[k]);
-        const auto& sc = cfg.scaling[j];
-        const double cpr = std::abs(sc.counts_per_rad());
-        vvs::canopen::SimDriveParams p;
-        p.node = bus.node_ids[k];
-        p.axis.max_velocity = robot.limits[j].max_velocity_rad_s * cpr;
-        p.axis.max_acceleration = accel_deg_s2 * kDeg * cpr;
-        p.axis.lag_s = lag_ms / 1e3;
-        p.start_counts = sc.to_counts(start_deg[j] * kDeg);
-        links.push_back(vvs::can::make_can_bus(bus.uri));
-        links.back()->open();
-        drives.push_back(std::make_unique<vvs::canopen::SimCia402Drive>(*links.back(), p));
-        joint_of.push_back(bus.joints[k]);
-      }
+    vvs::canopen::SimDriveRack rack(cfg.canopen, cfg.scaling, robot, params);
+    for (const auto& e : timed) {
+      if (e.code != 0)
+        rack.add_timed_fault(e.joint, e.code, e.after_s);
+      else
+        rack.add_timed_silence(e.joint, e.after_s);
     }
     vvs::install_stop_signals();
     // Simulated hardware keeps its own time: a starved simulator would look like
@@ -126,55 +118,33 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "sim-drives: not real-time: %s\n", rt.problems.c_str());
     vvs::rt::MonotonicClock clock;
     const std::int64_t t0 = clock.now_ns();
-    for (auto& d : drives) d->power_on(t0);
+    rack.power_on(t0);
     std::signal(SIGUSR1, on_usr1);
-    std::int64_t armed_at = on_signal ? -1 : t0;
-    std::printf("sim-drives: ready, %zu drives on %zu buses\n", drives.size(),
-                cfg.canopen.buses.size());
+    if (!on_signal) rack.arm_timed_faults(t0);
+    std::printf("sim-drives: ready, %zu drives on %zu buses\n", rack.drive_count(),
+                rack.bus_count());
     std::fflush(stdout);
     std::int64_t t = t0;
     while (!vvs::stop_requested()) {
-      t += 250'000;
+      t += vvs::canopen::SimDriveRack::kStepPeriodNs;
       clock.sleep_until(t);
       const std::int64_t now = clock.now_ns();
-      if (armed_at < 0 && armed_by_signal) armed_at = now;
-      for (auto& e : timed) {
-        if (e.done || armed_at < 0 || static_cast<double>(now - armed_at) * 1e-9 < e.after_s)
-          continue;
-        e.done = true;
-        for (std::size_t i = 0; i < drives.size(); ++i) {
-          if (joint_of[i] != e.joint) continue;
-          if (e.code != 0)
-            drives[i]->inject_fault(e.code);
-          else
-            drives[i]->set_silent(true);
-        }
-      }
-      for (auto& d : drives) d->step(now);
+      if (armed_by_signal) rack.arm_timed_faults(now);  // only the first arming counts
+      rack.step(now);
       if (now - t > 50'000'000) t = now;  // far behind (a stopped process): no catch-up burst
     }
-    std::string q = "[", states;
-    double worst = 0;
-    int power_offs = 0;
-    for (int j = 0; j < vvs::kin::kJoints; ++j) {
-      for (std::size_t i = 0; i < drives.size(); ++i) {
-        if (joint_of[i] != j) continue;
-        const auto& sc = cfg.scaling[static_cast<std::size_t>(j)];
-        const auto& a = drives[i]->axis();
-        char b[32];
-        std::snprintf(b, sizeof b, "%s%.4f", j ? ", " : "",
-                      (sc.offset_rad + a.position_exact() / sc.counts_per_rad()) / kDeg);
-        q += b;
-        worst = std::max(worst, a.max_following_error() / std::abs(sc.counts_per_rad()) / kDeg);
-        power_offs += a.power_offs_while_moving();
-        states += std::string(j ? "," : "") + vvs::drives::cia402::state_name(a.state());
-        states.erase(std::remove(states.begin(), states.end(), ' '), states.end());
-      }
+    const auto q = rack.joint_positions_rad();
+    std::string joints;
+    for (std::size_t j = 0; j < q.size(); ++j) {
+      char b[32];
+      std::snprintf(b, sizeof b, "%s%.4f", j ? ", " : "", q[j] / kDeg);
+      joints += b;
     }
     std::printf(
-        "sim-drives: summary final_joints_deg=%s] max_following_error_deg=%.4f "
+        "sim-drives: summary final_joints_deg=[%s] max_following_error_deg=%.4f "
         "power_offs_while_moving=%d states=%s\n",
-        q.c_str(), worst, power_offs, states.c_str());
+        joints.c_str(), rack.max_following_error_rad() / kDeg, rack.power_offs_while_moving(),
+        rack.states().c_str());
     return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "sim-drives: %s\n", e.what());
