@@ -48,7 +48,8 @@ endif()
 
 # Modbus drives: the gateway's register map, the link budget, the `modbus:`
 # config and ModbusDrives (a DriveSystem, hence the controller's headers), and
-# sim-modbus-drives, the simulated 7-axis gateway the tests and the demo use.
+# the simulated 7-axis gateway (vvs_sim_modbus, sim-modbus-drives) the tests
+# and the demo use.
 if(VVS_BUILD_CONTROLLER)
   find_package(Threads REQUIRED)
   pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET GLOBAL libmodbus>=3.1.6)
@@ -58,7 +59,13 @@ if(VVS_BUILD_CONTROLLER)
   target_link_libraries(vvs_modbus PUBLIC vvs_drive_base vvs_kinematics vvs_common
                                    PRIVATE PkgConfig::MODBUS Threads::Threads vvs_warnings)
 
+  # The simulated gateway (registers, axes, watchdog, faults) and its libmodbus
+  # server, apart from vvs_modbus so that servo-controller does not carry them;
+  # sim-modbus-drives and cell-sim host it.
+  add_library(vvs_sim_modbus modbus/sim_modbus_gateway.cpp)
+  target_link_libraries(vvs_sim_modbus PUBLIC vvs_modbus Threads::Threads
+                                       PRIVATE PkgConfig::MODBUS vvs_warnings)
+
   add_executable(sim-modbus-drives modbus/sim_modbus_drives_main.cpp)
-  target_link_libraries(sim-modbus-drives PRIVATE vvs_modbus PkgConfig::MODBUS CLI11::CLI11
-                                                  vvs_warnings)
+  target_link_libraries(sim-modbus-drives PRIVATE vvs_sim_modbus CLI11::CLI11 vvs_warnings)
 endif()

@@ -137,13 +137,14 @@ target_compile_definitions(test_drives_no_alloc PRIVATE
 add_dependencies(test_drives_no_alloc fakecan-hub)
 
 # Modbus drives: register map, link budget, config, and ModbusDrives against the
-# real sim-modbus-drives process (TCP, and RTU over a socat pseudo-terminal pair).
+# real sim-modbus-drives process (TCP, and RTU over a socat pseudo-terminal pair);
+# the simulated gateway and its server in-process.
 if(VVS_BUILD_CONTROLLER)
   vvs_add_gtest(test_modbus LABEL drives
     SOURCES drives/test_modbus_register_map.cpp drives/test_modbus_budget.cpp
             drives/test_modbus_config.cpp drives/test_sim_modbus_drives.cpp
-            drives/test_modbus_drives.cpp
-    LIBS vvs_modbus PkgConfig::MODBUS)
+            drives/test_modbus_drives.cpp drives/test_sim_modbus_gateway.cpp
+    LIBS vvs_modbus vvs_sim_modbus PkgConfig::MODBUS)
   target_compile_definitions(test_modbus PRIVATE VVS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
   add_dependencies(test_modbus sim-modbus-drives)
   # read()/write() allocate nothing (counting operator new: a binary of its own).

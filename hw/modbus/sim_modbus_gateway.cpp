@@ -1,0 +1,456 @@
+#include "hw/modbus/sim_modbus_gateway.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+#include <thread>
+
+#include <arpa/inet.h>
+#include <modbus/modbus.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include "common/clock.hpp"
+#include "hw/drives/cia402.hpp"
+
+namespace vvs::modbus {
+
+namespace cia402 = drives::cia402;
+using cia402::State;
+
+namespace {
+
+std::uint16_t be16(const std::uint8_t* p) {
+  return static_cast<std::uint16_t>(p[0] << 8 | p[1]);
+}
+
+// Reads and drops until the line has been silent for 5 ms (at most 200 ms).
+void drain_line(int fd) {
+  const std::int64_t end = monotonic_ns() + 200'000'000;
+  std::uint8_t junk[256];
+  pollfd p{fd, POLLIN, 0};
+  while (::poll(&p, 1, 5) > 0 && monotonic_ns() < end)
+    if (::read(fd, junk, sizeof junk) <= 0) break;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- gateway
+
+SimModbusGateway::SimModbusGateway(const SimGatewayParams& p, SimLog log_sink)
+    : p_(p), log_(std::move(log_sink)), map_{p.address_offset, p.word_order, p.axes} {
+  if (p_.axes < 1 || p_.axes > kMaxAxes)
+    throw std::invalid_argument("sim modbus gateway: axes " + std::to_string(p_.axes) +
+                                " outside 1.." + std::to_string(kMaxAxes));
+  const auto n = static_cast<std::size_t>(p_.axes);
+  if (p_.fault_axis < 0 || p_.fault_axis > p_.axes)
+    throw std::invalid_argument("sim modbus gateway: fault axis " + std::to_string(p_.fault_axis) +
+                                ", but only " + std::to_string(p_.axes) + " axes");
+  if (!p_.start_rad.empty() && p_.start_rad.size() != n)
+    throw std::invalid_argument("sim modbus gateway: " + std::to_string(p_.start_rad.size()) +
+                                " start angles for " + std::to_string(p_.axes) + " axes");
+  if (p_.max_velocity_rad_s.size() < n)
+    throw std::invalid_argument(
+        "sim modbus gateway: " + std::to_string(p_.max_velocity_rad_s.size()) +
+        " speed limits for " + std::to_string(p_.axes) + " axes");
+  const double cpr = std::abs(p_.scaling.counts_per_rad());
+  for (std::size_t a = 0; a < n; ++a) {
+    drives::SimAxisParams ap;
+    ap.max_velocity = p_.max_velocity_rad_s[a] * cpr;
+    ap.max_acceleration = p_.max_acceleration_rad_s2 * cpr;
+    ap.lag_s = p_.lag_s;
+    ap.following_window = p_.following_window_rad * cpr;
+    axes_.emplace_back(ap, p_.scaling.to_counts(p_.start_rad.empty() ? 0.0 : p_.start_rad[a]));
+  }
+  enabled_s_.assign(n, 0.0);
+  regs_[reg::kAxisCount] = static_cast<std::uint16_t>(p_.axes);
+  regs_[reg::kWatchdogMs] = static_cast<std::uint16_t>(std::lround(p_.watchdog_s * 1e3));
+  std::uint16_t period[2];
+  encode_interpolation_period(0.002, period);
+  regs_[reg::kInterpolationPeriodValue] = period[0];
+  regs_[reg::kInterpolationPeriodExponent] = period[1];
+  refresh();
+  publish(0);
+}
+
+void SimModbusGateway::advance(std::int64_t now) {
+  if (last_step_ns_ == 0) last_step_ns_ = last_command_ns_ = now;
+  // After a stall (SIGSTOP) at most one second is caught up.
+  double dt = std::min(1.0, static_cast<double>(now - last_step_ns_) * 1e-9);
+  last_step_ns_ = now;
+  while (dt > 0) {
+    const double h = std::min(dt, 0.0005);
+    for (std::size_t a = 0; a < axes_.size(); ++a) {
+      axes_[a].step(h);
+      if (axes_[a].state() == State::operation_enabled) enabled_s_[a] += h;
+    }
+    dt -= h;
+  }
+  if (p_.watchdog_s > 0 &&
+      now - last_command_ns_ > static_cast<std::int64_t>(p_.watchdog_s * 1e9)) {
+    std::string stopped;
+    for (std::size_t a = 0; a < axes_.size(); ++a) {
+      const State s = axes_[a].state();
+      if (s == State::operation_enabled || s == State::switched_on ||
+          s == State::ready_to_switch_on) {
+        axes_[a].set_controlword(cia402::kCmdQuickStop);
+        stopped += " " + std::to_string(a + 1);
+      }
+    }
+    if (!stopped.empty()) {
+      ++watchdog_stops_;
+      say("watchdog: no command for " + std::to_string(std::lround(p_.watchdog_s * 1e3)) +
+          " ms: quick stop of axes" + stopped);
+    }
+  }
+  if (p_.fault_axis > 0) {
+    const auto a = static_cast<std::size_t>(p_.fault_axis - 1);
+    const bool timed = p_.fault_after_s >= 0 && !fault_done_ && enabled_s_[a] >= p_.fault_after_s;
+    // A timed fault leaves a pending request for the next call (as SIGUSR1 always did).
+    if (timed || configured_fault_.exchange(false)) {
+      fault_done_ = fault_done_ || timed;
+      fault(a, p_.fault_code);
+    }
+  }
+  if (const std::uint32_t r = requested_fault_.exchange(0); r != 0) {
+    const std::uint32_t a = (r >> 16) - 1;
+    if (a < axes_.size()) fault(a, static_cast<std::uint16_t>(r & 0xFFFF));
+  }
+  keep_persistent_fault();
+  publish(now);
+}
+
+void SimModbusGateway::fault(std::size_t a, std::uint16_t code) {
+  axes_[a].inject_fault(code);
+  char text[8];
+  std::snprintf(text, sizeof text, "0x%04X", code);
+  say("axis " + std::to_string(a + 1) + ": fault " + text + " (" + cia402::error_code_text(code) +
+      ") injected");
+}
+
+void SimModbusGateway::inject_fault(int axis, std::uint16_t error_code) {
+  if (axis < 0 || axis >= p_.axes)
+    throw std::out_of_range("sim modbus gateway: axis index " + std::to_string(axis) +
+                            " outside 0.." + std::to_string(p_.axes - 1));
+  fault(static_cast<std::size_t>(axis), error_code);
+}
+
+void SimModbusGateway::request_fault(int axis, std::uint16_t error_code) noexcept {
+  if (axis < 0 || axis >= kMaxAxes) return;
+  requested_fault_.store(static_cast<std::uint32_t>(axis + 1) << 16 | error_code);
+}
+
+int SimModbusGateway::apply(const std::uint8_t* req, int len, int header, std::int64_t now) {
+  ++requests_;
+  if (len < header + 5) return MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE;
+  const std::uint8_t* p = req + header;
+  int read_addr = -1, read_n = 0, write_addr = -1, write_n = 0;
+  const std::uint8_t* values = nullptr;
+  std::uint16_t single = 0;
+  switch (p[0]) {
+    case MODBUS_FC_READ_HOLDING_REGISTERS:
+      read_addr = be16(p + 1);
+      read_n = be16(p + 3);
+      break;
+    case MODBUS_FC_WRITE_SINGLE_REGISTER:
+      write_addr = be16(p + 1);
+      write_n = 1;
+      single = be16(p + 3);
+      break;
+    case MODBUS_FC_WRITE_MULTIPLE_REGISTERS:
+      write_addr = be16(p + 1);
+      write_n = be16(p + 3);
+      values = p + 6;
+      if (len < header + 6 + 2 * write_n) return MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE;
+      break;
+    case MODBUS_FC_WRITE_AND_READ_REGISTERS:
+      read_addr = be16(p + 1);
+      read_n = be16(p + 3);
+      write_addr = be16(p + 5);
+      write_n = be16(p + 7);
+      values = p + 10;
+      if (len < header + 10 + 2 * write_n) return MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE;
+      break;
+    default:
+      return MODBUS_EXCEPTION_ILLEGAL_FUNCTION;
+  }
+  for (int i = 0; i < read_n; ++i)
+    if (!readable(read_addr + i - p_.address_offset)) return MODBUS_EXCEPTION_ILLEGAL_DATA_ADDRESS;
+  for (int i = 0; i < write_n; ++i)
+    if (!writable(write_addr + i - p_.address_offset)) return MODBUS_EXCEPTION_ILLEGAL_DATA_ADDRESS;
+  if (write_n == 0) return 0;
+
+  // Into the map first, then the axes.
+  auto regs = [this](int rel) -> std::uint16_t& { return regs_[static_cast<std::size_t>(rel)]; };
+  for (int i = 0; i < write_n; ++i)
+    regs(write_addr + i - p_.address_offset) = values != nullptr ? be16(values + 2 * i) : single;
+  const int first = write_addr - p_.address_offset, last = first + write_n - 1;
+  auto touched = [&](int rel) { return rel >= first && rel <= last; };
+  bool command = false;
+  for (int a = 0; a < p_.axes; ++a) {
+    auto& ax = axes_[static_cast<std::size_t>(a)];
+    const int base = reg::kCommandArea + a * reg::kCommandStride;
+    if (touched(reg::kModesOfOperation + a))
+      ax.set_mode(static_cast<std::int8_t>(regs(reg::kModesOfOperation + a) & 0xFF));
+    if (touched(base + reg::kControlword)) {
+      ax.set_controlword(regs(base + reg::kControlword));
+      command = true;
+    }
+    if (touched(base + reg::kTargetPosition) || touched(base + reg::kTargetPosition + 1)) {
+      const std::uint16_t two[2] = {regs(base + reg::kTargetPosition),
+                                    regs(base + reg::kTargetPosition + 1)};
+      ax.set_target(get_i32(two, p_.word_order));
+      command = true;
+    }
+  }
+  if (touched(reg::kInterpolationPeriodValue) || touched(reg::kInterpolationPeriodExponent)) {
+    const std::uint16_t two[2] = {regs(reg::kInterpolationPeriodValue),
+                                  regs(reg::kInterpolationPeriodExponent)};
+    const double s = decode_interpolation_period(two);
+    for (auto& ax : axes_) ax.set_interpolation_period(s);
+  }
+  if (command) last_command_ns_ = now;
+  keep_persistent_fault();
+  return 0;
+}
+
+void SimModbusGateway::refresh() noexcept {
+  std::array<AxisFeedback, kMaxAxes> fb{};
+  for (std::size_t a = 0; a < axes_.size(); ++a)
+    fb[a] = {axes_[a].statusword(), axes_[a].position(), axes_[a].error_code()};
+  encode_feedback(std::span(fb.data(), axes_.size()), p_.word_order,
+                  std::span(regs_.data() + reg::kFeedbackArea,
+                            static_cast<std::size_t>(map_.feedback_count())));
+  for (std::size_t a = 0; a < axes_.size(); ++a)
+    regs_[reg::kModesDisplay + a] =
+        static_cast<std::uint16_t>(static_cast<std::uint8_t>(axes_[a].mode()));
+}
+
+// A persistent fault comes back at once after a reset.
+void SimModbusGateway::keep_persistent_fault() noexcept {
+  if (!p_.fault_persistent || !fault_done_) return;
+  auto& ax = axes_[static_cast<std::size_t>(p_.fault_axis - 1)];
+  if (ax.state() != State::fault && ax.state() != State::fault_reaction_active)
+    ax.inject_fault(p_.fault_code);
+}
+
+bool SimModbusGateway::readable(int rel) const noexcept {
+  return writable(rel) ||
+         (rel >= reg::kFeedbackArea && rel < reg::kFeedbackArea + p_.axes * reg::kFeedbackStride) ||
+         rel == reg::kAxisCount || rel == reg::kWatchdogMs ||
+         (rel >= reg::kModesDisplay && rel < reg::kModesDisplay + p_.axes);
+}
+
+bool SimModbusGateway::writable(int rel) const noexcept {
+  return (rel >= reg::kCommandArea && rel < reg::kCommandArea + p_.axes * reg::kCommandStride) ||
+         rel == reg::kInterpolationPeriodValue || rel == reg::kInterpolationPeriodExponent ||
+         (rel >= reg::kModesOfOperation && rel < reg::kModesOfOperation + p_.axes);
+}
+
+const drives::SimAxis& SimModbusGateway::axis(int a) const {
+  if (a < 0 || a >= p_.axes)
+    throw std::out_of_range("sim modbus gateway: axis index " + std::to_string(a) + " outside 0.." +
+                            std::to_string(p_.axes - 1));
+  return axes_[static_cast<std::size_t>(a)];
+}
+
+double SimModbusGateway::axis_position_rad(int a) const {
+  return p_.scaling.offset_rad + axis(a).position_exact() / p_.scaling.counts_per_rad();
+}
+
+double SimModbusGateway::axis_velocity_rad_s(int a) const {
+  return axis(a).velocity() / p_.scaling.counts_per_rad();
+}
+
+std::array<double, drives::kSnapshotJoints> SimModbusGateway::joint_positions_rad() const noexcept {
+  std::array<double, drives::kSnapshotJoints> q{};
+  for (std::size_t j = 0; j < q.size() && j < axes_.size(); ++j)
+    q[j] = p_.scaling.offset_rad + axes_[j].position_exact() / p_.scaling.counts_per_rad();
+  return q;
+}
+
+std::array<double, drives::kSnapshotJoints> SimModbusGateway::joint_velocities_rad_s()
+    const noexcept {
+  std::array<double, drives::kSnapshotJoints> v{};
+  for (std::size_t j = 0; j < v.size() && j < axes_.size(); ++j)
+    v[j] = axes_[j].velocity() / p_.scaling.counts_per_rad();
+  return v;
+}
+
+void SimModbusGateway::publish(std::int64_t now_ns) noexcept {
+  snapshot_.publish(now_ns, joint_positions_rad(), joint_velocities_rad_s());
+}
+
+// ---------------------------------------------------------------- server
+
+struct SimModbusServer::Impl {
+  SimModbusGateway& gw;
+  SimModbusLink link;
+  SimLog sink;
+  modbus_mapping_t* mapping = nullptr;
+  modbus_t* ctx = nullptr;
+  int listener = -1, client = -1, header = 0, port = 0;
+  std::vector<std::uint8_t> query = std::vector<std::uint8_t>(MODBUS_TCP_MAX_ADU_LENGTH);
+  std::uint64_t clients = 0, exceptions = 0;
+  std::int64_t last_request_ns = 0;
+  std::thread thread;
+  std::atomic<bool> stop{false};
+
+  Impl(SimModbusGateway& g, SimModbusLink l, SimLog lg)
+      : gw(g), link(std::move(l)), sink(std::move(lg)) {}
+  ~Impl() {
+    if (client >= 0 && !is_rtu()) ::close(client);
+    if (listener >= 0) ::close(listener);
+    if (ctx != nullptr) {
+      modbus_close(ctx);
+      modbus_free(ctx);
+    }
+    if (mapping != nullptr) modbus_mapping_free(mapping);
+  }
+  bool is_rtu() const { return !link.rtu.empty(); }
+  void say(const std::string& line) const {
+    if (sink) sink(line);
+  }
+  void drop_client(const char* why) {
+    ::close(client);
+    modbus_set_socket(ctx, -1);
+    client = -1;
+    say(std::string("client disconnected (") + why + ")");
+  }
+};
+
+SimModbusServer::SimModbusServer(SimModbusGateway& gateway, const SimModbusLink& link,
+                                 SimLog log_sink)
+    : impl_(std::make_unique<Impl>(gateway, link, std::move(log_sink))) {
+  auto& m = *impl_;
+  const auto& p = gateway.params();
+  m.mapping = modbus_mapping_new_start_address(0, 0, 0, 0, p.address_offset, reg::kMapSize, 0, 0);
+  if (m.mapping == nullptr) throw std::runtime_error(modbus_strerror(errno));
+  if (m.is_rtu()) {
+    m.ctx = modbus_new_rtu(link.rtu.c_str(), link.baud, link.parity, 8, link.stop_bits);
+    if (m.ctx == nullptr || modbus_set_slave(m.ctx, link.slave_id) != 0 ||
+        modbus_connect(m.ctx) != 0)
+      throw std::runtime_error("cannot open " + link.rtu + ": " + modbus_strerror(errno));
+  } else {
+    m.ctx = modbus_new_tcp(link.address.c_str(), link.port);
+    if (m.ctx != nullptr) m.listener = modbus_tcp_listen(m.ctx, 1);
+    if (m.ctx == nullptr || m.listener < 0)
+      throw std::runtime_error("cannot listen on " + link.address + ":" +
+                               std::to_string(link.port) + ": " + modbus_strerror(errno));
+  }
+  // A request, once it starts, must arrive whole: the byte timeout bounds the
+  // wait inside one; the indication timeout bounds a receive that finds none.
+  modbus_set_indication_timeout(m.ctx, 0, 500'000);
+  modbus_set_byte_timeout(m.ctx, 0, 50'000);
+  m.header = modbus_get_header_length(m.ctx);
+
+  if (m.is_rtu()) {
+    m.client = modbus_get_socket(m.ctx);
+    m.say("serving RTU on " + link.rtu + " (" + std::to_string(link.baud) + " baud 8" +
+          link.parity + std::to_string(link.stop_bits) + ", slave " +
+          std::to_string(link.slave_id) + ", " + std::to_string(p.axes) + " axes)");
+  } else {
+    sockaddr_in sin{};
+    socklen_t len = sizeof sin;
+    ::getsockname(m.listener, reinterpret_cast<sockaddr*>(&sin), &len);
+    m.port = ntohs(sin.sin_port);
+    m.say("listening on " + link.address + ":" + std::to_string(m.port));
+    m.say("serving " + std::to_string(p.axes) + " axes, one client at a time");
+  }
+}
+
+SimModbusServer::~SimModbusServer() {
+  stop();
+}
+
+int SimModbusServer::port() const noexcept {
+  return impl_->port;
+}
+
+bool SimModbusServer::poll_once() {
+  auto& m = *impl_;
+  const std::int64_t now = monotonic_ns();
+  m.gw.advance(now);
+  // The listener only while no client is served, or the client has gone
+  // silent (a master that vanished without closing must not block the next).
+  const bool silent =
+      m.client >= 0 &&
+      now - m.last_request_ns >
+          std::max<std::int64_t>(static_cast<std::int64_t>(m.gw.params().watchdog_s * 1e9),
+                                 100'000'000);
+  pollfd fds[2];
+  nfds_t n = 0;
+  if (m.client >= 0) fds[n++] = {m.client, POLLIN, 0};
+  if (m.listener >= 0 && (m.client < 0 || silent)) fds[n++] = {m.listener, POLLIN, 0};
+  if (::poll(fds, n, 1) < 0 && errno != EINTR) return false;
+  const bool client_ready = m.client >= 0 && (fds[0].revents & (POLLIN | POLLHUP | POLLERR));
+  const bool listener_ready = n > 0 && fds[n - 1].fd == m.listener && (fds[n - 1].revents & POLLIN);
+
+  if (client_ready) {
+    const int rc = modbus_receive(m.ctx, m.query.data());
+    const std::int64_t t = monotonic_ns();
+    if (rc > 0) {
+      m.last_request_ns = t;
+      m.gw.advance(t);
+      const int exception = m.gw.apply(m.query.data(), rc, m.header, t);
+      m.gw.refresh();
+      if (exception != 0) {
+        ++m.exceptions;
+        modbus_reply_exception(m.ctx, m.query.data(), static_cast<unsigned>(exception));
+      } else {
+        // libmodbus answers reads from its own mapping (and writes the same
+        // values into it again): the gateway's registers, as they are now.
+        const auto regs = m.gw.registers();
+        std::copy(regs.begin(), regs.end(), m.mapping->tab_registers);
+        modbus_reply(m.ctx, m.query.data(), rc, m.mapping);
+      }
+    } else if (rc < 0 && errno != EINTR) {
+      if (m.is_rtu())
+        drain_line(m.client);  // a broken frame: wait for silence, take the next
+      else
+        m.drop_client(modbus_strerror(errno));
+    }
+  }
+  if (listener_ready && m.client >= 0 && silent)
+    m.drop_client("silent, and another client is waiting");
+  if (listener_ready && m.client < 0) {
+    int s = m.listener;
+    if (modbus_tcp_accept(m.ctx, &s) >= 0) {
+      m.client = modbus_get_socket(m.ctx);
+      m.last_request_ns = monotonic_ns();
+      ++m.clients;
+      m.say("client connected");
+    }
+  }
+  return true;
+}
+
+void SimModbusServer::start() {
+  auto& m = *impl_;
+  if (m.thread.joinable()) return;
+  m.stop.store(false);
+  m.thread = std::thread([this] {
+    while (!impl_->stop.load(std::memory_order_relaxed))
+      if (!poll_once()) break;
+  });
+}
+
+void SimModbusServer::stop() {
+  auto& m = *impl_;
+  m.stop.store(true);
+  if (m.thread.joinable()) m.thread.join();
+}
+
+std::string SimModbusServer::summary() const {
+  const auto& m = *impl_;
+  return "summary requests=" + std::to_string(m.gw.requests()) +
+         " exceptions=" + std::to_string(m.exceptions) +
+         " watchdog_stops=" + std::to_string(m.gw.watchdog_stops()) +
+         " clients=" + std::to_string(m.clients);
+}
+
+}  // namespace vvs::modbus

@@ -1,0 +1,253 @@
+// SimModbusGateway and SimModbusServer in-process (cell-sim's way of hosting
+// the Modbus drives): the gateway alone on hand-built requests in virtual time
+// (start angles, CSP following through the scaling, injected, requested and
+// watchdog stops, refused addresses), and the server in its own thread with a
+// plain libmodbus client, read from the test's thread through the snapshot.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <mutex>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <modbus/modbus.h>
+
+#include "hw/drives/cia402.hpp"
+#include "hw/modbus/sim_modbus_gateway.hpp"
+
+namespace vvs::modbus {
+namespace {
+
+namespace cia402 = drives::cia402;
+using cia402::State;
+
+constexpr int kMbap = 7;  // Modbus TCP header before the function code
+const std::vector<double> kStart = {0.1, 0.5, -0.2, -1.2, 0.3, 0.8, -0.4};
+
+// A Modbus TCP request ADU: MBAP (its contents do not matter here), then the PDU.
+std::vector<std::uint8_t> adu(std::initializer_list<std::uint8_t> pdu) {
+  std::vector<std::uint8_t> a(kMbap + pdu.size(), 0);
+  std::copy(pdu.begin(), pdu.end(), a.begin() + kMbap);
+  return a;
+}
+std::uint8_t hi(int v) {
+  return static_cast<std::uint8_t>((v >> 8) & 0xFF);
+}
+std::uint8_t lo(int v) {
+  return static_cast<std::uint8_t>(v & 0xFF);
+}
+
+struct Gw {
+  std::vector<std::string> lines;
+  SimModbusGateway g;
+  std::int64_t now = 1'000'000'000;
+
+  explicit Gw(SimGatewayParams p = params())
+      : g(p, [this](const std::string& l) { lines.push_back(l); }) {}
+  static SimGatewayParams params() {
+    SimGatewayParams p;
+    p.start_rad = kStart;
+    p.scaling.gear_ratio = 120;
+    return p;
+  }
+  int send(const std::vector<std::uint8_t>& a) {
+    const int e = g.apply(a.data(), static_cast<int>(a.size()), kMbap, now);
+    g.refresh();
+    return e;
+  }
+  int write_single(int reg, int value) {
+    return send(adu({MODBUS_FC_WRITE_SINGLE_REGISTER, hi(reg), lo(reg), hi(value), lo(value)}));
+  }
+  // Controlword and target of one axis (FC16, high word first).
+  int command(int axis, std::uint16_t cw, std::int32_t target) {
+    const int reg = reg::kCommandArea + axis * reg::kCommandStride;
+    const auto t = static_cast<std::uint32_t>(target);
+    return send(adu({MODBUS_FC_WRITE_MULTIPLE_REGISTERS, hi(reg), lo(reg), 0, 3, 6, hi(cw), lo(cw),
+                     static_cast<std::uint8_t>(t >> 24), static_cast<std::uint8_t>(t >> 16),
+                     static_cast<std::uint8_t>(t >> 8), static_cast<std::uint8_t>(t)}));
+  }
+  void advance_ms(int ms) {
+    for (int i = 0; i < ms; ++i) {
+      now += 1'000'000;
+      g.advance(now);
+    }
+  }
+  bool said(const std::string& text) const {
+    for (const auto& l : lines)
+      if (l.find(text) != std::string::npos) return true;
+    return false;
+  }
+};
+
+TEST(SimModbusGateway, StartsAtTheStartAnglesExactly) {
+  Gw gw;
+  gw.g.advance(gw.now);
+  const auto& sc = gw.g.params().scaling;
+  const auto q = gw.g.joint_positions_rad();
+  for (std::size_t a = 0; a < q.size(); ++a) {
+    EXPECT_EQ(q[a], sc.to_rad(sc.to_counts(kStart[a]))) << "axis " << a + 1;
+    EXPECT_EQ(gw.g.axis_position_rad(static_cast<int>(a)), q[a]);
+  }
+  // Served as counts, and in the snapshot as angles.
+  const auto regs = gw.g.registers();
+  const std::uint16_t two[2] = {regs[reg::kFeedbackArea + reg::kPositionActual],
+                                regs[reg::kFeedbackArea + reg::kPositionActual + 1]};
+  EXPECT_EQ(get_i32(two, WordOrder::high_first), sc.to_counts(kStart[0]));
+  EXPECT_EQ(regs[reg::kAxisCount], 7);
+  EXPECT_EQ(gw.g.snapshot().read().position_rad, q);
+  EXPECT_THROW(gw.g.axis_position_rad(7), std::out_of_range);
+}
+
+TEST(SimModbusGateway, AnAxisFollowsItsCspTargetsThroughTheScaling) {
+  Gw gw;
+  const auto& sc = gw.g.params().scaling;
+  gw.g.advance(gw.now);
+  ASSERT_EQ(gw.write_single(reg::kModesOfOperation, cia402::kModeCsp), 0);
+  const std::int32_t start = sc.to_counts(kStart[0]);
+  for (std::uint16_t cw : {cia402::kCmdShutdown, cia402::kCmdSwitchOn, cia402::kCmdEnableOperation})
+    ASSERT_EQ(gw.command(0, cw, start), 0);
+  ASSERT_EQ(gw.g.axis(0).state(), State::operation_enabled);
+  // 0.2 rad away in a ramp of 0.4 rad/s, a sample every 2 ms (the watchdog is fed).
+  const double goal = kStart[0] + 0.2;
+  for (int i = 1; i <= 250; ++i) {
+    ASSERT_EQ(gw.command(0, cia402::kCmdEnableOperation, sc.to_counts(kStart[0] + 0.2 * i / 250)),
+              0);
+    gw.advance_ms(2);
+  }
+  for (int i = 0; i < 100; ++i) {
+    gw.command(0, cia402::kCmdEnableOperation, sc.to_counts(goal));
+    gw.advance_ms(2);
+  }
+  EXPECT_NEAR(gw.g.joint_positions_rad()[0], sc.to_rad(sc.to_counts(goal)), 1e-6);
+  EXPECT_NEAR(gw.g.joint_velocities_rad_s()[0], 0, 1e-3);
+  EXPECT_EQ(gw.g.joint_positions_rad()[1], sc.to_rad(sc.to_counts(kStart[1])));  // not moved
+  const auto snap = gw.g.snapshot().read();
+  EXPECT_EQ(snap.position_rad, gw.g.joint_positions_rad());
+  EXPECT_EQ(snap.time_ns, gw.now);
+  EXPECT_FALSE(gw.said("watchdog"));
+  // Commands stop: the watchdog quick-stops it (and says so).
+  gw.advance_ms(150);
+  EXPECT_TRUE(gw.said("watchdog: no command for 100 ms: quick stop of axes 1"));
+  EXPECT_EQ(gw.g.watchdog_stops(), 1u);
+  EXPECT_NE(gw.g.axis(0).state(), State::operation_enabled);
+}
+
+TEST(SimModbusGateway, RefusesWritesToFeedbackAndUnknownFunctions) {
+  Gw gw;
+  EXPECT_EQ(gw.write_single(reg::kFeedbackArea, 0x37), MODBUS_EXCEPTION_ILLEGAL_DATA_ADDRESS);
+  EXPECT_EQ(gw.send(adu({MODBUS_FC_READ_INPUT_REGISTERS, 0, 0, 0, 1})),
+            MODBUS_EXCEPTION_ILLEGAL_FUNCTION);
+  EXPECT_EQ(gw.send(adu({MODBUS_FC_READ_HOLDING_REGISTERS, 0, 0, 0, 21})), 0);  // 7 axes · 3
+  EXPECT_EQ(gw.send(adu({MODBUS_FC_READ_HOLDING_REGISTERS, 0, 0, 0, 22})),
+            MODBUS_EXCEPTION_ILLEGAL_DATA_ADDRESS);
+  EXPECT_EQ(gw.g.requests(), 4u);
+}
+
+TEST(SimModbusGateway, InjectedAndRequestedFaults) {
+  Gw gw;
+  gw.g.advance(gw.now);
+  gw.g.inject_fault(2, 0x7305);
+  EXPECT_TRUE(gw.said("axis 3: fault 0x7305 (position encoder error) injected"));
+  gw.advance_ms(20);
+  EXPECT_EQ(gw.g.axis(2).state(), State::fault);
+  EXPECT_EQ(gw.g.axis(2).error_code(), 0x7305);
+  EXPECT_THROW(gw.g.inject_fault(7, 0x7305), std::out_of_range);
+
+  // From another thread: pending until the gateway's next advance.
+  std::thread([&] { gw.g.request_fault(1, 0x4310); }).join();
+  EXPECT_EQ(gw.g.axis(1).state(), State::switch_on_disabled);
+  EXPECT_EQ(gw.g.axis(1).error_code(), 0);
+  gw.advance_ms(20);
+  EXPECT_EQ(gw.g.axis(1).state(), State::fault);
+  EXPECT_EQ(gw.g.axis(1).error_code(), 0x4310);
+  EXPECT_TRUE(gw.said("axis 2: fault 0x4310 (drive over-temperature) injected"));
+}
+
+TEST(SimModbusGateway, TheConfiguredFaultOnRequest) {
+  auto p = Gw::params();
+  p.fault_axis = 5;
+  p.fault_code = 0x2310;
+  Gw gw(p);
+  gw.g.advance(gw.now);
+  gw.advance_ms(50);
+  EXPECT_EQ(gw.g.axis(4).error_code(), 0);  // no fault_after_s: only on request
+  gw.g.request_configured_fault();
+  gw.advance_ms(20);
+  EXPECT_EQ(gw.g.axis(4).state(), State::fault);
+  EXPECT_EQ(gw.g.axis(4).error_code(), 0x2310);
+}
+
+TEST(SimModbusGateway, RefusesInconsistentParameters) {
+  auto p = Gw::params();
+  p.axes = 9;
+  EXPECT_THROW(SimModbusGateway{p}, std::invalid_argument);
+  p = Gw::params();
+  p.fault_axis = 8;
+  EXPECT_THROW(SimModbusGateway{p}, std::invalid_argument);
+  p = Gw::params();
+  p.start_rad.pop_back();
+  EXPECT_THROW(SimModbusGateway{p}, std::invalid_argument);
+}
+
+// The server in a thread of its own; the test thread is the client and
+// reads the joints from the snapshot (the waits are failure guards only).
+TEST(SimModbusServer, ServesFromItsOwnThreadWhileTheSnapshotIsRead) {
+  std::mutex m;
+  std::vector<std::string> lines;
+  SimModbusGateway gw(Gw::params());
+  SimModbusLink link;
+  link.port = 0;
+  SimModbusServer server(gw, link, [&](const std::string& l) {
+    std::lock_guard lock(m);
+    lines.push_back(l);
+  });
+  ASSERT_GT(server.port(), 0);
+  {
+    std::lock_guard lock(m);
+    ASSERT_EQ(lines.size(), 2u);
+    EXPECT_EQ(lines[0], "listening on 127.0.0.1:" + std::to_string(server.port()));
+    EXPECT_EQ(lines[1], "serving 7 axes, one client at a time");
+  }
+  server.start();
+
+  modbus_t* ctx = modbus_new_tcp("127.0.0.1", server.port());
+  ASSERT_NE(ctx, nullptr);
+  modbus_set_response_timeout(ctx, 1, 0);
+  ASSERT_EQ(modbus_connect(ctx), 0);
+  std::uint16_t r[4] = {};
+  ASSERT_EQ(modbus_read_registers(ctx, reg::kAxisCount, 2, r), 2);
+  EXPECT_EQ(r[0], 7);
+  EXPECT_EQ(r[1], 100);
+
+  const auto& sc = gw.params().scaling;
+  const auto snap = gw.snapshot().read();
+  for (std::size_t a = 0; a < kStart.size(); ++a)
+    EXPECT_EQ(snap.position_rad[a], sc.to_rad(sc.to_counts(kStart[a])));
+
+  // A fault asked for from this thread shows in what the client reads.
+  gw.request_fault(3, 0x7305);
+  State s = State::switch_on_disabled;
+  for (int i = 0; i < 500 && s != State::fault; ++i) {
+    ASSERT_EQ(modbus_read_registers(ctx, reg::kFeedbackArea + 3 * reg::kFeedbackStride, 4, r), 4);
+    s = cia402::decode_state(r[reg::kStatusword]);
+    if (s != State::fault) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  EXPECT_EQ(s, State::fault);
+  EXPECT_EQ(r[reg::kErrorCode], 0x7305);
+  modbus_close(ctx);
+  modbus_free(ctx);
+
+  server.stop();
+  EXPECT_GE(gw.snapshot().publishes(), 2u);
+  const std::string summary = server.summary();
+  EXPECT_NE(summary.find("summary requests="), std::string::npos) << summary;
+  EXPECT_NE(summary.find(" exceptions=0 "), std::string::npos) << summary;
+  EXPECT_NE(summary.find(" clients=1"), std::string::npos) << summary;
+  std::lock_guard lock(m);
+  bool connected = false;
+  for (const auto& l : lines) connected = connected || l == "client connected";
+  EXPECT_TRUE(connected);
+}
+
+}  // namespace
+}  // namespace vvs::modbus
