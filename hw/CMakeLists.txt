@@ -3,7 +3,8 @@
 # fakecan-hub (a socketcand-protocol bus on loopback with fault injection),
 # fakecan-fault and vvs-candump; what the drive backends share (vvs_drive_base),
 # the CANopen / CiA 402 master (vvs_canopen) and the simulated drives
-# (vvs_sim_drives, sim-drives). cell-sim follows.
+# (vvs_sim_drives: SimCia402Drive and the seven-drive SimDriveRack; sim-drives).
+# cell-sim follows.
 add_library(vvs_can can/socketcand_codec.cpp can/socketcand_bus.cpp can/socketcan_bus.cpp
                     can/open_bus.cpp can/candump_format.cpp)
 target_include_directories(vvs_can PUBLIC ${PROJECT_SOURCE_DIR})
@@ -35,7 +36,7 @@ if(VVS_BUILD_CONTROLLER)
                           canopen/canopen_config.cpp canopen/cia402_master.cpp)
   target_link_libraries(vvs_canopen PUBLIC vvs_can vvs_drive_base vvs_kinematics
                         PRIVATE vvs_warnings)
-  add_library(vvs_sim_drives canopen/sim_cia402_drive.cpp)
+  add_library(vvs_sim_drives canopen/sim_cia402_drive.cpp canopen/sim_drive_rack.cpp)
   target_link_libraries(vvs_sim_drives PUBLIC vvs_canopen PRIVATE vvs_warnings)
 endif()
 
@@ -47,7 +48,8 @@ endif()
 
 # Modbus drives: the gateway's register map, the link budget, the `modbus:`
 # config and ModbusDrives (a DriveSystem, hence the controller's headers), and
-# sim-modbus-drives, the simulated 7-axis gateway the tests and the demo use.
+# the simulated 7-axis gateway (vvs_sim_modbus, sim-modbus-drives) the tests
+# and the demo use.
 if(VVS_BUILD_CONTROLLER)
   find_package(Threads REQUIRED)
   pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET GLOBAL libmodbus>=3.1.6)
@@ -57,9 +59,15 @@ if(VVS_BUILD_CONTROLLER)
   target_link_libraries(vvs_modbus PUBLIC vvs_drive_base vvs_kinematics vvs_common
                                    PRIVATE PkgConfig::MODBUS Threads::Threads vvs_warnings)
 
+  # The simulated gateway (registers, axes, watchdog, faults) and its libmodbus
+  # server, apart from vvs_modbus so that servo-controller does not carry them;
+  # sim-modbus-drives and cell-sim host it.
+  add_library(vvs_sim_modbus modbus/sim_modbus_gateway.cpp)
+  target_link_libraries(vvs_sim_modbus PUBLIC vvs_modbus Threads::Threads
+                                       PRIVATE PkgConfig::MODBUS vvs_warnings)
+
   add_executable(sim-modbus-drives modbus/sim_modbus_drives_main.cpp)
-  target_link_libraries(sim-modbus-drives PRIVATE vvs_modbus PkgConfig::MODBUS CLI11::CLI11
-                                                  vvs_warnings)
+  target_link_libraries(sim-modbus-drives PRIVATE vvs_sim_modbus CLI11::CLI11 vvs_warnings)
 endif()
 
 # The simulated cell (issue 9): layout, cameras rendering the arm's pose from

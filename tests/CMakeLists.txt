@@ -120,11 +120,17 @@ add_dependencies(test_drives fakecan-hub fakecan-fault vvs-candump)
 if(VVS_BUILD_CONTROLLER)
   vvs_add_gtest(test_canopen LABEL drives
     SOURCES drives/test_canopen.cpp drives/test_sim_axis.cpp drives/test_joint_scaling.cpp
+            drives/test_sim_drive_rack.cpp
     LIBS vvs_sim_drives)
   vvs_add_gtest(test_canopen_no_alloc LABEL drives
     SOURCES drives/test_canopen_no_alloc.cpp
     LIBS vvs_sim_drives)
 endif()
+# The lock-free joint snapshot the simulated drive racks publish (two threads).
+find_package(Threads REQUIRED)
+vvs_add_gtest(test_joint_snapshot LABEL drives
+  SOURCES drives/test_joint_snapshot.cpp
+  LIBS vvs_drive_base Threads::Threads)
 # Its own binary: it replaces the global operator new to count allocations.
 vvs_add_gtest(test_drives_no_alloc LABEL drives
   SOURCES drives/test_can_no_alloc.cpp
@@ -134,13 +140,14 @@ target_compile_definitions(test_drives_no_alloc PRIVATE
 add_dependencies(test_drives_no_alloc fakecan-hub)
 
 # Modbus drives: register map, link budget, config, and ModbusDrives against the
-# real sim-modbus-drives process (TCP, and RTU over a socat pseudo-terminal pair).
+# real sim-modbus-drives process (TCP, and RTU over a socat pseudo-terminal pair);
+# the simulated gateway and its server in-process.
 if(VVS_BUILD_CONTROLLER)
   vvs_add_gtest(test_modbus LABEL drives
     SOURCES drives/test_modbus_register_map.cpp drives/test_modbus_budget.cpp
             drives/test_modbus_config.cpp drives/test_sim_modbus_drives.cpp
-            drives/test_modbus_drives.cpp
-    LIBS vvs_modbus PkgConfig::MODBUS)
+            drives/test_modbus_drives.cpp drives/test_sim_modbus_gateway.cpp
+    LIBS vvs_modbus vvs_sim_modbus PkgConfig::MODBUS)
   target_compile_definitions(test_modbus PRIVATE VVS_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
   add_dependencies(test_modbus sim-modbus-drives)
   # read()/write() allocate nothing (counting operator new: a binary of its own).
