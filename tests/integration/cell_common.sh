@@ -4,7 +4,11 @@
 # Needs: bin (the binaries), src (the repository), name (for the folder).
 work=$(mktemp -d "/tmp/vvs-$name.XXXXXX")
 pids=()
-cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; rm -rf "$work"; }
+# VVS_KEEP_WORK=1 keeps the folder (logs, CSVs) for a look afterwards.
+cleanup() {
+  for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
+  if [ -n "${VVS_KEEP_WORK:-}" ]; then echo "work folder kept: $work"; else rm -rf "$work"; fi
+}
 trap cleanup EXIT
 fail=0
 base=$((20000 + RANDOM % 20000))  # servo-controller's port; vision-server's is base + 1
