@@ -1,6 +1,7 @@
 # The vision server. Host-only dependencies are found here so that a
 # controller-only build (VVS_BUILD_HOST=OFF) never looks for them.
-find_package(OpenCVModules 4.6 REQUIRED COMPONENTS core imgproc calib3d imgcodecs videoio highgui)
+find_package(OpenCVModules 4.6 REQUIRED COMPONENTS core imgproc calib3d imgcodecs videoio highgui
+             aruco)
 pkg_check_modules(EPOXY REQUIRED IMPORTED_TARGET epoxy)
 pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
 find_package(assimp REQUIRED)
@@ -98,3 +99,9 @@ target_link_libraries(vision-server PRIVATE vvs_server vvs_host CLI11::CLI11 spd
 add_executable(vvs-shm-play capture/vvs_shm_play_main.cpp)
 target_link_libraries(vvs-shm-play PRIVATE vvs_synth vvs_shm_frames vvs_common CLI11::CLI11
                                            vvs_warnings)
+
+# Calibration tools (issue 8): boards (chessboard, ChArUco) and synthetic board images.
+add_library(vvs_calib calib/board.cpp calib/board_renderer.cpp calib/synthetic_views.cpp)
+target_link_libraries(vvs_calib PUBLIC vvs_camera OpenCV::core Eigen3::Eigen
+                                PRIVATE vvs_common OpenCV::aruco OpenCV::calib3d OpenCV::imgproc
+                                        OpenCV::imgcodecs vvs_warnings)

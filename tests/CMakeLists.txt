@@ -183,3 +183,10 @@ if(VVS_BUILD_HOST)
             estimate/test_paper_math.cpp
     LIBS vvs_estimate)
 endif()
+
+# Calibration tools on synthetic board images with known ground truth (issue 8).
+if(VVS_BUILD_HOST)
+  vvs_add_gtest(test_calib LABEL vision
+    SOURCES calib/test_board.cpp
+    LIBS vvs_calib OpenCV::aruco)
+endif()
