@@ -100,8 +100,10 @@ add_executable(vvs-shm-play capture/vvs_shm_play_main.cpp)
 target_link_libraries(vvs-shm-play PRIVATE vvs_synth vvs_shm_frames vvs_common CLI11::CLI11
                                            vvs_warnings)
 
-# Calibration tools (issue 8): boards (chessboard, ChArUco) and synthetic board images.
-add_library(vvs_calib calib/board.cpp calib/board_renderer.cpp calib/synthetic_views.cpp)
+# Calibration tools (issue 8): boards (chessboard, ChArUco), stereo calibration,
+# synthetic board images.
+add_library(vvs_calib calib/board.cpp calib/board_renderer.cpp calib/synthetic_views.cpp
+                     calib/stereo_calibrate.cpp)
 target_link_libraries(vvs_calib PUBLIC vvs_camera OpenCV::core Eigen3::Eigen
                                 PRIVATE vvs_common OpenCV::aruco OpenCV::calib3d OpenCV::imgproc
                                         OpenCV::imgcodecs vvs_warnings)

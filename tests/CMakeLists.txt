@@ -187,6 +187,6 @@ endif()
 # Calibration tools on synthetic board images with known ground truth (issue 8).
 if(VVS_BUILD_HOST)
   vvs_add_gtest(test_calib LABEL vision
-    SOURCES calib/test_board.cpp
-    LIBS vvs_calib OpenCV::aruco)
+    SOURCES calib/test_board.cpp calib/test_calibration.cpp
+    LIBS vvs_calib OpenCV::aruco OpenCV::calib3d)
 endif()
