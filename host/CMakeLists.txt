@@ -101,9 +101,10 @@ target_link_libraries(vvs-shm-play PRIVATE vvs_synth vvs_shm_frames vvs_common C
                                            vvs_warnings)
 
 # Calibration tools (issue 8): boards (chessboard, ChArUco), stereo calibration,
-# synthetic board images.
+# eye-to-hand calibration (camera to robot base), synthetic board images.
 add_library(vvs_calib calib/board.cpp calib/board_renderer.cpp calib/synthetic_views.cpp
-                     calib/stereo_calibrate.cpp)
+                     calib/stereo_calibrate.cpp calib/robot_poses.cpp calib/hand_eye.cpp
+                     calib/camera_to_base.cpp calib/view_files.cpp)
 target_link_libraries(vvs_calib PUBLIC vvs_camera OpenCV::core Eigen3::Eigen
                                 PRIVATE vvs_common OpenCV::aruco OpenCV::calib3d OpenCV::imgproc
                                         OpenCV::imgcodecs vvs_warnings)

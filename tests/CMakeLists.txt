@@ -188,5 +188,5 @@ endif()
 if(VVS_BUILD_HOST)
   vvs_add_gtest(test_calib LABEL vision
     SOURCES calib/test_board.cpp calib/test_calibration.cpp
-    LIBS vvs_calib OpenCV::aruco OpenCV::calib3d)
+    LIBS vvs_calib vvs_common OpenCV::aruco OpenCV::calib3d OpenCV::imgcodecs)
 endif()
