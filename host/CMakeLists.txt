@@ -108,3 +108,6 @@ add_library(vvs_calib calib/board.cpp calib/board_renderer.cpp calib/synthetic_v
 target_link_libraries(vvs_calib PUBLIC vvs_camera OpenCV::core Eigen3::Eigen
                                 PRIVATE vvs_common OpenCV::aruco OpenCV::calib3d OpenCV::imgproc
                                         OpenCV::imgcodecs vvs_warnings)
+
+add_executable(vvs-calibrate calib/vvs_calibrate_main.cpp)
+target_link_libraries(vvs-calibrate PRIVATE vvs_calib CLI11::CLI11 OpenCV::imgcodecs vvs_warnings)

@@ -189,4 +189,9 @@ if(VVS_BUILD_HOST)
   vvs_add_gtest(test_calib LABEL vision
     SOURCES calib/test_board.cpp calib/test_calibration.cpp
     LIBS vvs_calib vvs_common OpenCV::aruco OpenCV::calib3d OpenCV::imgcodecs)
+  add_test(NAME vvs_calibrate_cli
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/calibrate_cli_test.sh
+                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+  set_tests_properties(vvs_calibrate_cli PROPERTIES LABELS vision TIMEOUT 120)
+  add_dependencies(test_calib vvs-calibrate)
 endif()
