@@ -9,10 +9,10 @@
 //   version: 1
 //   base_T_camL:                       # maps left-camera coordinates to base ones
 //     translation_m: [1.1, 0.1, 0.9]
-//     rotation_wxyz: [0.25, 0.62, -0.66, 0.33]
+//     rotation_wxyz: [0.5, -0.5, -0.5, 0.5]  # w x y z, norm 1 within 1e-6
 //   hand_T_board:                      # optional: the board on the hand
 //     translation_m: [0.03, -0.02, 0.06]
-//     rotation_wxyz: [0, 0.99, 0.15, 0]
+//     rotation_wxyz: [0, 1, 0, 0]
 //   board: "chessboard:9x6:25"         # optional, and the rest: the fit's report
 //   views: 12
 //   reprojection_rms_px: 0.08
