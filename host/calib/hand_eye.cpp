@@ -1,5 +1,6 @@
 #include "host/calib/hand_eye.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -180,9 +181,10 @@ void refine(const Chain& chain, const Noise& noise, Eigen::Isometry3d& x, Eigen:
 void check_hand_eye_motion(const std::vector<Eigen::Isometry3d>& base_T_hand,
                            const HandEyeOptions& o) {
   const auto n = base_T_hand.size();
-  if (static_cast<int>(n) < o.min_views)
+  const int needed = std::max(o.min_views, 3);  // the closed form needs three
+  if (static_cast<int>(n) < needed)
     throw CalibError("hand-eye: " + std::to_string(n) + " usable poses, need at least " +
-                     std::to_string(o.min_views) + " (10 or more, rotated about varied axes)");
+                     std::to_string(needed) + " (10 or more, rotated about varied axes)");
   // The rotations between every two poses, as rotation vectors in the hand frame.
   Eigen::MatrixXd w(static_cast<Eigen::Index>(n * (n - 1) / 2), 3);
   Eigen::Index k = 0;
@@ -216,6 +218,10 @@ void check_hand_eye_motion(const std::vector<Eigen::Isometry3d>& base_T_hand,
 
 HandEyeResult calibrate_hand_eye(const Board& board, const camera::Intrinsics& left,
                                  const std::vector<HandEyeView>& views, const HandEyeOptions& o) {
+  if (o.refine && !(o.robot_translation_mm > 0 && o.robot_rotation_deg > 0))
+    throw CalibError("hand-eye: the robot accuracy must be positive (got " +
+                     std::to_string(o.robot_translation_mm) + " mm, " +
+                     std::to_string(o.robot_rotation_deg) + " deg)");
   std::vector<Eigen::Isometry3d> robot;
   for (const auto& v : views) robot.push_back(v.base_T_hand);
   check_hand_eye_motion(robot, o);

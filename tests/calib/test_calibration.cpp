@@ -321,6 +321,15 @@ TEST(HandEyeCalibration, TooFewOrBarelyRotatedPosesAreRefused) {
   for (std::size_t k = 0; k < shifted.size(); ++k)
     shifted[k].translation() += Eigen::Vector3d(0.01 * static_cast<double>(k), 0, 0);
   expect_refused([&] { check_hand_eye_motion(shifted); }, "the hand hardly rotates");
+  HandEyeOptions lax;
+  lax.min_views = 0;  // never below the three the closed form needs
+  expect_refused([&] { check_hand_eye_motion({s.base_T_hand[0]}, lax); },
+                 "1 usable poses, need at least 3");
+  HandEyeOptions exact;
+  exact.robot_translation_mm = 0;
+  expect_refused(
+      [&] { calibrate_hand_eye(b, test::truth_rig().left, projected_views(b, s), exact); },
+      "the robot accuracy must be positive");
   // The same scene with good motion passes.
   EXPECT_NO_THROW(check_hand_eye_motion(s.base_T_hand));
 }
