@@ -60,15 +60,29 @@ std::string camera_text(const vvs::camera::Intrinsics& c) {
   return s;
 }
 
-// Translation in mm and roll, pitch, yaw in degrees (R = Rz(yaw)·Ry(pitch)·Rx(roll)).
-std::string pose_text(const Eigen::Isometry3d& x) {
-  const Eigen::Vector3d t = x.translation() * 1e3;
-  const Eigen::Matrix3d r = x.linear();
+// Roll, pitch, yaw in degrees, R = Rz(yaw)·Ry(pitch)·Rx(roll) (the convention of
+// pbvs::from_rpy, which the vision server's config uses).
+Eigen::Vector3d rpy_deg(const Eigen::Matrix3d& r) {
   const double pitch = std::asin(std::clamp(-r(2, 0), -1.0, 1.0));
-  const double roll = std::atan2(r(2, 1), r(2, 2)), yaw = std::atan2(r(1, 0), r(0, 0));
+  return Eigen::Vector3d(std::atan2(r(2, 1), r(2, 2)), pitch, std::atan2(r(1, 0), r(0, 0))) * kDeg;
+}
+
+// Translation in mm and roll, pitch, yaw in degrees.
+std::string pose_text(const Eigen::Isometry3d& x) {
+  const Eigen::Vector3d t = x.translation() * 1e3, a = rpy_deg(x.linear());
   char s[200];
   std::snprintf(s, sizeof s, "[%.2f, %.2f, %.2f] mm, roll %.3f pitch %.3f yaw %.3f deg", t.x(),
-                t.y(), t.z(), roll * kDeg, pitch * kDeg, yaw * kDeg);
+                t.y(), t.z(), a.x(), a.y(), a.z());
+  return s;
+}
+
+// The vision server's config line for the camera-to-base pose (bringup/config).
+std::string config_line(const Eigen::Isometry3d& base_T_camL) {
+  const Eigen::Vector3d t = base_T_camL.translation() * 1e3, a = rpy_deg(base_T_camL.linear());
+  char s[200];
+  std::snprintf(s, sizeof s,
+                "camera_to_base: {position_mm: [%.3f, %.3f, %.3f], rpy_deg: [%.4f, %.4f, %.4f]}",
+                t.x(), t.y(), t.z(), a.x(), a.y(), a.z());
   return s;
 }
 
@@ -131,6 +145,7 @@ int run_hand_eye(const std::string& spec, const fs::path& rig_file, const fs::pa
   std::printf("hand_T_board: %s\n", pose_text(r.hand_T_board).c_str());
   std::printf("hand-eye: %zu poses, RMS %.3f px through the chain; loop %.3f mm, %.4f deg RMS\n",
               r.views.size(), r.rms_px, r.translation_rms_mm, r.rotation_rms_deg);
+  std::printf("for the vision server's config: %s\n", config_line(r.base_T_camL).c_str());
   if (r.rms_px > 1.0)
     std::fprintf(stderr,
                  "warning: the robot poses and the images disagree (%.2f px RMS): check the "

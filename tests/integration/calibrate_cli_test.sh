@@ -44,6 +44,9 @@ read -r x y z < <(echo "$out" | sed -n 's/^base_T_camL: *\[\([-0-9.]*\), \([-0-9
 if near "$x" 1100 1 && near "$y" 100 1 && near "$z" 900 1 && grep -q '^base_T_camL:' "$work/c2b.yaml"
 then ok "hand-eye: camera at ($x, $y, $z) mm"
 else bad "hand-eye: camera at ($x, $y, $z)"; fi
+# ... and the line to paste into the vision server's config, in its units.
+cx=$(echo "$out" | sed -n "s/^for the vision server's config: camera_to_base: {position_mm: \[\([-0-9.]*\),.*rpy_deg: \[.*\]}$/\1/p")
+near "${cx:-0}" 1100 1 && ok "config line (x $cx mm)" || bad "no camera_to_base config line"
 
 check_error() {  # check_error WHAT PATTERN ARGS...
   local what=$1 pattern=$2; shift 2
