@@ -25,6 +25,9 @@ struct TemplatePoint {
 struct Template {
   std::vector<TemplatePoint> points;
   Eigen::Isometry3d rendered_at = Eigen::Isometry3d::Identity();  // left camera pose
+  // Where the other parts were (their estimates) when it was rendered: they
+  // hide some of this part, so the template is stale when they move too.
+  std::vector<Eigen::Isometry3d> others_at;
   bool valid = false;
 };
 
@@ -96,6 +99,7 @@ struct PhotometricTracker::Impl {
   std::vector<PartState> parts;
   // Scratch reused every frame.
   cv::Mat fine_grey, fine_depth, fine_mask, fine_f, intensity, depth, coverage, tgrad_x, tgrad_y;
+  std::vector<render::SceneItem> scene;
   struct Residual {
     float r, t;
     Eigen::Matrix<float, 6, 1> j;
@@ -171,7 +175,17 @@ struct PhotometricTracker::Impl {
     if (wx1 - wx0 < 4 || wy1 - wy0 < 4) return;  // out of the image
     const render::Window win{wx0, wy0, wx1 - wx0, wy1 - wy0};
     const int ss = o.template_supersample;
-    v.renderer->render({{i, xj}}, {win.x0 * ss, win.y0 * ss, win.width * ss, win.height * ss});
+    // The other started parts at their estimates are drawn too: where one of
+    // them is in front, this part is hidden, and those samples are not its.
+    scene.clear();
+    scene.push_back({i, xj});
+    t.others_at.clear();
+    for (std::size_t k = 0; k < parts.size(); ++k) {
+      if (static_cast<int>(k) == i || !parts[k].started) continue;
+      scene.push_back({static_cast<int>(k), e[static_cast<std::size_t>(j)] * parts[k].pose});
+      t.others_at.push_back(parts[k].pose);
+    }
+    v.renderer->render(scene, {win.x0 * ss, win.y0 * ss, win.width * ss, win.height * ss});
     ++renders;
     // Area averages over each pixel's ss x ss samples: intensity, coverage by
     // the part, and depth where covered.
@@ -179,9 +193,13 @@ struct PhotometricTracker::Impl {
     v.renderer->read_depth(fine_depth);
     v.renderer->read_mask(fine_mask);
     const cv::Size size(win.width, win.height);
+    cv::compare(fine_mask, cv::Scalar(i + 1), fine_mask, cv::CMP_EQ);
+    if (scene.size() > 1) {  // samples on another part count as off this one
+      fine_grey.setTo(0, ~fine_mask);
+      fine_depth.setTo(0, ~fine_mask);
+    }
     fine_grey.convertTo(fine_f, CV_32F);
     cv::resize(fine_f, intensity, size, 0, 0, cv::INTER_AREA);
-    cv::compare(fine_mask, cv::Scalar(i + 1), fine_mask, cv::CMP_EQ);
     fine_mask.convertTo(fine_f, CV_32F, 1.0 / 255);
     cv::resize(fine_f, coverage, size, 0, 0, cv::INTER_AREA);
     cv::resize(fine_depth, depth, size, 0, 0, cv::INTER_AREA);
@@ -252,11 +270,26 @@ struct PhotometricTracker::Impl {
     }
   }
 
+  // True when another part has moved since template `t` of part i was
+  // rendered (or started since): what hides part i has changed.
+  bool others_moved(int i, const Template& t) const {
+    std::size_t n = 0;
+    for (std::size_t k = 0; k < parts.size(); ++k) {
+      if (static_cast<int>(k) == i || !parts[k].started) continue;
+      if (n >= t.others_at.size() ||
+          moved(parts[k].pose, t.others_at[n], o.refresh_translation_m, o.refresh_rotation_rad))
+        return true;
+      ++n;
+    }
+    return n != t.others_at.size();
+  }
+
   void ensure_templates(int i, int l, const Eigen::Isometry3d& x) {
     PartState& s = parts[static_cast<std::size_t>(i)];
     for (int j = 0; j < kCameras; ++j) {
       const Template& t = s.templates[static_cast<std::size_t>(j)][static_cast<std::size_t>(l)];
-      if (!t.valid || moved(x, t.rendered_at, o.refresh_translation_m, o.refresh_rotation_rad))
+      if (!t.valid || moved(x, t.rendered_at, o.refresh_translation_m, o.refresh_rotation_rad) ||
+          others_moved(i, t))
         render_template(i, j, l, x);
     }
   }
