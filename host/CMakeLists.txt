@@ -31,8 +31,6 @@ add_library(vvs_pbvs pbvs/pbvs_law.cpp pbvs/taught_pose.cpp)
 target_include_directories(vvs_pbvs PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vvs_pbvs PUBLIC Eigen3::Eigen PRIVATE vvs_common vvs_warnings)
 
-add_library(vvs_host host_config.cpp)
-target_link_libraries(vvs_host PUBLIC vvs_transport vvs_pbvs PRIVATE vvs_common vvs_warnings)
 
 # Headless OpenGL 4.5 core through EGL (device platform, else Mesa surfaceless); GL
 # entry points from libepoxy. Host build only: the RT box has no OpenGL.
@@ -108,6 +106,10 @@ add_library(vvs_calib calib/board.cpp calib/board_renderer.cpp calib/synthetic_v
 target_link_libraries(vvs_calib PUBLIC vvs_camera OpenCV::core Eigen3::Eigen
                                 PRIVATE vvs_common OpenCV::aruco OpenCV::calib3d OpenCV::imgproc
                                         OpenCV::imgcodecs vvs_warnings)
+
+# vision-server's configuration (it reads the camera-to-base file vvs-calibrate writes).
+add_library(vvs_host host_config.cpp)
+target_link_libraries(vvs_host PUBLIC vvs_transport vvs_pbvs PRIVATE vvs_common vvs_calib vvs_warnings)
 
 add_executable(vvs-calibrate calib/vvs_calibrate_main.cpp)
 target_link_libraries(vvs-calibrate PRIVATE vvs_calib CLI11::CLI11 OpenCV::imgcodecs vvs_warnings)

@@ -3,6 +3,7 @@
 #include <numbers>
 
 #include "common/config_reader.hpp"
+#include "host/calib/camera_to_base.hpp"
 
 namespace vvs::host {
 
@@ -82,7 +83,15 @@ PbvsConfig read_pbvs(ConfigSection root) {
                           : pbvs::OrientationError::kSo3;
   p.taught_pose = s.path("taught_pose");
   p.hand_T_m = read_pose(s.section("hand_T_m"), 2000.0);
-  p.base_T_left = read_pose(root.section("camera_to_base"), 10'000.0);
+  // Inline, or the file `vvs-calibrate hand-eye` writes; exactly one.
+  if (root.has("camera_to_base") == root.has("camera_to_base_file"))
+    root.fail("camera_to_base",
+              "give exactly one of camera_to_base (a pose) and camera_to_base_file");
+  if (root.has("camera_to_base_file")) {
+    p.base_T_left = calib::load_camera_to_base(root.path("camera_to_base_file"));
+  } else {
+    p.base_T_left = read_pose(root.section("camera_to_base"), 10'000.0);
+  }
   // R_L of (1)-(2) maps base-frame vectors into Σ_L.
   p.law.base_to_left = p.base_T_left.linear().transpose();
   p.max_step_m = s.number("max_step_mm", 0.001, 100.0, 5.0) * 1e-3;

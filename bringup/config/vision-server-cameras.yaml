@@ -9,7 +9,8 @@ link:
   peer_port: 47001            # [1, 65535]
   key_file: link.key          # mode 0600 (make it: vvs-keygen)
 calibration: ../../hw/cameras/paper-stereo.yaml  # stereo calibration (vvs-calibrate stereo)
-# Σ_L in the robot base frame (vvs-calibrate hand-eye measures it): R_L of the PBVS law.
+# Σ_L in the robot base frame: R_L of the PBVS law. Inline, or instead the file
+# `vvs-calibrate hand-eye` writes:  camera_to_base_file: camera_to_base.yaml
 camera_to_base: {position_mm: [600, 0, 1000], rpy_deg: [180, 0, 90]}
 cameras:
   source: video               # video | sequence | shared_memory

@@ -22,7 +22,8 @@ cd "$work"
 pids+=($!)
 wait_for hub.out "listening on"
 hub_port=$(grep -o 'listening on [^,]*' hub.out | sed 's/.*://')
-write_configs "drives:
+write_configs "otg: {mode: project}
+drives:
   backend: canopen
   canopen:
     sync_period_ms: 2

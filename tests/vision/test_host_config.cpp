@@ -170,3 +170,41 @@ TEST(HostConfig, CameraPipelineErrorsNameTheKey) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(HostConfig, CameraToBaseFromTheHandEyeFile) {
+  vvs::test::TempDir dir;
+  vvs::test::write_key(dir.path(), "k");
+  dir.write("camera_to_base.yaml", R"(# vvs camera-to-base calibration (eye-to-hand)
+version: 1
+base_T_camL:
+  translation_m: [0.6, 0.0, 1.0]
+  rotation_wxyz: [0, 1, 0, 0]
+)");
+  std::string text = kPipeline;
+  const std::string inline_pose =
+      "camera_to_base: {position_mm: [600, 0, 1000], rpy_deg: [180, 0, 90]}\n";
+  text.replace(text.find(inline_pose), inline_pose.size(),
+               "camera_to_base_file: camera_to_base.yaml\n");
+  const auto c = vvs::host::load_host_config(dir.write("host.yaml", text));
+  ASSERT_TRUE(c.vision);
+  EXPECT_TRUE(c.vision->pbvs.base_T_left.translation().isApprox(Eigen::Vector3d(0.6, 0, 1.0)));
+  EXPECT_TRUE((c.vision->pbvs.law.base_to_left * Eigen::Vector3d(0, 0, -1))
+                  .isApprox(Eigen::Vector3d::UnitZ()))
+      << "a half turn about x: the camera looks down";
+  // Both, or a broken file: refused by name.
+  try {
+    vvs::host::load_host_config(dir.write(
+        "both.yaml", std::string(kPipeline) + "camera_to_base_file: camera_to_base.yaml\n"));
+    ADD_FAILURE() << "accepted both";
+  } catch (const vvs::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("exactly one of camera_to_base"), std::string::npos)
+        << e.what();
+  }
+  dir.write("camera_to_base.yaml",
+            "version: 1\nbase_T_camL: {translation_m: [0, 0, 1], rotation_wxyz: [2, 0, 0, 0]}\n");
+  EXPECT_THROW(vvs::host::load_host_config(dir.path() / "host.yaml"), vvs::ConfigError);
+}
+
+}  // namespace
