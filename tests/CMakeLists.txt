@@ -90,6 +90,12 @@ if(VVS_BUILD_HOST AND VVS_BUILD_CONTROLLER)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/vision_pipeline_test.sh
                    ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
   set_tests_properties(vision_pipeline PROPERTIES LABELS "vision;bringup" TIMEOUT 240)
+  # The closed loop (issue 9, shortened): fakecan-hub + cell-sim + servo-controller +
+  # vision-server; a taught pose plus 3 mm, checked against cell-sim's ground truth.
+  add_test(NAME hil_cell_relative_move
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
+                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} relative)
+  set_tests_properties(hil_cell_relative_move PROPERTIES LABELS "hil" TIMEOUT 300)
 endif()
 
 add_subdirectory(tools)

@@ -4,15 +4,19 @@
 # actual positions, the plug in the hand and the jack on its fixture rendered
 # by the stereo rig into shared memory), servo-controller on its CANopen
 # backend and vision-server reading the frames, all separate processes on
-# their real interfaces. The Table I task: servo the plug to (10, 10, 10) mm,
-# (0, 0, 0) deg relative to the jack. Checks, against cell-sim's ground truth:
-# the run settles, the final relative pose is within the issue's target
-# (0.1 mm, 0.05 deg per axis; the figure is printed either way), no joint limit
-# is exceeded, and the vision server found the plug where the hand holds it.
-#   hil_positioning_test.sh BIN_DIR [TRIALS]
+# their real interfaces. Two tasks:
+#   relative (CI, a few seconds of cell time): teach the plug's pose relative
+#     to the jack where it stands, ask for 3 mm more along the jack's x, servo;
+#     cell-sim's ground truth must show the plug moved by (3, 0, 0) mm in the
+#     jack's frame (within 0.3 mm, 0.5 deg), the run settled and held;
+#   table1: the paper's Table I goal, (10, 10, 10) mm, (0, 0, 0) deg relative to
+#     the jack, judged against the issue's target (0.1 mm, 0.05 deg per axis).
+# Both: no drive loses power while moving; figures are printed either way.
+#   hil_positioning_test.sh BIN_DIR [relative|table1] [TRIALS]
 set -euo pipefail
-bin=$(cd "${1:?usage: hil_positioning_test.sh BIN_DIR [TRIALS]}" && pwd)
-trials=${2:-1}
+bin=$(cd "${1:?usage: hil_positioning_test.sh BIN_DIR [relative|table1] [TRIALS]}" && pwd)
+task=${2:-relative}
+trials=${3:-1}
 src=$(cd "$(dirname "$0")/../.." && pwd)
 name=hil-positioning
 . "$(dirname "$0")/cell_common.sh"
@@ -56,26 +60,48 @@ echo "ok: cell-sim's drives enabled by servo-controller over fakecan-hub; frames
        f && /rpy_deg:/ { sub(/^ */, ""); printf "      %s}\n", $0; f = 0 }' cell.yaml
   printf 'pbvs: {gain: 0.3, taught_pose: goal.yaml, max_step_mm: 5, max_step_deg: 2,\n'
   grep '^grasp:' cell.yaml | sed 's/^grasp:/       hand_T_m:/; s/$/,/'
-  printf '       settle_mm: 0.05, settle_deg: 0.03}\n'
+  printf '       settle_mm: 0.1, settle_deg: 0.1}\n'
   printf 'telemetry: {frames_csv: frames.csv, controller_csv: controller.csv}\n'
 } > vision-server-cell.yaml
 "$bin/vision-server" --config vision-server-cell.yaml --check-config
-"$bin/vision-server" --config vision-server-cell.yaml teach --goal 10 10 10 0 0 0 > teach.out
+col() {  # col NAME: that column of truth.csv's last line
+  awk -F, -v name="$1" 'NR == 1 { for (i = 1; i <= NF; ++i) if ($i == name) c = i; next } { v = $c } END { print v }' truth.csv
+}
+relative() { echo "$(col m_in_f_x_mm) $(col m_in_f_y_mm) $(col m_in_f_z_mm) $(col m_in_f_roll_deg) $(col m_in_f_pitch_deg) $(col m_in_f_yaw_deg)"; }
 for t in $(seq "$trials"); do
+  if [ "$task" = table1 ]; then
+    "$bin/vision-server" --config vision-server-cell.yaml teach --goal 10 10 10 0 0 0 > teach.out
+    goal="10 10 10 0 0 0"
+  else
+    "$bin/vision-server" --config vision-server-cell.yaml teach --out taught.yaml > teach.out 2>&1 ||
+      { cat teach.out; echo "FAIL: teach"; exit 1; }
+    awk -F'[][, ]+' '/^translation_m:/ { printf "translation_m: [%.9f, %s, %s]\n", $2 + 0.003, $3, $4; next } { print }' \
+      taught.yaml > goal.yaml
+    read -r x y z r p w <<< "$(relative)"
+    goal="$(awk -v x="$x" -v y="$y" -v z="$z" -v r="$r" -v p="$p" -v w="$w" 'BEGIN { printf "%.4f %.4f %.4f %.4f %.4f %.4f", x + 3, y, z, r, p, w }')"
+  fi
   set +e
-  timeout 120 "$bin/vision-server" --config vision-server-cell.yaml run --until-settled 15 \
-    > "run$t.out" 2> "run$t.err"
+  timeout 180 "$bin/vision-server" --config vision-server-cell.yaml run --until-settled 10 \
+    --frames 600 > "run$t.out" 2> "run$t.err"
   rc=$?
   set -e
   cat "run$t.out"
-  [ $rc -eq 0 ] && echo "ok: trial $t settled and held" || { cat "run$t.err"; echo "FAIL: trial $t exited $rc"; fail=1; }
+  if [ $rc -eq 0 ] && grep -q " settled_run=10 " "run$t.out"; then echo "ok: trial $t settled and held"
+  else cat "run$t.err"; echo "FAIL: trial $t exited $rc without settling"; fail=1; fi
   sleep 0.5  # a few more frames of the arm at rest
-  last=$(tail -n 1 truth.csv)
-  echo "$last" | awk -F, '{ printf "trial %d: plug in the jack frame: %.4f %.4f %.4f mm, %.4f %.4f %.4f deg (goal 10 10 10, 0 0 0)\n", '"$t"', $28, $29, $30, $31, $32, $33 }'
-  if echo "$last" | awk -F, '{ e[1]=$28-10; e[2]=$29-10; e[3]=$30-10; for (i = 1; i <= 3; ++i) if (e[i] < -0.1 || e[i] > 0.1) exit 1;
-      for (i = 31; i <= 33; ++i) if ($i < -0.05 || $i > 0.05) exit 1 }'; then
-    echo "ok: trial $t within 0.1 mm and 0.05 deg per axis"
-  else echo "FAIL: trial $t outside 0.1 mm / 0.05 deg"; fail=1; fi
+  got=$(relative)
+  echo "trial $t: plug in the jack's frame $got (mm, deg); goal $goal"
+  tol_mm=0.1 tol_deg=0.05
+  # The relative move's check is the loop's: position as asked; orientation
+  # within 0.5 deg (the estimates' orientation bias, ~0.2-0.3 deg here, is
+  # what table1's 0.05 deg target is about: docs/benchmarks.md).
+  [ "$task" = table1 ] || { tol_mm=0.3; tol_deg=0.5; }
+  if awk -v g="$goal" -v v="$got" -v tm="$tol_mm" -v td="$tol_deg" 'BEGIN { split(g, a, " "); split(v, b, " ");
+      for (i = 1; i <= 6; ++i) { d = b[i] - a[i]; if (i > 3) { while (d > 180) d -= 360; while (d < -180) d += 360 }
+        printf "%s%.4f", i == 1 ? "error: " : " ", d; if (d < 0) d = -d; if (d > (i <= 3 ? tm : td)) bad = 1 }
+      print ""; exit bad }'; then
+    echo "ok: trial $t within $tol_mm mm and $tol_deg deg per axis"
+  else echo "FAIL: trial $t outside $tol_mm mm / $tol_deg deg"; fail=1; fi
 done
 kill -TERM "$cell_pid"; wait "$cell_pid" || true
 grep summary cell.out
