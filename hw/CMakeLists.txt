@@ -80,6 +80,6 @@ if(VVS_BUILD_CONTROLLER AND VVS_BUILD_HOST)
   target_link_libraries(vvs_cell PUBLIC vvs_kinematics vvs_synth vvs_shm_frames vvs_common
                                  PRIVATE vvs_warnings)
   add_executable(cell-sim cell/cell_sim_main.cpp)
-  target_link_libraries(cell-sim PRIVATE vvs_cell vvs_sim_drives vvs_controller_config
+  target_link_libraries(cell-sim PRIVATE vvs_cell vvs_sim_drives vvs_sim_modbus vvs_controller_config
                                          CLI11::CLI11 vvs_warnings)
 endif()

@@ -96,6 +96,15 @@ if(VVS_BUILD_HOST AND VVS_BUILD_CONTROLLER)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
                    ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} relative)
   set_tests_properties(hil_cell_relative_move PROPERTIES LABELS "hil" TIMEOUT 300)
+  add_test(NAME hil_cell_relative_move_modbus
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
+                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} relative 1 modbus)
+  set_tests_properties(hil_cell_relative_move_modbus PROPERTIES LABELS "hil" TIMEOUT 300)
+  # A drive fault while servoing: a controlled stop with its reason, then re-enabled.
+  add_test(NAME hil_cell_drive_fault
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
+                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} fault)
+  set_tests_properties(hil_cell_drive_fault PROPERTIES LABELS "hil" TIMEOUT 300)
 endif()
 
 add_subdirectory(tools)

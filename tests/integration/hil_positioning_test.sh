@@ -10,23 +10,34 @@
 #     cell-sim's ground truth must show the plug moved by (3, 0, 0) mm in the
 #     jack's frame (within 0.3 mm, 0.5 deg), the run settled and held;
 #   table1: the paper's Table I goal, (10, 10, 10) mm, (0, 0, 0) deg relative to
-#     the jack, judged against the issue's target (0.1 mm, 0.05 deg per axis).
+#     the jack, judged against the issue's target (0.1 mm, 0.05 deg per axis);
+#   fault: the relative move, but cell-sim's joint 5 raises EMCY 0x7305 while
+#     the arm servoes: the controller stops, vision-server stops all motion
+#     and exits 3 naming the drive's fault; a restarted vision-server
+#     re-enables the drives and completes the move without a jump (the drives'
+#     following error stays small).
 # Both: no drive loses power while moving; figures are printed either way.
-#   hil_positioning_test.sh BIN_DIR [relative|table1] [TRIALS]
+# BACKEND modbus puts cell-sim's drives behind a Modbus TCP gateway instead.
+#   hil_positioning_test.sh BIN_DIR [relative|table1|fault] [TRIALS] [canopen|modbus]
 set -euo pipefail
 bin=$(cd "${1:?usage: hil_positioning_test.sh BIN_DIR [relative|table1] [TRIALS]}" && pwd)
 task=${2:-relative}
 trials=${3:-1}
+backend=${4:-canopen}
 src=$(cd "$(dirname "$0")/../.." && pwd)
 name=hil-positioning
 . "$(dirname "$0")/cell_common.sh"
 cd "$work"
 
-"$bin/fakecan-hub" --port 0 > hub.out 2>&1 &
-pids+=($!)
-wait_for hub.out "listening on"
-hub_port=$(grep -o 'listening on [^,]*' hub.out | sed 's/.*://')
-write_configs "otg: {mode: project}
+if [ "$backend" = modbus ]; then
+  gw_port=$((base + 2))
+  write_configs "$(printf 'otg: {mode: project}\ndrives:\n  backend: modbus\n  modbus:\n    uri: tcp://127.0.0.1:%s\n    cycle_ms: 2' "$gw_port")"
+else
+  "$bin/fakecan-hub" --port 0 > hub.out 2>&1 &
+  pids+=($!)
+  wait_for hub.out "listening on"
+  hub_port=$(grep -o 'listening on [^,]*' hub.out | sed 's/.*://')
+  write_configs "otg: {mode: project}
 drives:
   backend: canopen
   canopen:
@@ -38,15 +49,19 @@ drives:
         joints: [1, 2, 3, 4]
       - uri: socketcand://127.0.0.1:$hub_port/can1
         joints: [5, 6, 7]"
+fi
 shm="/vvs-hil-$base"
 sed "s#shared_memory: /vvs-frames-cell#shared_memory: $shm#; s#\\.\\./#$src/hw/#g" \
   "$src/hw/cells/paper-cell.yaml" > cell.yaml
+printf 'events:\n  - {at_s: 0.0, drive_fault: {joint: 5, code: "0x7305"}}\n' > fault.yaml
+script=()
+[ "$task" = fault ] && script=(--script fault.yaml --script-on-sigusr1)
 "$bin/cell-sim" --cell cell.yaml --controller-config servo-controller.yaml --truth truth.csv \
-  > cell.out 2> cell.log &
+  "${script[@]}" > cell.out 2> cell.log &
 cell_pid=$!; pids+=("$cell_pid")
 wait_for cell.out "ready"
 start_controller
-echo "ok: cell-sim's drives enabled by servo-controller over fakecan-hub; frames in $shm"
+echo "ok: cell-sim's drives ($backend) enabled by servo-controller; frames in $shm"
 
 # vision-server: the layout's camera-to-base, grasp and fixture pose; the plug
 # starts where the controller reports the hand.
@@ -80,6 +95,19 @@ for t in $(seq "$trials"); do
     read -r x y z r p w <<< "$(relative)"
     goal="$(awk -v x="$x" -v y="$y" -v z="$z" -v r="$r" -v p="$p" -v w="$w" 'BEGIN { printf "%.4f %.4f %.4f %.4f %.4f %.4f", x + 3, y, z, r, p, w }')"
   fi
+  if [ "$task" = fault ]; then
+    # Servoing, then the drive fault: motion stops with the drive's reason.
+    "$bin/vision-server" --config vision-server-cell.yaml run --frames 600 > "fault$t.out" 2> "fault$t.err" &
+    vs_pid=$!
+    for _ in $(seq 300); do [ "$(grep -c SERVO frames.csv 2>/dev/null || true)" -ge 3 ] && break; sleep 0.1; done
+    kill -USR1 "$cell_pid"
+    set +e; timeout 60 tail --pid="$vs_pid" -f /dev/null; wait "$vs_pid"; frc=$?; set -e
+    cat "fault$t.out" "fault$t.err"
+    [ $frc -eq 3 ] && echo "ok: vision-server stopped motion on the controller's fault (exit 3)" ||
+      { echo "FAIL: vision-server exited $frc after the drive fault, expected 3"; fail=1; }
+    grep -q "motion stopped: the controller reported a fault: .*joint 5.*EMCY 0x7305 position encoder error" "fault$t.err" &&
+      echo "ok: the drive's reason reached vision-server" || { echo "FAIL: no drive fault reason"; fail=1; }
+  fi
   set +e
   timeout 180 "$bin/vision-server" --config vision-server-cell.yaml run --until-settled 10 \
     --frames 600 > "run$t.out" 2> "run$t.err"
@@ -106,5 +134,9 @@ done
 kill -TERM "$cell_pid"; wait "$cell_pid" || true
 grep summary cell.out
 grep -q "power_offs_while_moving=0" cell.out && echo "ok: no drive lost power while moving" || { echo "FAIL: power off while moving"; fail=1; }
+# No jump, whatever happened: a set-point jump would show as following error.
+following=$(grep -o "max_following_error_deg=[0-9.]*" cell.out | cut -d= -f2)
+awk -v f="$following" 'BEGIN { exit !(f < 0.5) }' && echo "ok: drives' largest following error $following deg" ||
+  { echo "FAIL: following error $following deg (a jump?)"; fail=1; }
 [ $fail -eq 0 ] || { echo "--- cell.log"; tail -20 cell.log; echo "--- controller.log"; tail -20 controller.log; echo "hil positioning: FAILED"; exit 1; }
 echo "hil positioning: all checks passed"
