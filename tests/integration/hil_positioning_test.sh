@@ -18,12 +18,17 @@
 #     following error stays small).
 # Both: no drive loses power while moving; figures are printed either way.
 # BACKEND modbus puts cell-sim's drives behind a Modbus TCP gateway instead.
+# VVS_HIL_GAIN, VVS_HIL_MAX_STEP_MM, VVS_HIL_MAX_STEP_DEG tune the servo (0.3, and
+# steps of 5 mm / 2 deg; table1: 1.5 mm / 0.5 deg, which keeps the plug tracked
+# on the 70 mm, 30 deg approach).
 #   hil_positioning_test.sh BIN_DIR [relative|table1|fault] [TRIALS] [canopen|modbus]
 set -euo pipefail
 bin=$(cd "${1:?usage: hil_positioning_test.sh BIN_DIR [relative|table1] [TRIALS]}" && pwd)
 task=${2:-relative}
 trials=${3:-1}
 backend=${4:-canopen}
+step_mm=5 step_deg=2
+[ "$task" = table1 ] && { step_mm=1.5; step_deg=0.5; }
 src=$(cd "$(dirname "$0")/../.." && pwd)
 name=hil-positioning
 . "$(dirname "$0")/cell_common.sh"
@@ -73,7 +78,8 @@ echo "ok: cell-sim's drives ($backend) enabled by servo-controller; frames in $s
   printf '  F: {description: %s/hw/parts/jack.yaml, initial: base_pose,\n' "$src"
   awk '/^object_f:/ { f = 1 } f && /position_mm:/ { sub(/^ */, ""); printf "      %s,\n", $0 }
        f && /rpy_deg:/ { sub(/^ */, ""); printf "      %s}\n", $0; f = 0 }' cell.yaml
-  printf 'pbvs: {gain: 0.3, taught_pose: goal.yaml, max_step_mm: 5, max_step_deg: 2,\n'
+  printf 'pbvs: {gain: %s, taught_pose: goal.yaml, max_step_mm: %s, max_step_deg: %s,\n' \
+    "${VVS_HIL_GAIN:-0.3}" "${VVS_HIL_MAX_STEP_MM:-$step_mm}" "${VVS_HIL_MAX_STEP_DEG:-$step_deg}"
   grep '^grasp:' cell.yaml | sed 's/^grasp:/       hand_T_m:/; s/$/,/'
   printf '       settle_mm: 0.1, settle_deg: 0.1}\n'
   printf 'telemetry: {frames_csv: frames.csv, controller_csv: controller.csv}\n'
