@@ -266,6 +266,12 @@ int run(const ControllerConfig& cfg, const vvs::proto::Link& link,
     vvs::proto::to_proto(hand, *t.mutable_hand());
     t.set_last_command_sequence(s.last_sequence);
     t.set_last_command_applied_time_ns(s.last_applied_time_ns);
+    if (s.last_sequence > 0 && s.last_capture_time_ns > 0) {
+      // The tick's time is CLOCK_MONOTONIC; the capture time CLOCK_REALTIME.
+      const std::int64_t wall_minus_mono = vvs::wall_time_ns() - vvs::monotonic_ns();
+      t.set_last_command_latency_ns(s.last_applied_time_ns + wall_minus_mono -
+                                    s.last_capture_time_ns);
+    }
     auto& loop = *t.mutable_loop();
     loop.set_samples(latest.samples);
     loop.set_median_ns(latest.median_ns);

@@ -16,7 +16,7 @@ ControllerLink::ControllerLink(const proto::Link& link, const std::filesystem::p
     if (!csv_) throw std::runtime_error("cannot write " + csv.string());
     csv_ << "time_ns,sequence,state,last_command_sequence,commands_accepted,commands_refused,"
             "hand_x_mm,hand_y_mm,hand_z_mm,q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,q7_deg,"
-            "loop_p99_us,faults\n";
+            "loop_p99_us,capture_to_motion_ms,faults\n";
   }
   sender_ = std::thread([this] { send_loop(); });
   receiver_ = std::thread([this] { receive_loop(); });
@@ -82,6 +82,9 @@ void ControllerLink::receive_loop() {
       status_.faulted = true;
       if (status_.fault.empty()) status_.fault = t.active_fault().reason();
     }
+    if (t.last_command_latency_ns() > 0 &&
+        (!status_.seen || t.last_command_sequence() > status_.latest.last_command_sequence()))
+      applied_.push_back({t.last_command_sequence(), t.last_command_latency_ns()});
     if (!status_.seen) status_.first = t;
     status_.latest = t;
     status_.seen = true;
@@ -99,7 +102,8 @@ void ControllerLink::log_csv(const vvs::v1::Telemetry& t) {
        << t.commands_refused() << ',' << h.x() * 1e3 << ',' << h.y() * 1e3 << ',' << h.z() * 1e3;
   for (int j = 0; j < 7; ++j)
     csv_ << ',' << (j < t.joint_position_rad_size() ? t.joint_position_rad(j) * 180 / M_PI : 0.0);
-  csv_ << ',' << static_cast<double>(t.loop().p99_ns()) * 1e-3 << ",\"";
+  csv_ << ',' << static_cast<double>(t.loop().p99_ns()) * 1e-3 << ','
+       << static_cast<double>(t.last_command_latency_ns()) * 1e-6 << ",\"";
   for (int i = 0; i < t.faults_size(); ++i) csv_ << (i ? "; " : "") << t.faults(i).reason();
   csv_ << "\"\n";
 }
@@ -120,6 +124,11 @@ void ControllerLink::clear_fault() {
   std::lock_guard lock(mutex_);
   status_.faulted = false;
   status_.fault.clear();
+}
+
+std::vector<AppliedCommand> ControllerLink::applied() const {
+  std::lock_guard lock(mutex_);
+  return applied_;
 }
 
 std::uint64_t ControllerLink::sent() const {

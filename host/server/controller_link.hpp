@@ -18,6 +18,7 @@
 #include <mutex>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "proto/link_config.hpp"
 #include "proto/vvs.pb.h"
@@ -30,6 +31,12 @@ struct ControllerStatus {
   std::string fault;                 // its reason, as the controller words it
   vvs::v1::Telemetry first, latest;  // the first and the newest telemetry
   std::uint64_t telemetry = 0;       // messages received
+};
+
+// A command the controller reported applied, and its capture-to-motion latency.
+struct AppliedCommand {
+  std::uint64_t sequence = 0;
+  std::int64_t latency_ns = 0;
 };
 
 class ControllerLink {
@@ -48,6 +55,8 @@ class ControllerLink {
   // Forgets a fault reported so far (the one an ENABLE is about to clear).
   void clear_fault();
   std::uint64_t sent() const;
+  // Every command telemetry reported newly applied, in order (telemetry may skip some).
+  std::vector<AppliedCommand> applied() const;
   // Sends what is queued, then stops both threads (idempotent; the destructor calls it).
   void stop();
   // The receiver's reject counters; call after stop().
@@ -65,6 +74,7 @@ class ControllerLink {
   std::deque<vvs::v1::Envelope> queue_;
   ControllerStatus status_;
   std::uint64_t sent_ = 0;
+  std::vector<AppliedCommand> applied_;
   bool stop_ = false;
   std::ofstream csv_;
   std::thread sender_, receiver_;

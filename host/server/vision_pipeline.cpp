@@ -76,6 +76,13 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+// Nearest-rank percentile (0 for none).
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5)];
+}
+
 }  // namespace
 
 int run_pipeline(const host::HostConfig& config, const proto::Link& link,
@@ -149,6 +156,7 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
   std::vector<double> estimate_ms, latency_ms, cycle_ms;
   std::map<HoldReason, std::uint64_t> holds;
   std::uint64_t frames = 0, servo = 0, camera_timeouts = 0;
+  std::vector<std::uint64_t> frame_commands;  // sequences of the commands made from frames
   int settled_run = 0;
   Eigen::Vector3d commanded = Eigen::Vector3d::Zero();
   Eigen::Matrix<double, 6, 1> last_error = Eigen::Matrix<double, 6, 1>::Zero();
@@ -221,6 +229,7 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
       ++holds[rec.hold];
     }
     rec.latency_s = static_cast<double>(wall_time_ns() - rec.capture_time_ns) * 1e-9;
+    frame_commands.push_back(sequence + 1);
     ctl.send(make_command(++sequence,
                           moves ? vvs::v1::COMMAND_MODE_SERVO : vvs::v1::COMMAND_MODE_HOLD,
                           rec.capture_time_ns, rec.cycle_s, rec.dp, rec.dw,
@@ -274,6 +283,11 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
   const Eigen::Vector3d hand = (proto::to_eigen(cs.latest.hand().position_m()) -
                                 proto::to_eigen(cs.first.hand().position_m())) *
                                1e3;
+  // Capture to the tick that applied it, for the commands made from frames.
+  std::vector<double> motion_ms;
+  for (const auto& a : ctl.applied())
+    if (std::binary_search(frame_commands.begin(), frame_commands.end(), a.sequence))
+      motion_ms.push_back(static_cast<double>(a.latency_ns) * 1e-6);
   std::string hold_text;
   for (const auto& [reason, n] : holds)
     hold_text +=
@@ -286,7 +300,8 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
       "acknowledged=%s controller_accepted=%llu controller_refused=%llu controller_state=%s "
       "controller_fault=\"%s\" hand_moved_mm=[%.3f, %.3f, %.3f] commanded_mm=[%.3f, %.3f, %.3f] "
       "last_error_mm=[%.4f, %.4f, %.4f] last_error_deg=[%.4f, %.4f, %.4f] estimate_ms=%.2f "
-      "T_ms=%.2f latency_ms=%.2f %s\n",
+      "T_ms=%.2f latency_ms=%.2f capture_to_motion_ms=%.2f capture_to_motion_p99_ms=%.2f "
+      "capture_to_motion_samples=%zu %s\n",
       static_cast<unsigned long long>(frames), static_cast<unsigned long long>(servo),
       static_cast<unsigned long long>(frames - servo + camera_timeouts), hold_text.c_str(),
       settled_run, static_cast<unsigned long long>(camera_timeouts),
@@ -299,7 +314,8 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
       hand.y(), hand.z(), commanded.x() * 1e3, commanded.y() * 1e3, commanded.z() * 1e3,
       last_error[0] * 1e3, last_error[1] * 1e3, last_error[2] * 1e3, last_error[3] * kDeg,
       last_error[4] * kDeg, last_error[5] * kDeg, median(estimate_ms), median(cycle_ms),
-      median(latency_ms), ctl.reject_summary().c_str());
+      median(latency_ms), median(motion_ms), percentile(motion_ms, 0.99), motion_ms.size(),
+      ctl.reject_summary().c_str());
   std::fflush(stdout);
   if (faulted) {
     std::fprintf(stderr, "vision-server: motion stopped: the controller reported a fault: %s\n",

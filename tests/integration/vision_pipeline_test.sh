@@ -111,6 +111,10 @@ expect run1.out controller_accepted 42
 expect run1.out controller_refused 0
 expect run1.out controller_state SUPERVISOR_STATE_HOLDING
 expect run1.out rejected 0
+# The controller reports each applied command's capture-to-motion latency.
+check "capture-to-motion latency measured (samples, median ms)" "v[1] > 10 && v[2] > 0 && v[2] <= v[3]" \
+  "$(value run1.out capture_to_motion_samples)" "$(value run1.out capture_to_motion_ms)" \
+  "$(value run1.out capture_to_motion_p99_ms)"
 check "hand moved (mm) by noise only" "v[1]^2 + v[2]^2 + v[3]^2 < 2^2" $(vec run1.out hand_moved_mm)
 lines=$(($(wc -l < frames.csv) - 1))
 [ "$lines" -eq 40 ] && ok "frames.csv has 40 frames" || bad "frames.csv has $lines frames"
