@@ -32,7 +32,7 @@ parts:                        # initial: pose (position_mm, rpy_deg in Σ_L) | b
   F:
     description: ../../hw/parts/jack.yaml
     initial: base_pose        # the fixture, in the base frame
-    position_mm: [554.4, 17.7, 255.1]
+    position_mm: [454.4, 17.7, 255.1]
     rpy_deg: [-30.09, 4.33, 177.50]
 estimator:
   method: ours                # ours | paper-wls | paper-hybrid | paper-hybrid-lsq

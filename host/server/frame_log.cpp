@@ -67,6 +67,7 @@ void FrameLog::write(const FrameRecord& r) {
       std::fputs(",,", file_);
   }
   std::fputc('\n', file_);
+  std::fflush(file_);  // a line per frame: readers (tests, plots) follow it live
 }
 
 }  // namespace vvs::server

@@ -217,7 +217,9 @@ int main(int argc, char** argv) {
       effects.occluded = scene_s < occluded_until;
       while (vvs::monotonic_ns() < due && !vvs::stop_requested())
         std::this_thread::sleep_for(std::chrono::microseconds(500));
-      if (scene_s < dark_until) {
+      if (joints->publishes() == 0) {
+        cameras.heartbeat();  // the drives are not powered yet: no arm to show
+      } else if (scene_s < dark_until) {
         cameras.heartbeat();  // the camera is dark, the writer alive
         ++dark_frames;
       } else {

@@ -11,6 +11,10 @@
 #     jack's frame (within 0.3 mm, 0.5 deg), the run settled and held;
 #   table1: the paper's Table I goal, (10, 10, 10) mm, (0, 0, 0) deg relative to
 #     the jack, judged against the issue's target (0.1 mm, 0.05 deg per axis);
+#   tracking: the Table II experiment: the jack moves along the Table II path
+#     (14 s) while the hand keeps the taught relative pose; the tracking error
+#     over time (cell-sim's truth), the jack's speed and the image rate are
+#     printed, and the error must stay bounded (5 mm, 3 deg);
 #   fault: the relative move, but cell-sim's joint 5 raises EMCY 0x7305 while
 #     the arm servoes: the controller stops, vision-server stops all motion
 #     and exits 3 naming the drive's fault; a restarted vision-server
@@ -21,7 +25,7 @@
 # VVS_HIL_GAIN, VVS_HIL_MAX_STEP_MM, VVS_HIL_MAX_STEP_DEG tune the servo (0.3, and
 # steps of 5 mm / 2 deg; table1: 1.5 mm / 0.5 deg, which keeps the plug tracked
 # on the 70 mm, 30 deg approach).
-#   hil_positioning_test.sh BIN_DIR [relative|table1|fault] [TRIALS] [canopen|modbus]
+#   hil_positioning_test.sh BIN_DIR [relative|table1|tracking|fault] [TRIALS] [canopen|modbus]
 set -euo pipefail
 bin=$(cd "${1:?usage: hil_positioning_test.sh BIN_DIR [relative|table1] [TRIALS]}" && pwd)
 task=${2:-relative}
@@ -59,8 +63,10 @@ shm="/vvs-hil-$base"
 sed "s#shared_memory: /vvs-frames-cell#shared_memory: $shm#; s#\\.\\./#$src/hw/#g" \
   "$src/hw/cells/paper-cell.yaml" > cell.yaml
 printf 'events:\n  - {at_s: 0.0, drive_fault: {joint: 5, code: "0x7305"}}\n' > fault.yaml
+printf 'events:\n  - {at_s: 0.0, object_f_motion: table2}\n' > tracking.yaml
 script=()
 [ "$task" = fault ] && script=(--script fault.yaml --script-on-sigusr1)
+[ "$task" = tracking ] && script=(--script tracking.yaml --script-on-sigusr1)
 "$bin/cell-sim" --cell cell.yaml --controller-config servo-controller.yaml --truth truth.csv \
   "${script[@]}" > cell.out 2> cell.log &
 cell_pid=$!; pids+=("$cell_pid")
@@ -88,6 +94,9 @@ echo "ok: cell-sim's drives ($backend) enabled by servo-controller; frames in $s
 col() {  # col NAME: that column of truth.csv's last line
   awk -F, -v name="$1" 'NR == 1 { for (i = 1; i <= NF; ++i) if ($i == name) c = i; next } { v = $c } END { print v }' truth.csv
 }
+servoing() {  # vision-server has sent three SERVO commands of this run
+  local n; n=$(grep -c SERVO frames.csv 2>/dev/null) || n=0; [ "$n" -ge 3 ]
+}
 relative() { echo "$(col m_in_f_x_mm) $(col m_in_f_y_mm) $(col m_in_f_z_mm) $(col m_in_f_roll_deg) $(col m_in_f_pitch_deg) $(col m_in_f_yaw_deg)"; }
 for t in $(seq "$trials"); do
   if [ "$task" = table1 ]; then
@@ -101,11 +110,44 @@ for t in $(seq "$trials"); do
     read -r x y z r p w <<< "$(relative)"
     goal="$(awk -v x="$x" -v y="$y" -v z="$z" -v r="$r" -v p="$p" -v w="$w" 'BEGIN { printf "%.4f %.4f %.4f %.4f %.4f %.4f", x + 3, y, z, r, p, w }')"
   fi
+  if [ "$task" = tracking ]; then
+    "$bin/vision-server" --config vision-server-cell.yaml teach --out goal.yaml > teach.out 2>&1 ||
+      { cat teach.out; echo "FAIL: teach"; exit 1; }
+    read -r x0 y0 z0 r0 p0 w0 <<< "$(relative)"
+    start_line=$(wc -l < truth.csv)
+    "$bin/vision-server" --config vision-server-cell.yaml run > "run$t.out" 2> "run$t.err" &
+    vs_pid=$!
+    for _ in $(seq 300); do servoing && break; sleep 0.1; done
+    kill -USR1 "$cell_pid"  # the jack starts along the Table II path
+    sleep 16                 # 14 s of motion, then 2 s at rest
+    kill -INT "$vs_pid"
+    set +e; wait "$vs_pid"; rc=$?; set -e
+    cat "run$t.out"
+    [ $rc -eq 0 ] && echo "ok: trial $t tracked and ended in an acknowledged hold" ||
+      { cat "run$t.err"; echo "FAIL: trial $t exited $rc"; fail=1; }
+    # The error of the relative pose over time, from cell-sim's truth: the goal is
+    # where it stood when taught.
+    tail -n +"$((start_line + 1))" truth.csv | awk -F, -v x0="$x0" -v y0="$y0" -v z0="$z0" \
+        -v r0="$r0" -v p0="$p0" -v w0="$w0" '
+      function wrap(a) { while (a > 180) a -= 360; while (a < -180) a += 360; return a }
+      { dp = sqrt(($28 - x0)^2 + ($29 - y0)^2 + ($30 - z0)^2)
+        dr = sqrt(wrap($31 - r0)^2 + wrap($32 - p0)^2 + wrap($33 - w0)^2)
+        n++; sp += dp; sr += dr; if (dp > mp) mp = dp; if (dr > mr) mr = dr
+        if (n > 1) { v = sqrt(($21 - fx)^2 + ($22 - fy)^2 + ($23 - fz)^2) / ($3 - ft); if (v > mv) mv = v }
+        fx = $21; fy = $22; fz = $23; ft = $3; lp = dp; lr = dr }
+      END { printf "tracking over %d frames: position error mean %.3f max %.3f final %.3f mm; orientation mean %.3f max %.3f final %.3f deg; jack speed max %.1f mm/s\n", n, sp / n, mp, lp, sr / n, mr, lr, mv
+            exit !(mp < 5 && mr < 3) }' > "tracking$t.txt" && tr_ok=1 || tr_ok=0
+    cat "tracking$t.txt"
+    [ $tr_ok -eq 1 ] && echo "ok: trial $t tracking error bounded (5 mm, 3 deg)" ||
+      { echo "FAIL: trial $t tracking error above 5 mm / 3 deg"; fail=1; }
+    grep -o "T_ms=[0-9.]*" "run$t.out" | sed 's/^/image cycle: /'
+    continue
+  fi
   if [ "$task" = fault ]; then
     # Servoing, then the drive fault: motion stops with the drive's reason.
     "$bin/vision-server" --config vision-server-cell.yaml run --frames 600 > "fault$t.out" 2> "fault$t.err" &
     vs_pid=$!
-    for _ in $(seq 300); do [ "$(grep -c SERVO frames.csv 2>/dev/null || true)" -ge 3 ] && break; sleep 0.1; done
+    for _ in $(seq 300); do servoing && break; sleep 0.1; done
     kill -USR1 "$cell_pid"
     set +e; timeout 60 tail --pid="$vs_pid" -f /dev/null; wait "$vs_pid"; frc=$?; set -e
     cat "fault$t.out" "fault$t.err"
