@@ -3,23 +3,15 @@
 #include <numbers>
 
 #include "common/config_reader.hpp"
+#include "common/pose_config.hpp"
 #include "host/calib/camera_to_base.hpp"
+#include "host/capture/device_name.hpp"
 
 namespace vvs::host {
 
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
-
-// {position_mm: [x, y, z], rpy_deg: [roll, pitch, yaw]} (R = Rz Ry Rx).
-Eigen::Isometry3d read_pose(ConfigSection s, double max_mm) {
-  const auto p = s.numbers<3>("position_mm", -max_mm, max_mm);
-  const auto r = s.numbers<3>("rpy_deg", -360.0, 360.0);
-  Eigen::Isometry3d x = Eigen::Isometry3d::Identity();
-  x.translation() = Eigen::Vector3d(p[0], p[1], p[2]) * 1e-3;
-  x.linear() = pbvs::from_rpy(Eigen::Vector3d(r[0], r[1], r[2]) * kDeg);
-  return x;
-}
 
 CameraConfig read_cameras(ConfigSection s) {
   CameraConfig c;
@@ -32,9 +24,7 @@ CameraConfig read_cameras(ConfigSection s) {
     // Device numbers stay as written; files and patterns are relative to the config.
     const auto stream = [&](std::string_view key) {
       const std::string t = s.text(key);
-      const bool device =
-          t.rfind("/dev/", 0) == 0 || t.find_first_not_of("0123456789") == std::string::npos;
-      return device ? t : s.path(key).string();
+      return capture::is_live_device(t) ? t : s.path(key).string();
     };
     c.left = stream("left");
     c.right = stream("right");
@@ -42,6 +32,17 @@ CameraConfig read_cameras(ConfigSection s) {
     c.kind = CameraConfig::Kind::kSharedMemory;
     c.shared_memory = s.text("shared_memory");
   }
+  // Keys only some sources use are refused for the others: never silently ignored.
+  const auto only_for = [&](std::string_view key, bool used, std::string_view which) {
+    if (!used && s.has(key)) s.fail(key, "applies to " + std::string(which) + " only");
+  };
+  const bool video = c.kind == CameraConfig::Kind::kVideo;
+  const bool sequence = c.kind == CameraConfig::Kind::kSequence;
+  only_for("fps", video, "source: video (a sequence has its own rate)");
+  only_for("realtime", c.kind != CameraConfig::Kind::kSharedMemory, "recorded sources");
+  only_for("max_skew_ms", video, "source: video (live devices)");
+  only_for("first_frame", sequence, "source: sequence");
+  only_for("frames", sequence, "source: sequence");
   c.fps = s.number("fps", 0.1, 1000.0, 25.0);
   c.realtime = s.boolean("realtime", true);
   c.max_skew_s = s.number("max_skew_ms", 0.0, 1000.0, 5.0) * 1e-3;
@@ -57,10 +58,10 @@ PartConfig read_part(ConfigSection s, bool may_start_at_hand, bool has_truth) {
   const auto initial = s.choice("initial", {"pose", "base_pose", "sequence_truth", "hand"});
   if (initial == "base_pose") {
     p.initial = PartConfig::Initial::kBasePose;
-    p.base_T_part = read_pose(s, 10'000.0);
+    p.base_T_part = read_pose_mm_deg(s, 10'000.0);
   } else if (initial == "pose") {
     p.initial = PartConfig::Initial::kPose;
-    p.left_T_part = read_pose(s, 10'000.0);
+    p.left_T_part = read_pose_mm_deg(s, 10'000.0);
     if (p.left_T_part.translation().z() <= 0)
       s.fail("position_mm", "must be in front of the camera (z > 0)");
   } else if (initial == "sequence_truth") {
@@ -82,7 +83,7 @@ PbvsConfig read_pbvs(ConfigSection root) {
                           ? pbvs::OrientationError::kPaper
                           : pbvs::OrientationError::kSo3;
   p.taught_pose = s.path("taught_pose");
-  p.hand_T_m = read_pose(s.section("hand_T_m"), 2000.0);
+  p.hand_T_m = read_pose_mm_deg(s.section("hand_T_m"), 2000.0);
   // Inline, or the file `vvs-calibrate hand-eye` writes; exactly one.
   if (root.has("camera_to_base") == root.has("camera_to_base_file"))
     root.fail("camera_to_base",
@@ -90,7 +91,7 @@ PbvsConfig read_pbvs(ConfigSection root) {
   if (root.has("camera_to_base_file")) {
     p.base_T_left = calib::load_camera_to_base(root.path("camera_to_base_file"));
   } else {
-    p.base_T_left = read_pose(root.section("camera_to_base"), 10'000.0);
+    p.base_T_left = read_pose_mm_deg(root.section("camera_to_base"), 10'000.0);
   }
   // R_L of (1)-(2) maps base-frame vectors into Σ_L.
   p.law.base_to_left = p.base_T_left.linear().transpose();

@@ -18,12 +18,13 @@ cameras:
   right: /dev/video1          #   printf pattern such as left/%06d.png
   # sequence: /path/to/seq    # sequence: a folder as vvs-synth writes it
   # shared_memory: /vvs-frames-cell  # shared_memory: the cell simulator's frames
-  fps: 25                     # asked of live devices; frame times of recorded ones, [0.1, 1000]
-  realtime: true              # recorded sources: pace at fps (false: as fast as estimated)
-  max_skew_ms: 5              # live devices: pairs further apart are dropped, [0, 1000]
+  fps: 25                     # video: asked of live devices; frame times of recordings, [0.1, 1000]
+  realtime: true              # recorded sources: pace at their rate (false: as fast as estimated)
+  max_skew_ms: 5              # video, live devices: pairs further apart are dropped, [0, 1000]
   timeout_ms: 1000            # no pair this long: the camera is lost, hold, [10, 60000]
-  first_frame: 0              # recorded sources: where to start, [0, 1e7]
-  frames: 0                   # recorded sources: how many (0: all), [0, 1e7]
+  # first_frame: 0            # sequence only: where to start, [0, 1e7]
+  # frames: 0                 # sequence only: how many (0: all), [0, 1e7]
+  # A key the chosen source does not use is refused, not ignored.
 parts:                        # initial: pose (position_mm, rpy_deg in Σ_L) | base_pose (the
                               #   same in the base frame, e.g. a fixture) | hand (M only:
   M:                          #   from the controller's hand pose and hand_T_m) |

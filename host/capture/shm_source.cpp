@@ -19,15 +19,20 @@ std::string ShmSource::describe() const {
 }
 
 bool ShmSource::try_open(int timeout_ms) {
-  try {
-    reader_.emplace(camera::ShmFrameReader::open(name_, {stale_timeout_ms_}));
-  } catch (const camera::ShmOpenError& e) {
-    if (e.reason() == camera::ShmOpenError::Reason::kIncompatible) {
-      error_ = e.what();
-    } else {
+  // Waits up to timeout_ms for a writer (teach reads once, and the writer may be starting).
+  const std::int64_t deadline = monotonic_ns() + static_cast<std::int64_t>(timeout_ms) * 1'000'000;
+  for (;;) {
+    try {
+      reader_.emplace(camera::ShmFrameReader::open(name_, {stale_timeout_ms_}));
+      break;
+    } catch (const camera::ShmOpenError& e) {
+      if (e.reason() == camera::ShmOpenError::Reason::kIncompatible) {
+        error_ = e.what();
+        return false;
+      }
+      if (monotonic_ns() >= deadline) return false;
       std::this_thread::sleep_for(std::chrono::milliseconds(std::min(timeout_ms, 20)));
     }
-    return false;
   }
   if (closed_session_ != 0 && reader_->session_id() == closed_session_) {
     reader_.reset();  // the closed writer's object, not yet unlinked
@@ -58,9 +63,12 @@ ReadStatus ShmSource::read(StereoFrame& out, int timeout_ms) {
     case camera::ShmReadStatus::kFrame:
       break;
     case camera::ShmReadStatus::kTimeout:
+      return ReadStatus::kTimeout;
     case camera::ShmReadStatus::kWriterStale:
-      // Silent or killed: the camera is lost for now. A new writer flags this
-      // object replaced, which the next read sees as kWriterClosed.
+      // Killed: the camera is lost for now (the reader answers at once, so wait
+      // here rather than spin). A new writer flags this object replaced, which
+      // a later read sees as kWriterClosed.
+      std::this_thread::sleep_for(std::chrono::milliseconds(std::min(timeout_ms, 20)));
       return ReadStatus::kTimeout;
     case camera::ShmReadStatus::kWriterClosed:
       // Replaced by a new writer (the next reads open it), or ended (they end).

@@ -11,20 +11,14 @@
 
 namespace vvs::capture {
 
-bool is_live_device(const std::string& spec) {
-  if (spec.rfind("/dev/video", 0) == 0) return true;
-  return !spec.empty() && std::all_of(spec.begin(), spec.end(),
-                                      [](unsigned char c) { return std::isdigit(c) != 0; });
-}
-
 namespace {
 const char* kName[2] = {"left", "right"};
 
 void open_stream(cv::VideoCapture& cap, const std::string& spec, const VideoSourceOptions& o) {
   bool ok = false;
   if (is_live_device(spec)) {
-    const int index = spec[0] == '/' ? std::stoi(spec.substr(10)) : std::stoi(spec);
-    ok = cap.open(index, cv::CAP_V4L2);
+    // A number is a V4L2 index; a path under /dev is opened by name.
+    ok = spec[0] == '/' ? cap.open(spec, cv::CAP_V4L2) : cap.open(std::stoi(spec), cv::CAP_V4L2);
     if (ok) {
       cap.set(cv::CAP_PROP_FRAME_WIDTH, o.width);
       cap.set(cv::CAP_PROP_FRAME_HEIGHT, o.height);
@@ -82,14 +76,23 @@ bool VideoCaptureSource::to_grey(int camera, const cv::Mat& in, cv::Mat& out) {
   } else {
     in.copyTo(out);
   }
-  if (out.depth() != CV_8U) {
-    fail(std::string(kName[camera]) + " camera: frames are not 8-bit");
+  if (out.depth() != CV_8U || out.channels() != 1) {
+    fail(std::string(kName[camera]) + " camera: frames are not 8-bit grey, BGR or BGRA (" +
+         std::to_string(in.channels()) + " channels)");
     return false;
   }
   return true;
 }
 
 void VideoCaptureSource::grab_loop(int camera) {
+  try {
+    grab_frames(camera);
+  } catch (const std::exception& e) {  // OpenCV throws cv::Exception
+    fail(std::string(kName[camera]) + " camera: " + e.what());
+  }
+}
+
+void VideoCaptureSource::grab_frames(int camera) {
   auto& cap = capture_[camera];
   while (!stop_) {
     if (!cap.grab()) {

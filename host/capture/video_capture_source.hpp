@@ -21,6 +21,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "host/capture/camera_source.hpp"
+#include "host/capture/device_name.hpp"
 #include "host/capture/stereo_pairer.hpp"
 
 namespace vvs::capture {
@@ -33,9 +34,6 @@ struct VideoSourceOptions {
   std::int64_t max_skew_ns = 5'000'000;
 };
 
-// True for a live device ("3", "/dev/video3"): its frames are stamped at grab.
-bool is_live_device(const std::string& spec);
-
 class VideoCaptureSource final : public CameraSource {
  public:
   explicit VideoCaptureSource(const VideoSourceOptions& options);  // throws std::runtime_error
@@ -46,7 +44,8 @@ class VideoCaptureSource final : public CameraSource {
   std::string error() const override;
 
  private:
-  void grab_loop(int camera);
+  void grab_loop(int camera);  // the thread: grab_frames, failing the source on a throw
+  void grab_frames(int camera);
   bool to_grey(int camera, const cv::Mat& in, cv::Mat& out);  // false: failed (error set)
   void fail(const std::string& why);
 

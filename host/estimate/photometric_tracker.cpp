@@ -100,6 +100,7 @@ struct PhotometricTracker::Impl {
   // Scratch reused every frame.
   cv::Mat fine_grey, fine_depth, fine_mask, fine_f, intensity, depth, coverage, tgrad_x, tgrad_y;
   std::vector<render::SceneItem> scene;
+  cv::Mat not_mask;
   struct Residual {
     float r, t;
     Eigen::Matrix<float, 6, 1> j;
@@ -195,8 +196,9 @@ struct PhotometricTracker::Impl {
     const cv::Size size(win.width, win.height);
     cv::compare(fine_mask, cv::Scalar(i + 1), fine_mask, cv::CMP_EQ);
     if (scene.size() > 1) {  // samples on another part count as off this one
-      fine_grey.setTo(0, ~fine_mask);
-      fine_depth.setTo(0, ~fine_mask);
+      cv::bitwise_not(fine_mask, not_mask);
+      fine_grey.setTo(0, not_mask);
+      fine_depth.setTo(0, not_mask);
     }
     fine_grey.convertTo(fine_f, CV_32F);
     cv::resize(fine_f, intensity, size, 0, 0, cv::INTER_AREA);

@@ -55,7 +55,12 @@ void ControllerLink::send_loop() {
       queue_.pop_front();
     }
     if (env.has_command()) env.mutable_command()->set_send_time_ns(wall_time_ns());
-    const bool ok = endpoint_->send(env, link_.peer);
+    bool ok = false;
+    try {
+      ok = endpoint_->send(env, link_.peer);
+    } catch (const std::exception& e) {
+      spdlog::error("sending to the controller failed: {}", e.what());
+    }
     std::lock_guard lock(mutex_);
     if (ok) ++sent_;
   }
@@ -68,10 +73,24 @@ void ControllerLink::receive_loop() {
       std::lock_guard lock(mutex_);
       if (stop_) return;
     }
-    if (!endpoint_->receive(20, in) || !in.envelope.has_telemetry()) continue;
+    bool got = false;
+    try {
+      got = endpoint_->receive(20, in);
+    } catch (const std::exception& e) {  // the socket broke: nothing reaches us any more
+      std::lock_guard lock(mutex_);
+      status_.faulted = true;
+      status_.fault = std::string("telemetry link failed: ") + e.what();
+      changed_.notify_all();
+      return;
+    }
+    if (!got || !in.envelope.has_telemetry()) continue;
     const auto& t = in.envelope.telemetry();
     std::lock_guard lock(mutex_);
-    if (status_.seen && t.sequence() <= status_.latest.sequence()) continue;  // reordered
+    // Older than the newest is reordered, unless far older: a restarted controller
+    // counts from 1 again.
+    if (status_.seen && t.sequence() <= status_.latest.sequence() &&
+        t.sequence() + 1000 > status_.latest.sequence())
+      continue;
     for (const auto& f : t.faults()) {
       spdlog::error("controller fault (command {}): {} ({})", f.command_sequence(), f.reason(),
                     vvs::v1::FaultCode_Name(f.code()));
@@ -124,6 +143,11 @@ void ControllerLink::clear_fault() {
   std::lock_guard lock(mutex_);
   status_.faulted = false;
   status_.fault.clear();
+}
+
+void ControllerLink::clear_applied() {
+  std::lock_guard lock(mutex_);
+  applied_.clear();
 }
 
 std::vector<AppliedCommand> ControllerLink::applied() const {

@@ -57,6 +57,7 @@ class ControllerLink {
   std::uint64_t sent() const;
   // Every command telemetry reported newly applied, in order (telemetry may skip some).
   std::vector<AppliedCommand> applied() const;
+  void clear_applied();
   // Sends what is queued, then stops both threads (idempotent; the destructor calls it).
   void stop();
   // The receiver's reject counters; call after stop().

@@ -110,7 +110,9 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
   // Enable. A fault the controller still reports from before is why it needs
   // the ENABLE; one after it is this run's.
   std::uint64_t sequence = 1;
-  const double nominal_cycle_s = 1.0 / std::max(1.0, v.cameras.fps);
+  // T before the first measured cycle: the source's nominal rate.
+  const double nominal_cycle_s =
+      1.0 / (setup.sequence ? setup.sequence->info().fps : std::max(1.0, v.cameras.fps));
   ctl.send(still_command(sequence, vvs::v1::COMMAND_MODE_ENABLE, nominal_cycle_s));
   if (!ctl.wait(
           [](const ControllerStatus& s) {
@@ -125,6 +127,7 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
     return 1;
   }
   ctl.clear_fault();
+  ctl.clear_applied();  // what a previous session's commands reported is not this run's
   for (int i = 0; i < 2; ++i)
     setup.estimator->start(i, initial_pose(v, setup, i, reported_hand(ctl)));
 
@@ -135,16 +138,22 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
       !v.cameras.realtime && v.cameras.kind != CameraConfig::Kind::kSharedMemory &&
       !(v.cameras.kind == CameraConfig::Kind::kVideo && capture::is_live_device(v.cameras.left)));
   std::atomic<bool> stop_capture{false};
+  std::string capture_error;  // written before mailbox.close(), read after take() sees it
   std::thread capture([&] {
-    capture::StereoFrame frame;
-    while (!stop_capture) {
-      const auto st = setup.source->read(frame, 100);
-      if (st == capture::ReadStatus::kFrame) {
-        if (!mailbox.put(frame)) return;
-      } else if (st != capture::ReadStatus::kTimeout) {
-        mailbox.close(st);
-        return;
+    try {
+      capture::StereoFrame frame;
+      while (!stop_capture) {
+        const auto st = setup.source->read(frame, 100);
+        if (st == capture::ReadStatus::kFrame) {
+          if (!mailbox.put(frame)) return;
+        } else if (st != capture::ReadStatus::kTimeout) {
+          mailbox.close(st);
+          return;
+        }
       }
+    } catch (const std::exception& e) {  // no exception may end a thread (std::terminate)
+      capture_error = e.what();
+      mailbox.close(capture::ReadStatus::kFailed);
     }
   });
 
@@ -162,102 +171,114 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
   Eigen::Matrix<double, 6, 1> last_error = Eigen::Matrix<double, 6, 1>::Zero();
   std::string failure;
   bool faulted = false;
-  while (!stop_requested()) {
-    if (ctl.status().faulted) {
-      faulted = true;  // no motion command after a fault, not even the one in hand
-      break;
-    }
-    const auto st = mailbox.take(frame, v.cameras.timeout_s);
-    if (st == capture::ReadStatus::kTimeout) {
-      ++camera_timeouts;
-      ++holds[HoldReason::kCameraLost];
-      // The gap is no image cycle: T restarts from its last value when frames return.
-      cycle = host::CycleAverage(static_cast<std::size_t>(v.pbvs.cycle_window), cycle.seconds());
-      spdlog::warn("no stereo pair for {:.0f} ms: holding", v.cameras.timeout_s * 1e3);
-      ctl.send(still_command(++sequence, vvs::v1::COMMAND_MODE_HOLD, cycle.seconds()));
-      continue;
-    }
-    if (st == capture::ReadStatus::kEnd) break;
-    if (st == capture::ReadStatus::kFailed) {
-      failure = "camera source failed: " + setup.source->error();
-      break;
-    }
-    undistort(setup, frame, left, right);
-    const auto t0 = std::chrono::steady_clock::now();
-    setup.estimator->track(left, right, est);
-    const double est_s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    cycle.tick(monotonic_ns());
-    ++frames;
+  try {
+    while (!stop_requested()) {
+      if (ctl.status().faulted) {  // no motion command after a fault
+        faulted = true;
+        break;
+      }
+      const auto st = mailbox.take(frame, v.cameras.timeout_s);
+      if (st == capture::ReadStatus::kTimeout) {
+        ++camera_timeouts;
+        ++holds[HoldReason::kCameraLost];
+        // The gap is no image cycle: T restarts from its last value when frames return.
+        cycle = host::CycleAverage(static_cast<std::size_t>(v.pbvs.cycle_window), cycle.seconds());
+        spdlog::warn("no stereo pair for {:.0f} ms: holding", v.cameras.timeout_s * 1e3);
+        ctl.send(still_command(++sequence, vvs::v1::COMMAND_MODE_HOLD, cycle.seconds()));
+        continue;
+      }
+      if (st == capture::ReadStatus::kEnd) break;
+      if (st == capture::ReadStatus::kFailed) {
+        failure = "camera source failed: " +
+                  (capture_error.empty() ? setup.source->error() : capture_error);
+        break;
+      }
+      undistort(setup, frame, left, right);
+      const auto t0 = std::chrono::steady_clock::now();
+      setup.estimator->track(left, right, est);
+      const double est_s =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      cycle.tick(monotonic_ns());
+      ++frames;
 
-    FrameRecord rec;
-    rec.frame = frames;
-    rec.sequence_frame = frame.sequence_frame;
-    rec.capture_time_ns = frame.capture_time_ns();
-    rec.cycle_s = cycle.seconds();
-    rec.estimate_s = est_s;
-    rec.parts[0] = &est[0];
-    rec.parts[1] = &est[1];
-    rec.hold = gate(est[0], est[1], limits);
+      FrameRecord rec;
+      rec.frame = frames;
+      rec.sequence_frame = frame.sequence_frame;
+      rec.capture_time_ns = frame.capture_time_ns();
+      rec.cycle_s = cycle.seconds();
+      rec.estimate_s = est_s;
+      rec.parts[0] = &est[0];
+      rec.parts[1] = &est[1];
+      rec.hold = gate(est[0], est[1], limits);
 
-    // T_M^H in Σ_L: the grasp's hand-to-object vector, turned with the hand's
-    // orientation as the estimate of ObjectM gives it.
-    pbvs::PbvsInput in;
-    in.left_T_m = est[0].camera_T_part;
-    in.left_T_f = est[1].camera_T_part;
-    in.f_T_goal = taught.f_T_m;
-    const Eigen::Matrix3d left_R_hand = in.left_T_m.linear() * v.pbvs.hand_T_m.linear().transpose();
-    in.hand_to_m_left = left_R_hand * v.pbvs.hand_T_m.translation();
-    const pbvs::PbvsOutput out = pbvs::pbvs_step(v.pbvs.law, in);
-    rec.error = out.error;
-    if (rec.hold == HoldReason::kNone && !(out.dp.allFinite() && out.dw.allFinite()))
-      rec.hold = HoldReason::kNotFinite;
-    if (rec.hold == HoldReason::kNone) {
-      rec.dp = out.dp;
-      rec.dw = out.dw;
-      limit_step(rec.dp, rec.dw, v.pbvs.max_step_m, v.pbvs.max_step_rad);
-      last_error = out.error;
-      rec.settled = settled(out.error, v.pbvs.settle_m, v.pbvs.settle_rad);
-    }
-    settled_run = rec.settled ? settled_run + 1 : 0;
-    const bool moves = rec.hold == HoldReason::kNone;
-    rec.mode = moves ? "SERVO" : "HOLD";
-    if (moves) {
-      ++servo;
-      commanded += rec.dp;
-    } else {
-      ++holds[rec.hold];
-    }
-    rec.latency_s = static_cast<double>(wall_time_ns() - rec.capture_time_ns) * 1e-9;
-    frame_commands.push_back(sequence + 1);
-    ctl.send(make_command(++sequence,
-                          moves ? vvs::v1::COMMAND_MODE_SERVO : vvs::v1::COMMAND_MODE_HOLD,
-                          rec.capture_time_ns, rec.cycle_s, rec.dp, rec.dw,
-                          est[0].tracked && est[1].tracked, est[0].iterations + est[1].iterations));
-    if (setup.sequence && frame.sequence_frame >= 0) {
-      synth::FrameTruth truth;
-      if (setup.sequence->truth(frame.sequence_frame, truth)) {
-        for (std::size_t i = 0; i < 2; ++i) {
-          const int k = setup.sequence->part_index(setup.parts[i].name);
-          rec.truth_error[i] = estimate::pose_error(
-              est[i].camera_T_part, truth.camera_T_part[static_cast<std::size_t>(k)]);
+      // T_M^H in Σ_L: the grasp's hand-to-object vector, turned with the hand's
+      // orientation as the estimate of ObjectM gives it.
+      pbvs::PbvsInput in;
+      in.left_T_m = est[0].camera_T_part;
+      in.left_T_f = est[1].camera_T_part;
+      in.f_T_goal = taught.f_T_m;
+      const Eigen::Matrix3d left_R_hand =
+          in.left_T_m.linear() * v.pbvs.hand_T_m.linear().transpose();
+      in.hand_to_m_left = left_R_hand * v.pbvs.hand_T_m.translation();
+      const pbvs::PbvsOutput out = pbvs::pbvs_step(v.pbvs.law, in);
+      rec.error = out.error;
+      if (rec.hold == HoldReason::kNone && !(out.dp.allFinite() && out.dw.allFinite()))
+        rec.hold = HoldReason::kNotFinite;
+      if (rec.hold == HoldReason::kNone) {
+        rec.dp = out.dp;
+        rec.dw = out.dw;
+        limit_step(rec.dp, rec.dw, v.pbvs.max_step_m, v.pbvs.max_step_rad);
+        last_error = out.error;
+        rec.settled = settled(out.error, v.pbvs.settle_m, v.pbvs.settle_rad);
+      }
+      settled_run = rec.settled ? settled_run + 1 : 0;
+      const bool moves = rec.hold == HoldReason::kNone;
+      rec.mode = moves ? "SERVO" : "HOLD";
+      if (moves) {
+        ++servo;
+        commanded += rec.dp;
+      } else {
+        ++holds[rec.hold];
+      }
+      rec.latency_s = static_cast<double>(wall_time_ns() - rec.capture_time_ns) * 1e-9;
+      if (ctl.status().faulted) {  // a fault reported while this frame was estimated
+        faulted = true;
+        break;
+      }
+      frame_commands.push_back(sequence + 1);
+      ctl.send(
+          make_command(++sequence, moves ? vvs::v1::COMMAND_MODE_SERVO : vvs::v1::COMMAND_MODE_HOLD,
+                       rec.capture_time_ns, rec.cycle_s, rec.dp, rec.dw,
+                       est[0].tracked && est[1].tracked, est[0].iterations + est[1].iterations));
+      if (setup.sequence && frame.sequence_frame >= 0) {
+        synth::FrameTruth truth;
+        if (setup.sequence->truth(frame.sequence_frame, truth)) {
+          for (std::size_t i = 0; i < 2; ++i) {
+            const int k = setup.sequence->part_index(setup.parts[i].name);
+            rec.truth_error[i] = estimate::pose_error(
+                est[i].camera_T_part, truth.camera_T_part[static_cast<std::size_t>(k)]);
+          }
         }
       }
+      log.write(rec);
+      estimate_ms.push_back(est_s * 1e3);
+      latency_ms.push_back(rec.latency_s * 1e3);
+      if (cycle.samples() > 0) cycle_ms.push_back(rec.cycle_s * 1e3);
+      if (overlay) {
+        char caption[160];
+        std::snprintf(caption, sizeof caption,
+                      "frame %llu  %s%s%s  |e| %.2f mm %.2f deg  T %.1f ms",
+                      static_cast<unsigned long long>(frames), rec.mode, moves ? "" : ": ",
+                      moves ? "" : to_string(rec.hold), out.error.head<3>().norm() * 1e3,
+                      out.error.tail<3>().norm() * kDeg, rec.cycle_s * 1e3);
+        overlay->draw(frames, left, right, est, caption);
+      }
+      if (options.max_frames > 0 && frames >= static_cast<std::uint64_t>(options.max_frames)) break;
+      if (options.until_settled > 0 && settled_run >= options.until_settled) break;
     }
-    log.write(rec);
-    estimate_ms.push_back(est_s * 1e3);
-    latency_ms.push_back(rec.latency_s * 1e3);
-    if (cycle.samples() > 0) cycle_ms.push_back(rec.cycle_s * 1e3);
-    if (overlay) {
-      char caption[160];
-      std::snprintf(caption, sizeof caption, "frame %llu  %s%s%s  |e| %.2f mm %.2f deg  T %.1f ms",
-                    static_cast<unsigned long long>(frames), rec.mode, moves ? "" : ": ",
-                    moves ? "" : to_string(rec.hold), out.error.head<3>().norm() * 1e3,
-                    out.error.tail<3>().norm() * kDeg, rec.cycle_s * 1e3);
-      overlay->draw(frames, left, right, est, caption);
-    }
-    if (options.max_frames > 0 && frames >= static_cast<std::uint64_t>(options.max_frames)) break;
-    if (options.until_settled > 0 && settled_run >= options.until_settled) break;
+  } catch (const std::exception& e) {
+    // Estimation, overlay or log trouble: end like any failure, in a held arm.
+    failure = e.what();
   }
   stop_capture = true;
   mailbox.stop();

@@ -2,7 +2,7 @@
 
 #include <numbers>
 
-#include "controller/kinematics/robot_model.hpp"
+#include "common/pose_config.hpp"
 #include "host/synth/motion.hpp"
 
 namespace vvs::cell {
@@ -11,27 +11,18 @@ namespace {
 constexpr double kDeg = std::numbers::pi / 180;
 }
 
-Eigen::Isometry3d read_pose_mm_deg(ConfigSection s) {
-  const auto p = s.numbers<3>("position_mm", -10'000.0, 10'000.0);
-  const auto r = s.numbers<3>("rpy_deg", -360.0, 360.0);
-  Eigen::Isometry3d x = Eigen::Isometry3d::Identity();
-  x.translation() = Eigen::Vector3d(p[0], p[1], p[2]) * 1e-3;
-  x.linear() = kin::rotation_from_rpy(r[0] * kDeg, r[1] * kDeg, r[2] * kDeg);
-  return x;
-}
-
 CellConfig load_cell_config(const std::filesystem::path& file) {
   auto doc = ConfigFile::load(file);
   auto root = doc.root();
   CellConfig c;
   c.robot = root.path("robot");
   c.stereo = root.path("stereo");
-  c.base_T_left = read_pose_mm_deg(root.section("camera_to_base"));
-  c.hand_T_m = read_pose_mm_deg(root.section("grasp"));
+  c.base_T_left = read_pose_mm_deg(root.section("camera_to_base"), 10'000.0);
+  c.hand_T_m = read_pose_mm_deg(root.section("grasp"), 2000.0);
   c.object_m = root.path("object_m");
   auto f = root.section("object_f");
   c.object_f = f.path("description");
-  c.base_T_f = read_pose_mm_deg(f);
+  c.base_T_f = read_pose_mm_deg(f, 10'000.0);
   c.motion = f.text("motion", "static");
   try {
     synth::motion_duration(c.motion);

@@ -29,9 +29,6 @@ struct CellConfig {
   std::string shared_memory = "/vvs-frames-cell";
 };
 
-// {position_mm: [x, y, z], rpy_deg: [r, p, y]} (R = Rz Ry Rx).
-Eigen::Isometry3d read_pose_mm_deg(ConfigSection s);
-
 // Throws vvs::ConfigError naming the file and key.
 CellConfig load_cell_config(const std::filesystem::path& file);
 

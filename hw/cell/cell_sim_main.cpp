@@ -160,31 +160,38 @@ int main(int argc, char** argv) {
     std::atomic<bool> stop{false};
     std::atomic<int> drive_events{0};
     if (server) server->start();
+    std::string drive_error;  // set before drive_failed, read after
+    std::atomic<bool> drive_failed{false};
     std::thread drive_thread([&] {
       if (!rack) return;  // the Modbus server runs its own thread
-      // Simulated hardware keeps its own time: a starved simulator would look like
-      // lost PDOs to the master. Not granted (no privilege): it runs anyway.
-      const auto rt = vvs::rt::make_realtime({rt_priority, -1, false});
-      if (!rt.problems.empty())
-        std::fprintf(stderr, "cell-sim: drive loop not real-time: %s\n", rt.problems.c_str());
-      vvs::rt::MonotonicClock clock;
-      std::int64_t t = clock.now_ns();
-      rack->power_on(t);
-      while (!stop.load(std::memory_order_relaxed)) {
-        t += vvs::canopen::SimDriveRack::kStepPeriodNs;
-        clock.sleep_until(t);
-        const std::int64_t now = clock.now_ns();
-        const double script_s = script_time(now);
-        while (auto* e = script_s < 0 ? nullptr : vvs::cell::next_due(script.drive, script_s)) {
-          if (e->kind == vvs::cell::CellEvent::Kind::kDriveFault) {
-            rack->inject_fault(e->joint, e->code);
-          } else {
-            rack->set_silent(e->joint, true);
+      try {
+        // Simulated hardware keeps its own time: a starved simulator would look like
+        // lost PDOs to the master. Not granted (no privilege): it runs anyway.
+        const auto rt = vvs::rt::make_realtime({rt_priority, -1, false});
+        if (!rt.problems.empty())
+          std::fprintf(stderr, "cell-sim: drive loop not real-time: %s\n", rt.problems.c_str());
+        vvs::rt::MonotonicClock clock;
+        std::int64_t t = clock.now_ns();
+        rack->power_on(t);
+        while (!stop.load(std::memory_order_relaxed)) {
+          t += vvs::canopen::SimDriveRack::kStepPeriodNs;
+          clock.sleep_until(t);
+          const std::int64_t now = clock.now_ns();
+          const double script_s = script_time(now);
+          while (auto* e = script_s < 0 ? nullptr : vvs::cell::next_due(script.drive, script_s)) {
+            if (e->kind == vvs::cell::CellEvent::Kind::kDriveFault) {
+              rack->inject_fault(e->joint, e->code);
+            } else {
+              rack->set_silent(e->joint, true);
+            }
+            drive_events.fetch_add(1, std::memory_order_relaxed);
           }
-          drive_events.fetch_add(1, std::memory_order_relaxed);
+          rack->step(now);
+          if (now - t > 50'000'000) t = now;  // far behind (a stopped process): no burst
         }
-        rack->step(now);
-        if (now - t > 50'000'000) t = now;  // far behind (a stopped process): no burst
+      } catch (const std::exception& e) {  // no exception may end a thread (std::terminate)
+        drive_error = e.what();
+        drive_failed = true;
       }
     });
 
@@ -194,60 +201,67 @@ int main(int argc, char** argv) {
     const auto frame_ns = static_cast<std::int64_t>(1e9 / cell.fps);
     std::int64_t due = t0;
     bool ready = false;
-    while (!vvs::stop_requested()) {
-      const double scene_s = static_cast<double>(due - t0) * 1e-9;
-      if (duration_s > 0 && scene_s > duration_s) break;
-      const double script_s = script_time(due);
-      if (gateway && script_s >= 0) {  // the gateway takes fault requests from any thread
-        while (auto* e = vvs::cell::next_due(script.drive, script_s)) {
-          gateway->request_fault(e->joint, e->code);
-          drive_events.fetch_add(1, std::memory_order_relaxed);
-        }
-      }
-      while (auto* e = script_s < 0 ? nullptr : vvs::cell::next_due(script.camera, script_s)) {
-        if (e->kind == vvs::cell::CellEvent::Kind::kCameraDropout) {
-          dark_until = scene_s + e->duration_s;
-        } else if (e->kind == vvs::cell::CellEvent::Kind::kOcclusion) {
-          occluded_until = scene_s + e->duration_s;
-        } else {
-          effects.motion = e->motion;
-          effects.motion_start_s = scene_s;
-        }
-      }
-      effects.occluded = scene_s < occluded_until;
-      while (vvs::monotonic_ns() < due && !vvs::stop_requested())
-        std::this_thread::sleep_for(std::chrono::microseconds(500));
-      if (joints->publishes() == 0) {
-        cameras.heartbeat();  // the drives are not powered yet: no arm to show
-      } else if (scene_s < dark_until) {
-        cameras.heartbeat();  // the camera is dark, the writer alive
-        ++dark_frames;
-      } else {
-        const auto sample = joints->read();
-        truth.write(cameras.shoot(sample.position_rad, scene_s, effects));
-        ++frames;
-        if (!ready) {
-          if (rack) {
-            std::printf("cell-sim: ready, %zu drives on %zu buses, frames to %s at %.0f frames/s\n",
-                        rack->drive_count(), rack->bus_count(), cameras.shm_name().c_str(),
-                        cell.fps);
-          } else {
-            std::printf(
-                "cell-sim: ready, 7 axes on a Modbus gateway at port %d, frames to %s at "
-                "%.0f frames/s\n",
-                server->port(), cameras.shm_name().c_str(), cell.fps);
+    std::string camera_error;
+    try {
+      while (!vvs::stop_requested() && !drive_failed) {
+        const double scene_s = static_cast<double>(due - t0) * 1e-9;
+        if (duration_s > 0 && scene_s > duration_s) break;
+        const double script_s = script_time(due);
+        if (gateway && script_s >= 0) {  // the gateway takes fault requests from any thread
+          while (auto* e = vvs::cell::next_due(script.drive, script_s)) {
+            gateway->request_fault(e->joint, e->code);
+            drive_events.fetch_add(1, std::memory_order_relaxed);
           }
-          std::fflush(stdout);
-          ready = true;
         }
+        while (auto* e = script_s < 0 ? nullptr : vvs::cell::next_due(script.camera, script_s)) {
+          if (e->kind == vvs::cell::CellEvent::Kind::kCameraDropout) {
+            dark_until = scene_s + e->duration_s;
+          } else if (e->kind == vvs::cell::CellEvent::Kind::kOcclusion) {
+            occluded_until = scene_s + e->duration_s;
+          } else {
+            effects.motion = e->motion;
+            effects.motion_start_s = scene_s;
+          }
+        }
+        effects.occluded = scene_s < occluded_until;
+        while (vvs::monotonic_ns() < due && !vvs::stop_requested())
+          std::this_thread::sleep_for(std::chrono::microseconds(500));
+        if (joints->publishes() == 0) {
+          cameras.heartbeat();  // the drives are not powered yet: no arm to show
+        } else if (scene_s < dark_until) {
+          cameras.heartbeat();  // the camera is dark, the writer alive
+          ++dark_frames;
+        } else {
+          const auto sample = joints->read();
+          truth.write(cameras.shoot(sample.position_rad, scene_s, effects));
+          ++frames;
+          if (!ready) {
+            if (rack) {
+              std::printf(
+                  "cell-sim: ready, %zu drives on %zu buses, frames to %s at %.0f frames/s\n",
+                  rack->drive_count(), rack->bus_count(), cameras.shm_name().c_str(), cell.fps);
+            } else {
+              std::printf(
+                  "cell-sim: ready, 7 axes on a Modbus gateway at port %d, frames to %s at "
+                  "%.0f frames/s\n",
+                  server->port(), cameras.shm_name().c_str(), cell.fps);
+            }
+            std::fflush(stdout);
+            ready = true;
+          }
+        }
+        due += frame_ns;
+        // Rendering slower than the frame rate: skip frames rather than burst.
+        if (vvs::monotonic_ns() > due + frame_ns) due = vvs::monotonic_ns();
       }
-      due += frame_ns;
-      // Rendering slower than the frame rate: skip frames rather than burst.
-      if (vvs::monotonic_ns() > due + frame_ns) due = vvs::monotonic_ns();
+    } catch (const std::exception& e) {  // the threads are stopped before it is reported
+      camera_error = e.what();
     }
     stop = true;
     drive_thread.join();
     if (server) server->stop();
+    if (drive_failed) throw std::runtime_error("drive simulation: " + drive_error);
+    if (!camera_error.empty()) throw std::runtime_error("cameras: " + camera_error);
     const auto q = rack ? rack->joint_positions_rad() : gateway->joint_positions_rad();
     std::string states = "modbus";
     double following = 0;

@@ -61,7 +61,7 @@ constexpr const char* kPipeline = R"(
 link: {bind_port: 47002, peer_port: 47001, key_file: k}
 calibration: rig.yaml
 camera_to_base: {position_mm: [600, 0, 1000], rpy_deg: [180, 0, 90]}
-cameras: {source: sequence, sequence: seq, max_skew_ms: 4, timeout_ms: 500, frames: 20}
+cameras: {source: sequence, sequence: seq, timeout_ms: 500, frames: 20}
 parts:
   M: {description: plug.yaml, initial: sequence_truth}
   F: {description: jack.yaml, initial: pose, position_mm: [20, 10, 500], rpy_deg: [0, 90, 0]}
@@ -86,7 +86,6 @@ TEST(HostConfig, CameraPipelineInSIUnits) {
   EXPECT_EQ(v.calibration, dir.path() / "rig.yaml");
   EXPECT_EQ(v.cameras.kind, vvs::host::CameraConfig::Kind::kSequence);
   EXPECT_EQ(v.cameras.sequence, dir.path() / "seq");
-  EXPECT_DOUBLE_EQ(v.cameras.max_skew_s, 0.004);
   EXPECT_DOUBLE_EQ(v.cameras.timeout_s, 0.5);
   EXPECT_EQ(v.cameras.frames, 20);
   EXPECT_EQ(v.m.initial, vvs::host::PartConfig::Initial::kSequenceTruth);
@@ -145,7 +144,8 @@ TEST(HostConfig, CameraPipelineErrorsNameTheKey) {
   const struct {
     std::string text, expected;
   } cases[] = {
-      {variant("source: sequence, sequence: seq", "source: video, left: 0, right: 1"),
+      {variant("source: sequence, sequence: seq, timeout_ms: 500, frames: 20",
+               "source: video, left: 0, right: 1"),
        "parts.M.initial: sequence_truth needs cameras.source: sequence"},
       {variant("initial: pose, position_mm", "initial: hand, position_mm"),
        "parts.F.initial: only ObjectM"},
@@ -154,6 +154,10 @@ TEST(HostConfig, CameraPipelineErrorsNameTheKey) {
       {variant("gain: 0.25", "gain: 2"), "pbvs.gain: expected a number in [0.001, 1]"},
       {variant("max_step_mm: 2", "max_step_mm: 2\n  step: 1"), "pbvs.step"},
       {variant("mode: video, path: out.avi,", "mode: auto,"), "overlay.path: auto needs a path"},
+      {variant("timeout_ms: 500", "timeout_ms: 500, max_skew_ms: 4"),
+       "cameras.max_skew_ms: applies to source: video (live devices) only"},
+      {variant("source: sequence, sequence: seq", "source: shared_memory, shared_memory: /c"),
+       "cameras.frames: applies to source: sequence only"},
       {variant("position_mm: [20, 10, 500]", "position_mm: [20, 10, -500]"),
        "parts.F.position_mm: must be in front of the camera"},
       {variant("camera_to_base: {position_mm: [600, 0, 1000], rpy_deg: [180, 0, 90]}\n", ""),
