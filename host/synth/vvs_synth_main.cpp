@@ -30,6 +30,9 @@ int main(int argc, char** argv) {
                "gain 1 -> 0.7, bias +8 over the middle third");
   app.add_flag("--occlusion", spec.occlusion, "a bar sweeps across the moving part");
   app.add_option("--blur", spec.blur_sigma, "Gaussian blur sigma in pixels");
+  app.add_option("--supersample", spec.supersample,
+                 "samples per pixel per axis (the sensor's area integration)")
+      ->check(CLI::Range(1, 8));
   app.add_option("--seed", spec.seed, "noise and texture seed");
   app.add_option("--out", out, "output folder")->required();
   app.add_option("--platform", platform, "EGL platform: auto | device | surfaceless");

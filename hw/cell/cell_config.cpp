@@ -3,6 +3,7 @@
 #include <numbers>
 
 #include "common/pose_config.hpp"
+#include "controller/kinematics/srs_ik.hpp"
 #include "host/synth/motion.hpp"
 
 namespace vvs::cell {
@@ -32,6 +33,8 @@ CellConfig load_cell_config(const std::filesystem::path& file) {
   c.motion_start_s = f.number("motion_start_s", 0.0, 3600.0, 0.0);
   const auto q = root.numbers<7>("start_joints_deg", -180.0, 180.0);
   for (std::size_t i = 0; i < 7; ++i) c.start_joints_rad[i] = q[i] * kDeg;
+  if (root.has("start_m_in_f"))
+    c.start_m_in_f = read_pose_mm_deg(root.section("start_m_in_f"), 2000.0);
   auto cams = root.section("cameras");
   c.fps = cams.number("fps", 1.0, 200.0, 25.0);
   c.noise = cams.numbers<2>("noise", 0.0, 50.0);
@@ -40,6 +43,28 @@ CellConfig load_cell_config(const std::filesystem::path& file) {
   c.shared_memory = cams.text("shared_memory", "/vvs-frames-cell");
   doc.finish();
   return c;
+}
+
+std::array<double, 7> start_joints(const CellConfig& cell, const kin::RobotModel& robot) {
+  kin::Joints hint;
+  for (int i = 0; i < 7; ++i) hint[i] = cell.start_joints_rad[static_cast<std::size_t>(i)];
+  if (!cell.start_m_in_f) {
+    if (!robot.within_limits(hint))
+      throw std::runtime_error("start_joints_deg: outside the joint limits");
+    return cell.start_joints_rad;
+  }
+  const Eigen::Isometry3d base_T_tool =
+      cell.base_T_f * *cell.start_m_in_f * cell.hand_T_m.inverse();
+  auto ik = kin::solve_ik(robot, base_T_tool, kin::arm_angle(robot, hint),
+                          kin::branch_of(robot, hint), &hint);
+  if (!kin::has_solution(ik.status))
+    ik = kin::solve_ik_any(robot, base_T_tool, kin::arm_angle(robot, hint));
+  if (!kin::has_solution(ik.status))
+    throw std::runtime_error("start_m_in_f: the arm cannot put ObjectM there (" +
+                             std::string(kin::to_string(ik.status)) + ")");
+  std::array<double, 7> q{};
+  for (std::size_t i = 0; i < 7; ++i) q[i] = ik.q[static_cast<int>(i)];
+  return q;
 }
 
 }  // namespace vvs::cell

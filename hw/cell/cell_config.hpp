@@ -6,11 +6,13 @@
 
 #include <array>
 #include <filesystem>
+#include <optional>
 #include <string>
 
 #include <Eigen/Geometry>
 
 #include "common/config_reader.hpp"
+#include "controller/kinematics/robot_model.hpp"
 
 namespace vvs::cell {
 
@@ -22,6 +24,9 @@ struct CellConfig {
   std::string motion = "static";                                  // synth/motion.hpp, in Σ_L
   double motion_start_s = 0;
   std::array<double, 7> start_joints_rad{};
+  // ObjectM's pose in ObjectF's frame at power-on (start_m_in_f): the arm starts
+  // there, start_joints_rad then only choosing the elbow (arm angle, branch).
+  std::optional<Eigen::Isometry3d> start_m_in_f;
   double fps = 25;
   std::array<double, 2> noise{2, 2};
   int supersample = 3;
@@ -31,5 +36,11 @@ struct CellConfig {
 
 // Throws vvs::ConfigError naming the file and key.
 CellConfig load_cell_config(const std::filesystem::path& file);
+
+// The arm's joints at power-on: start_joints_rad, or, with start_m_in_f, the
+// analytic IK of the hand that puts ObjectM there, at start_joints_rad's arm
+// angle and branch. Throws std::runtime_error naming the key when it is out of
+// reach or outside the joint limits.
+std::array<double, 7> start_joints(const CellConfig& cell, const kin::RobotModel& robot);
 
 }  // namespace vvs::cell

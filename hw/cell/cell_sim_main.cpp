@@ -66,8 +66,9 @@ int main(int argc, char** argv) {
   app.add_option("--truth", truth_file, "ground-truth CSV, one line per frame");
   app.add_option("--duration", duration_s, "stop after this many seconds (0: on a signal)")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--rt-priority", rt_priority,
-                 "SCHED_FIFO priority of the drive loop (0: none); below the controller's");
+  app.add_option(
+      "--rt-priority", rt_priority,
+      "SCHED_FIFO priority of the drive loop or Modbus gateway (0: none); below the controller's");
   app.add_option("--platform", platform, "EGL platform: auto | device | surfaceless");
   app.add_flag("--script-on-sigusr1", on_signal,
                "count the script's times from SIGUSR1 instead of from the first frame");
@@ -83,10 +84,12 @@ int main(int argc, char** argv) {
     const auto drives_cfg = vvs::controller::read_drives_config(ds, robot, period_s);
     vvs::cell::CellScript script;
     if (!script_file.empty()) script = vvs::cell::load_cell_script(script_file);
-    vvs::kin::Joints q0;
-    for (int i = 0; i < 7; ++i) q0[i] = cell.start_joints_rad[static_cast<std::size_t>(i)];
-    if (!robot.within_limits(q0))
-      throw std::runtime_error(cell_file.string() + ": start_joints_deg: outside the joint limits");
+    std::array<double, 7> q0{};
+    try {
+      q0 = vvs::cell::start_joints(cell, robot);
+    } catch (const std::runtime_error& e) {
+      throw std::runtime_error(cell_file.string() + ": " + e.what());
+    }
 
     // The drives: a CANopen rack (stepped below on its own thread) or a Modbus
     // gateway (served on its own thread). Either publishes a JointSnapshot.
@@ -113,7 +116,7 @@ int main(int argc, char** argv) {
       gp.address_offset = drives_cfg.modbus.address_offset;
       gp.word_order = drives_cfg.modbus.word_order;
       gp.scaling = sc[0];
-      gp.start_rad.assign(cell.start_joints_rad.begin(), cell.start_joints_rad.end());
+      gp.start_rad.assign(q0.begin(), q0.end());
       gp.max_velocity_rad_s.clear();
       for (const auto& l : robot.limits) gp.max_velocity_rad_s.push_back(l.max_velocity_rad_s);
       const auto ep = vvs::modbus::parse_modbus_uri(drives_cfg.modbus.uri);
@@ -131,7 +134,7 @@ int main(int argc, char** argv) {
       joints = &gateway->snapshot();
     } else {
       vvs::canopen::SimRackParams rp;
-      rp.start_rad = cell.start_joints_rad;
+      rp.start_rad = q0;
       rack = std::make_unique<vvs::canopen::SimDriveRack>(drives_cfg.canopen, drives_cfg.scaling,
                                                           robot, rp);
       joints = &rack->snapshot();
@@ -159,17 +162,21 @@ int main(int argc, char** argv) {
     };
     std::atomic<bool> stop{false};
     std::atomic<int> drive_events{0};
-    if (server) server->start();
+    // Simulated hardware keeps its own time: a starved simulator would look like
+    // lost PDOs or a lost Modbus link to the master. Not granted (no privilege):
+    // it runs anyway.
+    const auto realtime = [&](const char* what) {
+      const auto rt = vvs::rt::make_realtime({rt_priority, -1, false});
+      if (!rt.problems.empty())
+        std::fprintf(stderr, "cell-sim: %s not real-time: %s\n", what, rt.problems.c_str());
+    };
+    if (server) server->start([&] { realtime("Modbus gateway"); });
     std::string drive_error;  // set before drive_failed, read after
     std::atomic<bool> drive_failed{false};
     std::thread drive_thread([&] {
       if (!rack) return;  // the Modbus server runs its own thread
       try {
-        // Simulated hardware keeps its own time: a starved simulator would look like
-        // lost PDOs to the master. Not granted (no privilege): it runs anyway.
-        const auto rt = vvs::rt::make_realtime({rt_priority, -1, false});
-        if (!rt.problems.empty())
-          std::fprintf(stderr, "cell-sim: drive loop not real-time: %s\n", rt.problems.c_str());
+        realtime("drive loop");
         vvs::rt::MonotonicClock clock;
         std::int64_t t = clock.now_ns();
         rack->power_on(t);

@@ -429,11 +429,12 @@ bool SimModbusServer::poll_once() {
   return true;
 }
 
-void SimModbusServer::start() {
+void SimModbusServer::start(std::function<void()> on_thread) {
   auto& m = *impl_;
   if (m.thread.joinable()) return;
   m.stop.store(false);
-  m.thread = std::thread([this] {
+  m.thread = std::thread([this, on_thread = std::move(on_thread)] {
+    if (on_thread) on_thread();
     while (!impl_->stop.load(std::memory_order_relaxed))
       if (!poll_once()) break;
   });

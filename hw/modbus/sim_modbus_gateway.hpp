@@ -157,7 +157,8 @@ class SimModbusServer {
   // polling failed for good (the loop should end). Not while started.
   bool poll_once();
   // poll_once() in a thread of its own until stop() (or a failed poll).
-  void start();
+  // `on_thread` runs first on the server thread (cell-sim makes it real-time there).
+  void start(std::function<void()> on_thread = {});
   void stop();  // joins; safe to call when not started
 
   int port() const noexcept;  // TCP: the port bound (0 for RTU)

@@ -7,8 +7,8 @@ running it again gives the same bytes.
     hw/parts/make_parts.py [OUT_DIR]
 
 Frames: each part's origin is where the estimator tracks it (the plug's tip
-centre, the jack's socket mouth, the CD's centre); z points out of the mating
-face. The textures carry a random-looking but fixed pattern, so the appearance
+centre, the jack's socket mouth, the CD's centre); z points out of the jack's
+and the CD's mating face, and from the plug's tip back along its pin. The textures carry a random-looking but fixed pattern, so the appearance
 model has gradients everywhere on the part.
 """
 import math
@@ -141,8 +141,12 @@ class Mesh:
 
 def plug():
     m = Mesh()
-    m.box((-10, -6, -30), (10, 6, -8))  # grip body, 20 x 12 x 22 mm
-    m.box((-4, -2.5, -8), (4, 2.5, 0))  # the pin block that goes in, tip at z = 0
+    # z runs from the tip back along the pin, so that at the identity relative
+    # rotation the plug stands over the jack's socket ready to go in (the
+    # paper's Table I goal, (10, 10, 10) mm and (0, 0, 0) deg, is then a pose
+    # above the jack rather than one inside it).
+    m.box((-10, -6, 8), (10, 6, 30))  # grip body, 20 x 12 x 22 mm
+    m.box((-4, -2.5, 0), (4, 2.5, 8))  # the pin block that goes in, tip at z = 0
     return m
 
 

@@ -21,24 +21,60 @@ bool in_view(const vvs::camera::Intrinsics& c, const Eigen::Vector3d& p, double 
          uv.y() < c.height - margin;
 }
 
-TEST(CellLayout, BothPartsAreInViewOfBothCamerasAtTheStart) {
+vvs::kin::Joints joints(const std::array<double, 7>& q) {
+  vvs::kin::Joints j;
+  for (int i = 0; i < 7; ++i) j[i] = q[static_cast<std::size_t>(i)];
+  return j;
+}
+
+TEST(CellLayout, BothPartsAreInViewOfBothCamerasAtTheStartAndTheGoal) {
   const auto cell = vvs::cell::load_cell_config(kCell);
   const auto robot = vvs::kin::load_robot(cell.robot);
   const auto rig = vvs::camera::load_stereo_calibration(cell.stereo);
-  vvs::kin::Joints q;
-  for (int i = 0; i < 7; ++i) q[i] = cell.start_joints_rad[static_cast<std::size_t>(i)];
+  ASSERT_TRUE(cell.start_m_in_f.has_value());
+  const vvs::kin::Joints q = joints(vvs::cell::start_joints(cell, robot));
   ASSERT_TRUE(robot.within_limits(q));
-  const Eigen::Isometry3d left_T_m =
-      cell.base_T_left.inverse() * vvs::kin::fk_tool(robot, q) * cell.hand_T_m;
+  // The arm starts with the plug where start_m_in_f says.
+  const Eigen::Isometry3d base_T_m = vvs::kin::fk_tool(robot, q) * cell.hand_T_m;
+  EXPECT_TRUE((cell.base_T_f.inverse() * base_T_m).isApprox(*cell.start_m_in_f, 1e-9));
+  const Eigen::Isometry3d table1_goal(Eigen::Translation3d(0.01, 0.01, 0.01));
   const Eigen::Isometry3d left_T_f = cell.base_T_left.inverse() * cell.base_T_f;
-  for (const auto& x : {left_T_m, left_T_f}) {
+  const Eigen::Isometry3d at_start = cell.base_T_left.inverse() * base_T_m;
+  const Eigen::Isometry3d at_goal = left_T_f * table1_goal;
+  for (const auto& x : {at_start, at_goal, left_T_f}) {
     EXPECT_TRUE(in_view(rig.left, x.translation(), 60)) << x.translation().transpose();
     EXPECT_TRUE(in_view(rig.right, rig.right_T_left * x.translation(), 60));
     EXPECT_NEAR(x.translation().z(), 0.5, 0.05) << "the paper's working distance";
   }
+  // The socket axis faces both cameras from the side (35-45 deg): the plug on
+  // it is seen along its length, not end-on.
+  const Eigen::Vector3d axis = left_T_f.linear().col(2);
+  const Eigen::Vector3d to_left = -left_T_f.translation().normalized();
+  const Eigen::Vector3d to_right =
+      (rig.right_T_left.inverse().translation() - left_T_f.translation()).normalized();
+  for (const auto& v : {to_left, to_right}) {
+    const double angle = std::acos(axis.dot(v)) / kDeg;
+    EXPECT_GT(angle, 30);
+    EXPECT_LT(angle, 50);
+  }
   // The camera looks down on the cell from above the parts.
   EXPECT_GT(cell.base_T_left.translation().z(), cell.base_T_f.translation().z() + 0.3);
   EXPECT_LT((cell.base_T_left.linear() * Eigen::Vector3d::UnitZ()).z(), -0.5);
+}
+
+TEST(CellLayout, AStartTheArmCannotReachIsRefusedByName) {
+  auto cell = vvs::cell::load_cell_config(kCell);
+  const auto robot = vvs::kin::load_robot(cell.robot);
+  cell.start_m_in_f = Eigen::Isometry3d(Eigen::Translation3d(0, 0, 1.5));
+  try {
+    vvs::cell::start_joints(cell, robot);
+    FAIL() << "a start 1.5 m beyond the jack was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("start_m_in_f"), std::string::npos) << e.what();
+  }
+  cell.start_m_in_f.reset();
+  const auto q = vvs::cell::start_joints(cell, robot);
+  EXPECT_EQ(q, cell.start_joints_rad) << "without start_m_in_f the start joints are taken as given";
 }
 
 TEST(CellLayout, ObjectFFollowsItsPathInTheLeftCameraFrame) {
@@ -70,16 +106,14 @@ TEST(CellCameras, PublishesWhatTheArmHoldsWithItsTruth) {
   vvs::cell::CellCameras cams(cell, robot, gl);
   auto reader = vvs::camera::ShmFrameReader::open(cell.shared_memory);
   vvs::camera::ShmFrame f;
-  std::array<double, 7> q = cell.start_joints_rad;
+  std::array<double, 7> q = vvs::cell::start_joints(cell, robot);
   q[0] += 2 * kDeg;
   const vvs::cell::CellTruth truth = cams.shoot(q, 0.0, {});
   ASSERT_EQ(reader.wait_next(1000, f), vvs::camera::ShmReadStatus::kFrame);
   EXPECT_EQ(f.index, truth.frame);
   EXPECT_EQ(f.capture_ns[0], truth.capture_ns);
-  vvs::kin::Joints qj;
-  for (int i = 0; i < 7; ++i) qj[i] = q[static_cast<std::size_t>(i)];
   EXPECT_TRUE(truth.left_T_m.isApprox(
-      cell.base_T_left.inverse() * vvs::kin::fk_tool(robot, qj) * cell.hand_T_m, 1e-12));
+      cell.base_T_left.inverse() * vvs::kin::fk_tool(robot, joints(q)) * cell.hand_T_m, 1e-12));
   // The plug is drawn where its truth projects: the pixels there differ from the
   // same view with the arm elsewhere (the plug moved out of the way).
   const cv::Mat with(f.height, f.width, CV_8UC1, const_cast<std::uint8_t*>(f.left()), f.stride);

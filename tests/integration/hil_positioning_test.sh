@@ -84,11 +84,16 @@ echo "ok: cell-sim's drives ($backend) enabled by servo-controller; frames in $s
   printf '  F: {description: %s/hw/parts/jack.yaml, initial: base_pose,\n' "$src"
   awk '/^object_f:/ { f = 1 } f && /position_mm:/ { sub(/^ */, ""); printf "      %s,\n", $0 }
        f && /rpy_deg:/ { sub(/^ */, ""); printf "      %s}\n", $0; f = 0 }' cell.yaml
+  # The templates integrate each pixel as cell-sim's cameras do (cameras.supersample).
+  printf 'estimator: {method: %s, settings: ["template_supersample=%s"%s]}\n' "${VVS_HIL_METHOD:-ours}" \
+    "$(awk '/^ *supersample:/ { print $2 }' cell.yaml)" "${VVS_HIL_SETTINGS:+, $VVS_HIL_SETTINGS}"
   printf 'pbvs: {gain: %s, taught_pose: goal.yaml, max_step_mm: %s, max_step_deg: %s,\n' \
     "${VVS_HIL_GAIN:-0.3}" "${VVS_HIL_MAX_STEP_MM:-$step_mm}" "${VVS_HIL_MAX_STEP_DEG:-$step_deg}"
   grep '^grasp:' cell.yaml | sed 's/^grasp:/       hand_T_m:/; s/$/,/'
   printf '       settle_mm: 0.1, settle_deg: 0.1}\n'
   printf 'telemetry: {frames_csv: frames.csv, controller_csv: controller.csv}\n'
+  # VVS_HIL_OVERLAY=N: every N-th frame's outlines as PNGs in the work folder's overlay/.
+  [ -z "${VVS_HIL_OVERLAY:-}" ] || printf 'overlay: {mode: images, path: overlay, every: %s}\n' "$VVS_HIL_OVERLAY"
 } > vision-server-cell.yaml
 "$bin/vision-server" --config vision-server-cell.yaml --check-config
 col() {  # col NAME: that column of truth.csv's last line

@@ -38,7 +38,7 @@ TEST(Parts, ThePlugJackAndCdLoadInMetresWithTheirTextures) {
   const auto plug = load_part(kParts / "plug.yaml");
   EXPECT_EQ(plug.name, "plug");
   expect_well_formed(plug.mesh);
-  expect_box(plug.mesh, {-10, -6, -30}, {10, 6, 0});
+  expect_box(plug.mesh, {-10, -6, 0}, {10, 6, 30});
   const auto jack = load_part(kParts / "jack.yaml");
   expect_well_formed(jack.mesh);
   expect_box(jack.mesh, {-20, -15, -20}, {20, 15, 0});
