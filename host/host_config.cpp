@@ -102,6 +102,7 @@ PbvsConfig read_pbvs(ConfigSection root) {
   p.settle_m = s.number("settle_mm", 0.0, 100.0, 0.1) * 1e-3;
   p.settle_rad = s.number("settle_deg", 0.0, 30.0, 0.05) * kDeg;
   p.cycle_window = static_cast<int>(s.integer("cycle_window", 1, 1000, 10));
+  p.max_hand_disagreement_m = s.number("max_hand_disagreement_mm", 0.0, 1000.0, 5.0) * 1e-3;
   return p;
 }
 

@@ -105,6 +105,17 @@ if(VVS_BUILD_HOST AND VVS_BUILD_CONTROLLER)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
                    ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} fault)
   set_tests_properties(hil_cell_drive_fault PROPERTIES LABELS "hil" TIMEOUT 300)
+  # can1 bus-off (fakecan-fault) while servoing: the same stop, reason and restart.
+  add_test(NAME hil_cell_bus_loss
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
+                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} fault)
+  set_tests_properties(hil_cell_bus_loss PROPERTIES LABELS "hil" TIMEOUT 300
+                                                    ENVIRONMENT "VVS_HIL_FAULT=bus")
+  # The cameras dark for 1.5 s while servoing: HOLD (camera lost), then the goal.
+  add_test(NAME hil_cell_camera_dropout
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
+                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} camera)
+  set_tests_properties(hil_cell_camera_dropout PROPERTIES LABELS "hil" TIMEOUT 300)
 endif()
 
 add_subdirectory(tools)

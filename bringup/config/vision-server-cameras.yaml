@@ -50,6 +50,8 @@ pbvs:
   settle_mm: 0.1              # |e| below both: settled (run --until-settled N), [0, 100]
   settle_deg: 0.05            # [0, 30]
   cycle_window: 10            # T: moving average over this many image cycles, [1, 1000]
+  max_hand_disagreement_mm: 5 # ObjectM's estimated motion vs the hand's: HOLD past it,
+                              #   [0, 1000]; 0: off (ObjectM not in the hand: sequences)
 overlay:
   mode: auto                  # off | auto (a window if there is a display, else images) |
   path: overlay               #   window | images (a folder of PNGs) | video (an MJPG .avi)

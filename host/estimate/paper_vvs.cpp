@@ -102,6 +102,11 @@ struct PaperVvs::Impl {
     double best_f = 1e300;
     const bool hybrid = o.mode != "wls";
     const Eigen::Matrix3d r_lr = rig.left_T_right.linear();
+    // Each frame starts from the configured step sizes, as (5)'s η: carried over,
+    // a size shrunk while converging on one frame kept the next frame's first
+    // step below min_step, and the estimate stayed put while the part moved.
+    eta_t[ii] = o.eta_t;
+    eta_r[ii] = o.eta_r;
     int it = 0;
     for (; it < o.max_iterations; ++it) {
       // The batch: current pose, then ± steps (WLS: x y z α β γ in Σ_L;

@@ -12,7 +12,8 @@
 //   paper-hybrid-lsq  the same with a least-squares triangulation of depth.
 // The SSD is the mean over the rendered part's pixels. A step that raises the
 // cost is undone and the step size halved (the paper renders the previous
-// pose to check progress); successful steps grow it by 10 %.
+// pose to check progress); successful steps grow it by 10 %; every frame
+// starts again from eta_t, eta_r.
 // Thread rule: the GlContext's owner only.
 
 #include <memory>

@@ -30,7 +30,7 @@ FrameLog::FrameLog(const std::filesystem::path& file) {
   std::fputs(
       ",e_x_mm,e_y_mm,e_z_mm,e_rx_deg,e_ry_deg,e_rz_deg,dp_x_mm,dp_y_mm,dp_z_mm,"
       "dw_x_deg,dw_y_deg,dw_z_deg,m_truth_error_mm,m_truth_error_deg,f_truth_error_mm,"
-      "f_truth_error_deg\n",
+      "f_truth_error_deg,hand_disagreement_mm\n",
       file_);
 }
 
@@ -66,6 +66,8 @@ void FrameLog::write(const FrameRecord& r) {
     else
       std::fputs(",,", file_);
   }
+  if (r.hand_disagreement_m) std::fprintf(file_, ",%.4f", *r.hand_disagreement_m * 1e3);
+  else std::fputc(',', file_);
   std::fputc('\n', file_);
   std::fflush(file_);  // a line per frame: readers (tests, plots) follow it live
 }

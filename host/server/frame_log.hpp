@@ -29,6 +29,7 @@ struct FrameRecord {
   Eigen::Matrix<double, 6, 1> error = Eigen::Matrix<double, 6, 1>::Zero();  // e: m, rad
   Eigen::Vector3d dp = Eigen::Vector3d::Zero(), dw = Eigen::Vector3d::Zero();
   std::optional<estimate::PoseError> truth_error[2];
+  std::optional<double> hand_disagreement_m;  // HandAgreement, where checked
 };
 
 class FrameLog {

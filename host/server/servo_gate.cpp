@@ -22,6 +22,8 @@ const char* to_string(HoldReason reason) {
       return "camera lost";
     case HoldReason::kStarting:
       return "starting";
+    case HoldReason::kHandDisagrees:
+      return "ObjectM disagrees with the hand";
   }
   return "?";
 }

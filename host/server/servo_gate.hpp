@@ -20,6 +20,7 @@ enum class HoldReason {
   kNotFinite,   // the law produced NaN/inf (never sent)
   kCameraLost,  // no stereo pair within the camera timeout
   kStarting,    // before the first estimate
+  kHandDisagrees,  // ObjectM's estimate does not move as the hand holding it does
 };
 const char* to_string(HoldReason reason);
 
@@ -37,6 +38,30 @@ HoldReason gate(const estimate::PartEstimate& m, const estimate::PartEstimate& f
 // keeping the twist's direction (the hand still heads straight for the goal).
 // Returns the factor (1: unchanged).
 double limit_step(Eigen::Vector3d& dp, Eigen::Vector3d& dw, double max_m, double max_rad);
+
+// ObjectM sits in the hand, so its estimated motion in Σ_L must be the hand's
+// motion as the controller reports it (turned into Σ_L by camera_to_base and
+// the grasp). An estimate that stays put while the hand moves (an optimiser
+// stuck on a part it no longer sees) or drifts off would otherwise be servoed
+// on until a joint limit. Motions are compared from the first frame on, which
+// cancels a constant camera_to_base or grasp error; the tolerance has to cover
+// the telemetry lagging the image (about one image cycle of hand motion).
+class HandAgreement {
+ public:
+  // The disagreement (m) of this frame's positions of ObjectM in Σ_L, estimated
+  // and from the reported hand; the first call sets the reference (0).
+  double update(const Eigen::Vector3d& estimated, const Eigen::Vector3d& from_hand) {
+    if (!started_) {
+      started_ = true;
+      offset_ = estimated - from_hand;
+    }
+    return (estimated - from_hand - offset_).norm();
+  }
+
+ private:
+  bool started_ = false;
+  Eigen::Vector3d offset_ = Eigen::Vector3d::Zero();
+};
 
 // The PBVS error e (position m, orientation rad) is below both tolerances.
 bool settled(const Eigen::Matrix<double, 6, 1>& error, double tol_m, double tol_rad);

@@ -158,6 +158,7 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
   });
 
   const GateLimits limits{v.pbvs.max_position_std_m, v.pbvs.max_rotation_std_rad};
+  HandAgreement hand_agreement;
   host::CycleAverage cycle(static_cast<std::size_t>(v.pbvs.cycle_window), nominal_cycle_s);
   capture::StereoFrame frame;
   cv::Mat left, right;
@@ -210,6 +211,16 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
       rec.parts[0] = &est[0];
       rec.parts[1] = &est[1];
       rec.hold = gate(est[0], est[1], limits);
+      if (rec.hold == HoldReason::kNone && v.pbvs.max_hand_disagreement_m > 0) {
+        if (const auto hand = reported_hand(ctl)) {
+          const Eigen::Vector3d from_hand =
+              (v.pbvs.base_T_left.inverse() * *hand * v.pbvs.hand_T_m).translation();
+          rec.hand_disagreement_m =
+              hand_agreement.update(est[0].camera_T_part.translation(), from_hand);
+          if (*rec.hand_disagreement_m > v.pbvs.max_hand_disagreement_m)
+            rec.hold = HoldReason::kHandDisagrees;
+        }
+      }
 
       // T_M^H in Σ_L: the grasp's hand-to-object vector, turned with the hand's
       // orientation as the estimate of ObjectM gives it.

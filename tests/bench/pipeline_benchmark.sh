@@ -44,7 +44,8 @@ parts:
   M: {description: $src/hw/parts/plug.yaml, initial: sequence_truth}
   F: {description: $src/hw/parts/jack.yaml, initial: sequence_truth}
 estimator: {method: $1}
-pbvs: {gain: 0.001, taught_pose: $2, hand_T_m: {position_mm: [0, 0, 100], rpy_deg: [0, 0, 0]}}
+pbvs: {gain: 0.001, taught_pose: $2, hand_T_m: {position_mm: [0, 0, 100], rpy_deg: [0, 0, 0]},
+       max_hand_disagreement_mm: 0}  # the sequence's plug is in no hand
 telemetry: {frames_csv: frames-$1.csv}
 YAML
 }

@@ -25,7 +25,10 @@ link() { printf 'link:\n  bind_port: %s\n  peer_port: %s\n  key_file: link.key\n
 write_configs() {
   { link "$base" "$((base + 1))"
     printf 'robot: %s/hw/robots/iiwa14.yaml\n' "$src"
-    printf 'control: {period_ms: 1.0, max_step_mm: 20, max_step_deg: 5}\ntelemetry: {rate_hz: 100}\n'
+    # VVS_MAX_IMAGE_CYCLE_MS: a slower estimator's image cycle (the paper's on llvmpipe).
+    printf 'control: {period_ms: 1.0, max_step_mm: 20, max_step_deg: 5, max_image_cycle_ms: %s}\n' \
+      "${VVS_MAX_IMAGE_CYCLE_MS:-200}"
+    printf 'telemetry: {rate_hz: 100}\n'
     printf 'realtime: {priority: %s, cpu: -1, lock_memory: true}\n' "${VVS_RT_PRIORITY:-50}"
     printf '%s\n' "$1"
   } > "$work/servo-controller.yaml"

@@ -15,17 +15,25 @@
 #     (14 s) while the hand keeps the taught relative pose; the tracking error
 #     over time (cell-sim's truth), the jack's speed and the image rate are
 #     printed, and the error must stay bounded (5 mm, 3 deg);
-#   fault: the relative move, but cell-sim's joint 5 raises EMCY 0x7305 while
-#     the arm servoes: the controller stops, vision-server stops all motion
-#     and exits 3 naming the drive's fault; a restarted vision-server
-#     re-enables the drives and completes the move without a jump (the drives'
-#     following error stays small).
+#   fault: the relative move, but a fault strikes while the arm servoes
+#     (VVS_HIL_FAULT): drive (default): cell-sim's joint 5 raises EMCY 0x7305;
+#     bus: fakecan-hub takes can1 bus-off for 300 ms (CANopen only). The
+#     controller stops, vision-server stops all motion and exits 3 naming the
+#     reason; a restarted vision-server re-enables the drives and completes the
+#     move without a jump (the drives' following error stays small).
+#   camera: the relative move with cell-sim's cameras dark for 1.5 s while the
+#     arm servoes: vision-server holds (camera lost), then completes the move.
 # Both: no drive loses power while moving; figures are printed either way.
 # BACKEND modbus puts cell-sim's drives behind a Modbus TCP gateway instead.
 # VVS_HIL_GAIN, VVS_HIL_MAX_STEP_MM, VVS_HIL_MAX_STEP_DEG tune the servo (0.3, and
 # steps of 5 mm / 2 deg; table1: 1.5 mm / 0.5 deg, which keeps the plug tracked
-# on the 70 mm, 30 deg approach).
-#   hil_positioning_test.sh BIN_DIR [relative|table1|tracking|fault] [TRIALS] [canopen|modbus]
+# on the 70 mm, 30 deg approach). VVS_HIL_METHOD picks the estimator (ours);
+# VVS_HIL_START="x y z roll pitch yaw" (mm, deg) where the plug starts in the
+# jack's frame (the cell's start_m_in_f); VVS_HIL_FRAMES bounds each run (600);
+# VVS_HIL_OUT=DIR keeps the CSVs and outputs there with result.txt (one line:
+# task backend method start, the final error per axis, and pass or FAIL), for
+# bringup/cell-experiments.
+#   hil_positioning_test.sh BIN_DIR [relative|table1|tracking|fault|camera] [TRIALS] [canopen|modbus]
 set -euo pipefail
 bin=$(cd "${1:?usage: hil_positioning_test.sh BIN_DIR [relative|table1] [TRIALS]}" && pwd)
 task=${2:-relative}
@@ -35,6 +43,7 @@ step_mm=5 step_deg=2
 [ "$task" = table1 ] && { step_mm=1.5; step_deg=0.5; }
 src=$(cd "$(dirname "$0")/../.." && pwd)
 name=hil-positioning
+[ -z "${VVS_HIL_OUT:-}" ] || { mkdir -p "$VVS_HIL_OUT"; VVS_HIL_OUT=$(cd "$VVS_HIL_OUT" && pwd); }
 . "$(dirname "$0")/cell_common.sh"
 cd "$work"
 
@@ -62,11 +71,20 @@ fi
 shm="/vvs-hil-$base"
 sed "s#shared_memory: /vvs-frames-cell#shared_memory: $shm#; s#\\.\\./#$src/hw/#g" \
   "$src/hw/cells/paper-cell.yaml" > cell.yaml
+[ -z "${VVS_HIL_START:-}" ] || {
+  read -r sx sy sz sr sp sw <<< "$VVS_HIL_START"
+  sed -i "s#^start_m_in_f:.*#start_m_in_f: {position_mm: [$sx, $sy, $sz], rpy_deg: [$sr, $sp, $sw]}#" cell.yaml
+}
+fault_kind=${VVS_HIL_FAULT:-drive}
+[ "$fault_kind" = bus ] && [ "$backend" = modbus ] && { echo "FAIL: bus faults are fakecan-hub's (CANopen)"; exit 1; }
 printf 'events:\n  - {at_s: 0.0, drive_fault: {joint: 5, code: "0x7305"}}\n' > fault.yaml
 printf 'events:\n  - {at_s: 0.0, object_f_motion: table2}\n' > tracking.yaml
+printf 'events:\n  - {at_s: 0.0, camera_dropout_ms: 1500}\n' > camera.yaml
 script=()
-[ "$task" = fault ] && script=(--script fault.yaml --script-on-sigusr1)
+[ "$task" = fault ] && [ "$fault_kind" = drive ] && script=(--script fault.yaml --script-on-sigusr1)
 [ "$task" = tracking ] && script=(--script tracking.yaml --script-on-sigusr1)
+[ "$task" = camera ] && script=(--script camera.yaml --script-on-sigusr1)
+frames=${VVS_HIL_FRAMES:-600}
 "$bin/cell-sim" --cell cell.yaml --controller-config servo-controller.yaml --truth truth.csv \
   "${script[@]}" > cell.out 2> cell.log &
 cell_pid=$!; pids+=("$cell_pid")
@@ -84,9 +102,12 @@ echo "ok: cell-sim's drives ($backend) enabled by servo-controller; frames in $s
   printf '  F: {description: %s/hw/parts/jack.yaml, initial: base_pose,\n' "$src"
   awk '/^object_f:/ { f = 1 } f && /position_mm:/ { sub(/^ */, ""); printf "      %s,\n", $0 }
        f && /rpy_deg:/ { sub(/^ */, ""); printf "      %s}\n", $0; f = 0 }' cell.yaml
-  # The templates integrate each pixel as cell-sim's cameras do (cameras.supersample).
-  printf 'estimator: {method: %s, settings: ["template_supersample=%s"%s]}\n' "${VVS_HIL_METHOD:-ours}" \
-    "$(awk '/^ *supersample:/ { print $2 }' cell.yaml)" "${VVS_HIL_SETTINGS:+, $VVS_HIL_SETTINGS}"
+  # Ours: the templates integrate each pixel as cell-sim's cameras do (cameras.supersample).
+  method=${VVS_HIL_METHOD:-ours}
+  settings=()
+  [ "$method" = ours ] && settings+=("\"template_supersample=$(awk '/^ *supersample:/ { print $2 }' cell.yaml)\"")
+  [ -n "${VVS_HIL_SETTINGS:-}" ] && settings+=("$VVS_HIL_SETTINGS")
+  printf 'estimator: {method: %s, settings: [%s]}\n' "$method" "$(IFS=,; echo "${settings[*]}")"
   printf 'pbvs: {gain: %s, taught_pose: goal.yaml, max_step_mm: %s, max_step_deg: %s,\n' \
     "${VVS_HIL_GAIN:-0.3}" "${VVS_HIL_MAX_STEP_MM:-$step_mm}" "${VVS_HIL_MAX_STEP_DEG:-$step_deg}"
   grep '^grasp:' cell.yaml | sed 's/^grasp:/       hand_T_m:/; s/$/,/'
@@ -143,6 +164,7 @@ for t in $(seq "$trials"); do
       END { printf "tracking over %d frames: position error mean %.3f max %.3f final %.3f mm; orientation mean %.3f max %.3f final %.3f deg; jack speed max %.1f mm/s\n", n, sp / n, mp, lp, sr / n, mr, lr, mv
             exit !(mp < 5 && mr < 3) }' > "tracking$t.txt" && tr_ok=1 || tr_ok=0
     cat "tracking$t.txt"
+    [ -z "${VVS_HIL_OUT:-}" ] || echo "$task $backend $method $(sed 's/^tracking over //' "tracking$t.txt") $([ $tr_ok -eq 1 ] && echo pass || echo FAIL)" >> "$VVS_HIL_OUT/result.txt"
     [ $tr_ok -eq 1 ] && echo "ok: trial $t tracking error bounded (5 mm, 3 deg)" ||
       { echo "FAIL: trial $t tracking error above 5 mm / 3 deg"; fail=1; }
     grep -o "T_ms=[0-9.]*" "run$t.out" | sed 's/^/image cycle: /'
@@ -150,25 +172,42 @@ for t in $(seq "$trials"); do
   fi
   if [ "$task" = fault ]; then
     # Servoing, then the drive fault: motion stops with the drive's reason.
-    "$bin/vision-server" --config vision-server-cell.yaml run --frames 600 > "fault$t.out" 2> "fault$t.err" &
+    "$bin/vision-server" --config vision-server-cell.yaml run --frames "$frames" > "fault$t.out" 2> "fault$t.err" &
     vs_pid=$!
     for _ in $(seq 300); do servoing && break; sleep 0.1; done
-    kill -USR1 "$cell_pid"
+    if [ "$fault_kind" = bus ]; then
+      "$bin/fakecan-fault" --port "$hub_port" can1 bus-off-ms 300 > bus-fault.out 2>&1 ||
+        { cat bus-fault.out; echo "FAIL: fakecan-fault"; fail=1; }
+    else
+      kill -USR1 "$cell_pid"
+    fi
     set +e; timeout 60 tail --pid="$vs_pid" -f /dev/null; wait "$vs_pid"; frc=$?; set -e
     cat "fault$t.out" "fault$t.err"
     [ $frc -eq 3 ] && echo "ok: vision-server stopped motion on the controller's fault (exit 3)" ||
       { echo "FAIL: vision-server exited $frc after the drive fault, expected 3"; fail=1; }
-    grep -q "motion stopped: the controller reported a fault: .*joint 5.*EMCY 0x7305 position encoder error" "fault$t.err" &&
-      echo "ok: the drive's reason reached vision-server" || { echo "FAIL: no drive fault reason"; fail=1; }
+    reason="joint 5.*EMCY 0x7305 position encoder error"
+    [ "$fault_kind" = bus ] && reason="can1"
+    grep -q "motion stopped: the controller reported a fault: .*$reason" "fault$t.err" &&
+      echo "ok: the reason reached vision-server: $(grep -o 'reported a fault: .*' "fault$t.err" | head -1)" ||
+      { echo "FAIL: no '$reason' in the stop reason"; fail=1; }
+    [ "$fault_kind" = bus ] && sleep 1  # the bus is back; the controller re-enables on ENABLE
+  fi
+  if [ "$task" = camera ]; then
+    # The cameras go dark for 1.5 s once the arm servoes: HOLD, then on to the goal.
+    ( for _ in $(seq 300); do servoing && break; sleep 0.1; done; kill -USR1 "$cell_pid" ) &
   fi
   set +e
-  timeout 180 "$bin/vision-server" --config vision-server-cell.yaml run --until-settled 10 \
-    --frames 600 > "run$t.out" 2> "run$t.err"
+  timeout 300 "$bin/vision-server" --config vision-server-cell.yaml run --until-settled 10 \
+    --frames "$frames" > "run$t.out" 2> "run$t.err"
   rc=$?
   set -e
   cat "run$t.out"
   if [ $rc -eq 0 ] && grep -q " settled_run=10 " "run$t.out"; then echo "ok: trial $t settled and held"
   else cat "run$t.err"; echo "FAIL: trial $t exited $rc without settling"; fail=1; fi
+  if [ "$task" = camera ]; then
+    grep -q "holds=\[.*camera_lost:[1-9]" "run$t.out" && echo "ok: held while the cameras were dark" ||
+      { echo "FAIL: no camera-lost hold in the dropout"; fail=1; }
+  fi
   sleep 0.5  # a few more frames of the arm at rest
   got=$(relative)
   echo "trial $t: plug in the jack's frame $got (mm, deg); goal $goal"
@@ -177,12 +216,16 @@ for t in $(seq "$trials"); do
   # within 0.5 deg (the estimates' orientation bias, ~0.2-0.3 deg here, is
   # what table1's 0.05 deg target is about: docs/benchmarks.md).
   [ "$task" = table1 ] || { tol_mm=0.3; tol_deg=0.5; }
-  if awk -v g="$goal" -v v="$got" -v tm="$tol_mm" -v td="$tol_deg" 'BEGIN { split(g, a, " "); split(v, b, " ");
+  within=pass
+  errline=$(awk -v g="$goal" -v v="$got" -v tm="$tol_mm" -v td="$tol_deg" 'BEGIN { split(g, a, " "); split(v, b, " ");
       for (i = 1; i <= 6; ++i) { d = b[i] - a[i]; if (i > 3) { while (d > 180) d -= 360; while (d < -180) d += 360 }
         printf "%s%.4f", i == 1 ? "error: " : " ", d; if (d < 0) d = -d; if (d > (i <= 3 ? tm : td)) bad = 1 }
-      print ""; exit bad }'; then
-    echo "ok: trial $t within $tol_mm mm and $tol_deg deg per axis"
+      print ""; exit bad }') || within=FAIL
+  echo "$errline"
+  if [ $within = pass ]; then echo "ok: trial $t within $tol_mm mm and $tol_deg deg per axis"
   else echo "FAIL: trial $t outside $tol_mm mm / $tol_deg deg"; fail=1; fi
+  [ $rc -eq 0 ] && grep -q " settled_run=10 " "run$t.out" || within=FAIL
+  [ -z "${VVS_HIL_OUT:-}" ] || echo "$task $backend $method ${VVS_HIL_START:-default} ${errline#error: } $within" >> "$VVS_HIL_OUT/result.txt"
 done
 kill -TERM "$cell_pid"; wait "$cell_pid" || true
 grep summary cell.out
@@ -191,5 +234,10 @@ grep -q "power_offs_while_moving=0" cell.out && echo "ok: no drive lost power wh
 following=$(grep -o "max_following_error_deg=[0-9.]*" cell.out | cut -d= -f2)
 awk -v f="$following" 'BEGIN { exit !(f < 0.5) }' && echo "ok: drives' largest following error $following deg" ||
   { echo "FAIL: following error $following deg (a jump?)"; fail=1; }
+if [ -n "${VVS_HIL_OUT:-}" ]; then
+  cp truth.csv frames.csv controller.csv cell.out ./*.out "$VVS_HIL_OUT/" 2>/dev/null || true
+  cp ./*.err "$VVS_HIL_OUT/" 2>/dev/null || true
+  [ -d overlay ] && cp -r overlay "$VVS_HIL_OUT/"
+fi
 [ $fail -eq 0 ] || { echo "--- cell.log"; tail -20 cell.log; echo "--- controller.log"; tail -20 controller.log; echo "hil positioning: FAILED"; exit 1; }
 echo "hil positioning: all checks passed"

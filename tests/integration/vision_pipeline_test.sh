@@ -65,7 +65,8 @@ server_config() {  # server_config TAUGHT [CAMERAS [M_START F_START]]
   printf 'parts:\n  M: {description: %s/hw/parts/plug.yaml, %s}\n' "$src" "${3:-$truth}"
   printf '  F: {description: %s/hw/parts/jack.yaml, %s}\n' "$src" "${4:-$truth}"
   printf 'pbvs: {gain: 0.2, taught_pose: %s, max_step_mm: 5,\n' "$1"
-  printf '       hand_T_m: {position_mm: [0, 0, 100], rpy_deg: [0, 0, 0]}}\n'
+  printf '       hand_T_m: {position_mm: [0, 0, 100], rpy_deg: [0, 0, 0]},\n'
+  printf '       max_hand_disagreement_mm: 0}\n'  # the sequence's plug is in no hand
   printf 'telemetry: {frames_csv: frames.csv, controller_csv: controller.csv}\n'
   printf 'overlay: {mode: images, path: overlay, every: 10}\n'
 }

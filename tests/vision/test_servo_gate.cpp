@@ -82,3 +82,25 @@ TEST(ServoGate, SettledNeedsBothPositionAndOrientation) {
 }
 
 }  // namespace
+
+TEST(HandAgreement, AnEstimateThatStaysPutWhileTheHandMovesDisagrees) {
+  vvs::server::HandAgreement a;
+  // A constant offset (camera_to_base or grasp error) is no disagreement.
+  const Eigen::Vector3d offset(0.004, -0.002, 0.003);
+  const Eigen::Vector3d start(0.02, 0.01, 0.5);
+  EXPECT_DOUBLE_EQ(a.update(start + offset, start), 0.0);
+  for (int k = 1; k <= 10; ++k) {
+    const Eigen::Vector3d hand = start + k * Eigen::Vector3d(0.001, 0, -0.0005);
+    EXPECT_NEAR(a.update(hand + offset, hand), 0.0, 1e-12) << "following the hand, frame " << k;
+  }
+  // The estimate stops while the hand goes on: the disagreement is the hand's motion since.
+  const Eigen::Vector3d stuck = start + 10 * Eigen::Vector3d(0.001, 0, -0.0005) + offset;
+  double d = 0;
+  for (int k = 11; k <= 20; ++k) {
+    const Eigen::Vector3d hand = start + k * Eigen::Vector3d(0.001, 0, -0.0005);
+    const double now = a.update(stuck, hand);
+    EXPECT_GT(now, d);
+    d = now;
+  }
+  EXPECT_NEAR(d, 10 * Eigen::Vector3d(0.001, 0, -0.0005).norm(), 1e-12);
+}
