@@ -5,11 +5,13 @@
 # servo-controller configuration cell-sim is given (its drives: section).
 robot: ../robots/iiwa14.yaml
 stereo: ../cameras/paper-stereo.yaml
-# Σ_L, the left camera, in the robot base frame: above and in front of the
-# arm, looking down at the parts 0.5 m away (the paper's working distance).
-camera_to_base: {position_mm: [644.241, -222.483, 651.091], rpy_deg: [148.4333, -17.2294, -169.6859]}
+# Σ_L, the left camera, in the robot base frame: above the arm, looking out and
+# down at the parts 0.5 m away (the paper's working distance). The parts face
+# the cameras and so the robot: the hand reaches them pointing down and out,
+# its wrist far from its limits (q6 5-30 deg at the Table I poses).
+camera_to_base: {position_mm: [430.889, 389.093, 651.091], rpy_deg: [148.4333, -17.2294, 10.3141]}
 # ObjectM in the hand (tool) frame: its tip 100 mm out from the flange, pointing away from it.
-grasp: {position_mm: [0, 0, 100], rpy_deg: [180, 0, 0]}
+grasp: {position_mm: [0, 0, 100], rpy_deg: [180, 0, 180]}
 object_m: ../parts/plug.yaml
 object_f:
   description: ../parts/jack.yaml
@@ -17,15 +19,15 @@ object_f:
   # from both cameras' lines of sight (and 48 deg from the vertical), so that
   # the cameras see the plug standing over it from the side, not end-on, and
   # low enough in both images that the Table II path stays in view.
-  position_mm: [412.565, 83.305, 261.450]
-  rpy_deg: [7.6680, -47.5282, 174.0912]
+  position_mm: [662.565, 83.305, 261.450]
+  rpy_deg: [7.6680, -47.5282, -5.9088]
   motion: static              # static | table2 | table2-fast | leave-view | approach (Σ_L)
   motion_start_s: 0           # when the motion starts, s after the first frame
 # The arm at power-on: the plug 60 mm above the jack's socket, beside and turned
 # (Table I starts here), in view of both cameras. start_joints_deg chooses the
 # elbow (arm angle and branch) of the hand pose that puts it there; without
 # start_m_in_f the arm starts at start_joints_deg itself.
-start_m_in_f: {position_mm: [-30, 25, 60], rpy_deg: [15, -10, 20]}
+start_m_in_f: {position_mm: [-30, 25, 60], rpy_deg: [-15, 10, 20]}
 start_joints_deg: [0, 28.678, 0, -99.409, 0, 51.913, 0]
 cameras:
   fps: 25                     # frame rate, [1, 200]

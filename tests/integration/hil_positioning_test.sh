@@ -31,7 +31,8 @@
 # VVS_HIL_START="x y z roll pitch yaw" (mm, deg) where the plug starts in the
 # jack's frame (the cell's start_m_in_f); VVS_HIL_FRAMES bounds each run (600);
 # VVS_HIL_OUT=DIR keeps the CSVs and outputs there with result.txt (one line:
-# task backend method start, the final error per axis, and pass or FAIL), for
+# task backend method start, the final error per axis, settled or unsettled,
+# and pass or FAIL), for
 # bringup/cell-experiments.
 #   hil_positioning_test.sh BIN_DIR [relative|table1|tracking|fault|camera] [TRIALS] [canopen|modbus]
 set -euo pipefail
@@ -146,7 +147,7 @@ for t in $(seq "$trials"); do
     for _ in $(seq 300); do servoing && break; sleep 0.1; done
     kill -USR1 "$cell_pid"  # the jack starts along the Table II path
     sleep 16                 # 14 s of motion, then 2 s at rest
-    kill -INT "$vs_pid"
+    kill -INT "$vs_pid" 2>/dev/null || true  # (it may have stopped on its own: a fault)
     set +e; wait "$vs_pid"; rc=$?; set -e
     cat "run$t.out"
     [ $rc -eq 0 ] && echo "ok: trial $t tracked and ended in an acknowledged hold" ||
@@ -224,8 +225,10 @@ for t in $(seq "$trials"); do
   echo "$errline"
   if [ $within = pass ]; then echo "ok: trial $t within $tol_mm mm and $tol_deg deg per axis"
   else echo "FAIL: trial $t outside $tol_mm mm / $tol_deg deg"; fail=1; fi
-  [ $rc -eq 0 ] && grep -q " settled_run=10 " "run$t.out" || within=FAIL
-  [ -z "${VVS_HIL_OUT:-}" ] || echo "$task $backend $method ${VVS_HIL_START:-default} ${errline#error: } $within" >> "$VVS_HIL_OUT/result.txt"
+  settled=settled
+  [ $rc -eq 0 ] && grep -q " settled_run=10 " "run$t.out" || { settled=unsettled; within=FAIL; }
+  [ -z "${VVS_HIL_OUT:-}" ] ||
+    echo "$task $backend $method ${VVS_HIL_START:-default} ${errline#error: } $settled $within" >> "$VVS_HIL_OUT/result.txt"
 done
 kill -TERM "$cell_pid"; wait "$cell_pid" || true
 grep summary cell.out
