@@ -8,8 +8,9 @@ stereo: ../cameras/paper-stereo.yaml
 # Σ_L, the left camera, in the robot base frame: above the arm, looking out and
 # down at the parts 0.5 m away (the paper's working distance). The parts face
 # the cameras and so the robot: the hand reaches them pointing down and out,
-# its wrist far from its limits (q6 5-30 deg at the Table I poses).
-camera_to_base: {position_mm: [430.889, 389.093, 651.091], rpy_deg: [148.4333, -17.2294, 10.3141]}
+# its elbow and wrist far from their limits and from the wrist's singularity
+# (q4 -70 to -90 deg, q6 30-60 deg at the Table I poses, arm angle 40 deg).
+camera_to_base: {position_mm: [530.889, 389.093, 711.091], rpy_deg: [148.4333, -17.2294, 10.3141]}
 # ObjectM in the hand (tool) frame: its tip 100 mm out from the flange, pointing away from it.
 grasp: {position_mm: [0, 0, 100], rpy_deg: [180, 0, 180]}
 object_m: ../parts/plug.yaml
@@ -19,7 +20,7 @@ object_f:
   # from both cameras' lines of sight (and 48 deg from the vertical), so that
   # the cameras see the plug standing over it from the side, not end-on, and
   # low enough in both images that the Table II path stays in view.
-  position_mm: [662.565, 83.305, 261.450]
+  position_mm: [762.565, 83.305, 321.450]
   rpy_deg: [7.6680, -47.5282, -5.9088]
   motion: static              # static | table2 | table2-fast | leave-view | approach (Σ_L)
   motion_start_s: 0           # when the motion starts, s after the first frame
@@ -28,7 +29,7 @@ object_f:
 # elbow (arm angle and branch) of the hand pose that puts it there; without
 # start_m_in_f the arm starts at start_joints_deg itself.
 start_m_in_f: {position_mm: [-30, 25, 60], rpy_deg: [-15, 10, 20]}
-start_joints_deg: [0, 28.678, 0, -99.409, 0, 51.913, 0]
+start_joints_deg: [-20.178, 47.018, 58.473, -87.941, -90.384, 58.361, 56.906]
 cameras:
   fps: 25                     # frame rate, [1, 200]
   noise: [2, 2]               # sensor noise σ per camera, grey levels, [0, 50]
