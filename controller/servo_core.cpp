@@ -253,6 +253,23 @@ const kin::Joints& ServoCore::tick(std::int64_t now_ns, const drives::DriveFeedb
             : s.status == kin::IkStatus::unreachable ? "the target is out of reach"
                                                      : "invalid IK input");
     }
+    if (!abandon && kin::has_solution(s.status) && config_.max_joint_acceleration_rad_s2 > 0) {
+      // No set-point whose speed jumps: the drives could not follow it.
+      const double dv_max = config_.max_joint_acceleration_rad_s2 * config_.otg.period_s;
+      for (int i = 0; i < kin::kJoints; ++i) {
+        const double qd = (s.q[i] - q_prev_[i]) / config_.otg.period_s;
+        if (std::abs(qd - out_.qd_command[i]) > dv_max) {
+          char detail[96];
+          std::snprintf(detail, sizeof detail,
+                        "joint %d would exceed its acceleration limit (a singularity or a "
+                        "joint limit ahead)",
+                        i + 1);
+          raise(Fault::ik_failed, out_.last_sequence, detail);
+          abandon = true;
+          break;
+        }
+      }
+    }
     if (abandon || !kin::has_solution(s.status)) {
       // The Cartesian path is abandoned: decelerate the joints from where they go.
       joint_stopping_ = true;

@@ -61,6 +61,12 @@ struct CoreConfig {
   double watchdog_cycles = 3.0;  // no packet for k·T while servoing -> stop, hold
   Eigen::AlignedBox3d workspace{Eigen::Vector3d(-1.0, -1.0, 0.0), Eigen::Vector3d(1.0, 1.0, 1.4)};
   double joint_deceleration_rad_s2 = 5.0;  // joint-space stop
+  // The IK's joints may change speed by at most this per second. Near the
+  // wrist's singularity, or where the arm angle turns to keep a joint inside its
+  // limit, a smooth hand path asks for joint accelerations no drive follows
+  // (the drives then fault on following error): stopped instead, in joint space.
+  // 0: not checked (the paper's OTG changes the hand's speed in steps by design).
+  double max_joint_acceleration_rad_s2 = 0.0;
 };
 
 // What the tick publishes each period (copied by value through a triple buffer).

@@ -17,6 +17,9 @@ control:
   max_command_age_ms: 1000    # |own clock - send time| limit, [1, 60000]; needs synced clocks
   watchdog_cycles: 3          # no command for this many T while servoing: stop, hold; [1, 100]
   joint_deceleration_deg_s2: 300  # joint-space stop when the Cartesian path is lost
+  # max_joint_acceleration_deg_s2: 3000  # IK joints changing speed faster stop the arm
+  #                           #   (a singularity or joint limit ahead); [0, 100000], 0: off;
+  #                           #   default 3000 with otg.mode project, 0 with paper
   workspace:                  # the hand must stay in this box (base frame)
     min_mm: [-1000, -1000, 0]
     max_mm: [1000, 1000, 1400]

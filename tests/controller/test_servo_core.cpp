@@ -333,3 +333,42 @@ TEST(ServoCoreReview, PaperStopFromAboveTheSpeedLimitBrakesSmoothly) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(ServoCore, AJointAcceleratingPastItsLimitEndsInAJointSpaceStopNamingIt) {
+  // A limit no motion meets: the first servo step that accelerates a joint
+  // stops the arm, and the stop itself only decelerates (no set-point jump).
+  vvs::controller::CoreConfig c;
+  c.max_joint_acceleration_rad_s2 = 0.05;
+  vvs::test::CoreRig rig(c);
+  rig.send(Mode::enable);
+  for (int k = 0; k < 100; ++k) rig.tick();
+  const double dv = c.joint_deceleration_rad_s2 * c.otg.period_s * (1 + 1e-9);
+  vvs::kin::Joints v_prev = vvs::kin::Joints::Zero();
+  bool stopped = false;
+  for (int k = 0; k < 400; ++k) {
+    const auto& s = k % 10 == 0 && !stopped ? rig.send(Mode::servo, Vector3d(0.002, 0.001, 0))
+                                            : rig.tick();
+    expect_safe(vvs::test::core_model(), s.q_command, s.q_command - s.qd_command * c.otg.period_s,
+                c.otg.period_s, k);
+    if (s.fault != Fault::none) {
+      if (!stopped) {
+        EXPECT_EQ(s.fault, Fault::ik_failed);
+        EXPECT_NE(std::string(s.fault_detail).find("acceleration limit"), std::string::npos)
+            << s.fault_detail;
+      } else {
+        for (int i = 0; i < vvs::kin::kJoints; ++i)
+          EXPECT_LE(std::abs(s.qd_command[i]), std::abs(v_prev[i]) + 1e-12) << "only slowing";
+      }
+      stopped = true;
+      EXPECT_LE((s.qd_command - v_prev).cwiseAbs().maxCoeff(), dv + 1e-9) << "tick " << k;
+    }
+    v_prev = s.qd_command;
+  }
+  EXPECT_TRUE(stopped);
+  EXPECT_EQ(rig.core.state().state, State::fault);
+  EXPECT_TRUE(rig.core.state().qd_command.isZero());
+}
+
+}  // namespace
