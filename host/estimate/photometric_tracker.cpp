@@ -552,7 +552,12 @@ struct PhotometricTracker::Impl {
       for (int l = o.levels - 1; l >= 0; --l) iterations += refine(i, l, x, last);
     // Templates rendered far from the result (after a coarse start) are
     // rendered again there: their off-part fill came from the wrong place.
-    for (int k = 0; !fine_ok && k < o.final_rerenders; ++k) {
+    // So are those of a part that has come (nearly) to rest: warped from up to
+    // refresh_* away, they bias the pose (0.1-0.2 deg on the plug), and at rest
+    // the render is paid once rather than every frame.
+    const bool settling =
+        fine_ok && !moved(x, s.pose, o.refresh_translation_m / 4, o.refresh_rotation_rad / 4);
+    for (int k = 0; (!fine_ok || settling) && k < o.final_rerenders; ++k) {
       const Template& t0 = s.templates[0][0];
       if (!moved(x, t0.rendered_at, o.final_translation_m, o.final_rotation_rad)) break;
       for (int j = 0; j < kCameras; ++j) render_template(i, j, 0, x);

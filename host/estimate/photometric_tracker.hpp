@@ -51,12 +51,13 @@ struct PhotometricOptions {
   double min_gradient = 4.0;             // grey levels per pixel, in the template
   double refresh_translation_m = 0.001;  // re-render the template past this...
   double refresh_rotation_rad = 0.02;    // ...or this (about 1.1°)
-  // After a coarse-to-fine frame (start, re-init, fast motion), the
-  // full-resolution template is rendered again at the result and refined once
-  // more while the result is this far from where the template was rendered
-  // (its background fill and shading then agree), at most `final_rerenders`
-  // times. Frames tracked at full resolution alone skip this (the template is
-  // near, and each render pair costs more than all iterations on llvmpipe).
+  // After a coarse-to-fine frame (start, re-init, fast motion), or where the
+  // part moved less than a quarter of refresh_* since the last frame (coming to
+  // rest), the full-resolution template is rendered again at the result and
+  // refined once more while the result is this far from where the template was
+  // rendered (its background fill and shading then agree), at most
+  // `final_rerenders` times. Other frames skip this (the template is near, and
+  // each render pair costs more than all iterations on llvmpipe).
   double final_translation_m = 0.0001;
   double final_rotation_rad = 0.002;
   int final_rerenders = 2;
