@@ -111,6 +111,12 @@ if(VVS_BUILD_HOST AND VVS_BUILD_CONTROLLER)
                    ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} fault)
   set_tests_properties(hil_cell_bus_loss PROPERTIES LABELS "hil" TIMEOUT 300
                                                     ENVIRONMENT "VVS_HIL_FAULT=bus")
+  # vision-server killed while servoing: the controller's watchdog stops and holds.
+  add_test(NAME hil_cell_vision_server_killed
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
+                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} fault)
+  set_tests_properties(hil_cell_vision_server_killed PROPERTIES LABELS "hil" TIMEOUT 300
+                                                                ENVIRONMENT "VVS_HIL_FAULT=vision")
   # The cameras dark for 1.5 s while servoing: HOLD (camera lost), then the goal.
   add_test(NAME hil_cell_camera_dropout
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh

@@ -160,6 +160,15 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
   const GateLimits limits{v.pbvs.max_position_std_m, v.pbvs.max_rotation_std_rad};
   HandAgreement hand_agreement;
   host::CycleAverage cycle(static_cast<std::size_t>(v.pbvs.cycle_window), nominal_cycle_s);
+  // A paced source's images cannot come faster than they were captured: T is
+  // at least the capture-to-capture average. (Frames queued while the run
+  // started were estimated back to back: T was 6 ms for the first commands of
+  // a 25 frames/s camera, and the controller's watchdog, k·T, stopped the arm.)
+  // A free-running recording is estimated as fast as it goes: T is that.
+  host::CycleAverage captured(static_cast<std::size_t>(v.pbvs.cycle_window), nominal_cycle_s);
+  const auto image_cycle_s = [&] {
+    return v.cameras.realtime ? std::max(cycle.seconds(), captured.seconds()) : cycle.seconds();
+  };
   capture::StereoFrame frame;
   cv::Mat left, right;
   std::vector<estimate::PartEstimate> est;
@@ -184,8 +193,10 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
         ++holds[HoldReason::kCameraLost];
         // The gap is no image cycle: T restarts from its last value when frames return.
         cycle = host::CycleAverage(static_cast<std::size_t>(v.pbvs.cycle_window), cycle.seconds());
+        captured =
+            host::CycleAverage(static_cast<std::size_t>(v.pbvs.cycle_window), captured.seconds());
         spdlog::warn("no stereo pair for {:.0f} ms: holding", v.cameras.timeout_s * 1e3);
-        ctl.send(still_command(++sequence, vvs::v1::COMMAND_MODE_HOLD, cycle.seconds()));
+        ctl.send(still_command(++sequence, vvs::v1::COMMAND_MODE_HOLD, image_cycle_s()));
         continue;
       }
       if (st == capture::ReadStatus::kEnd) break;
@@ -200,13 +211,14 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
       const double est_s =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       cycle.tick(monotonic_ns());
+      captured.tick(frame.capture_time_ns());
       ++frames;
 
       FrameRecord rec;
       rec.frame = frames;
       rec.sequence_frame = frame.sequence_frame;
       rec.capture_time_ns = frame.capture_time_ns();
-      rec.cycle_s = cycle.seconds();
+      rec.cycle_s = image_cycle_s();
       rec.estimate_s = est_s;
       rec.parts[0] = &est[0];
       rec.parts[1] = &est[1];
@@ -300,7 +312,7 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
   bool acknowledged = false;
   if (!faulted) {
     const std::uint64_t last = ++sequence;
-    ctl.send(still_command(last, vvs::v1::COMMAND_MODE_HOLD, cycle.seconds()));
+    ctl.send(still_command(last, vvs::v1::COMMAND_MODE_HOLD, image_cycle_s()));
     acknowledged = ctl.wait(
         [last](const ControllerStatus& s) {
           return s.faulted || (s.latest.last_command_sequence() == last &&

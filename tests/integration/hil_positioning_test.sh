@@ -21,6 +21,9 @@
 #     controller stops, vision-server stops all motion and exits 3 naming the
 #     reason; a restarted vision-server re-enables the drives and completes the
 #     move without a jump (the drives' following error stays small).
+#     vision: vision-server is killed (SIGKILL) while servoing: the
+#     controller's watchdog stops the arm and holds, saying why in its log; a
+#     restarted vision-server completes the move.
 #   camera: the relative move with cell-sim's cameras dark for 1.5 s while the
 #     arm servoes: vision-server holds (camera lost), then completes the move.
 # Both: no drive loses power while moving; figures are printed either way.
@@ -176,7 +179,9 @@ for t in $(seq "$trials"); do
     "$bin/vision-server" --config vision-server-cell.yaml run --frames "$frames" > "fault$t.out" 2> "fault$t.err" &
     vs_pid=$!
     for _ in $(seq 300); do servoing && break; sleep 0.1; done
-    if [ "$fault_kind" = bus ]; then
+    if [ "$fault_kind" = vision ]; then
+      kill -KILL "$vs_pid"
+    elif [ "$fault_kind" = bus ]; then
       "$bin/fakecan-fault" --port "$hub_port" can1 bus-off-ms 300 > bus-fault.out 2>&1 ||
         { cat bus-fault.out; echo "FAIL: fakecan-fault"; fail=1; }
     else
@@ -184,13 +189,20 @@ for t in $(seq "$trials"); do
     fi
     set +e; timeout 60 tail --pid="$vs_pid" -f /dev/null; wait "$vs_pid"; frc=$?; set -e
     cat "fault$t.out" "fault$t.err"
-    [ $frc -eq 3 ] && echo "ok: vision-server stopped motion on the controller's fault (exit 3)" ||
-      { echo "FAIL: vision-server exited $frc after the drive fault, expected 3"; fail=1; }
+    if [ "$fault_kind" = vision ]; then
+      for _ in $(seq 50); do grep -q "no command for .* while servoing: stopped, holding" controller.log && break; sleep 0.1; done
+      grep -q "no command for .* while servoing: stopped, holding" controller.log &&
+        echo "ok: the controller's watchdog stopped the arm: $(grep -o 'no command for .*' controller.log | head -1)" ||
+        { echo "FAIL: no watchdog stop in the controller's log"; fail=1; }
+    elif [ $frc -eq 3 ]; then echo "ok: vision-server stopped motion on the controller's fault (exit 3)"
+    else echo "FAIL: vision-server exited $frc after the fault, expected 3"; fail=1; fi
     reason="joint 5.*EMCY 0x7305 position encoder error"
     [ "$fault_kind" = bus ] && reason="can1"
-    grep -q "motion stopped: the controller reported a fault: .*$reason" "fault$t.err" &&
-      echo "ok: the reason reached vision-server: $(grep -o 'reported a fault: .*' "fault$t.err" | head -1)" ||
-      { echo "FAIL: no '$reason' in the stop reason"; fail=1; }
+    if [ "$fault_kind" != vision ]; then
+      grep -q "motion stopped: the controller reported a fault: .*$reason" "fault$t.err" &&
+        echo "ok: the reason reached vision-server: $(grep -o 'reported a fault: .*' "fault$t.err" | head -1)" ||
+        { echo "FAIL: no '$reason' in the stop reason"; fail=1; }
+    fi
     [ "$fault_kind" = bus ] && sleep 1  # the bus is back; the controller re-enables on ENABLE
   fi
   if [ "$task" = camera ]; then
