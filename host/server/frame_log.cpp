@@ -66,8 +66,10 @@ void FrameLog::write(const FrameRecord& r) {
     else
       std::fputs(",,", file_);
   }
-  if (r.hand_disagreement_m) std::fprintf(file_, ",%.4f", *r.hand_disagreement_m * 1e3);
-  else std::fputc(',', file_);
+  if (r.hand_disagreement_m)
+    std::fprintf(file_, ",%.4f", *r.hand_disagreement_m * 1e3);
+  else
+    std::fputc(',', file_);
   std::fputc('\n', file_);
   std::fflush(file_);  // a line per frame: readers (tests, plots) follow it live
 }

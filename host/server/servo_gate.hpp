@@ -17,9 +17,9 @@ enum class HoldReason {
   kLostF,       // ... ObjectF
   kUncertainM,  // tracked, but the covariance is above the gate
   kUncertainF,
-  kNotFinite,   // the law produced NaN/inf (never sent)
-  kCameraLost,  // no stereo pair within the camera timeout
-  kStarting,    // before the first estimate
+  kNotFinite,      // the law produced NaN/inf (never sent)
+  kCameraLost,     // no stereo pair within the camera timeout
+  kStarting,       // before the first estimate
   kHandDisagrees,  // ObjectM's estimate does not move as the hand holding it does
 };
 const char* to_string(HoldReason reason);

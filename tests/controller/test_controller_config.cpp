@@ -95,11 +95,12 @@ TEST(ControllerConfig, TheJointAccelerationGuardFollowsTheOtgMode) {
   vvs::test::write_key(dir.path());
   const auto paper = vvs::controller::load_controller_config(dir.write("a.yaml", kGood));
   EXPECT_EQ(paper.core.max_joint_acceleration_rad_s2, 0.0) << "the paper's OTG steps the speed";
-  const auto project =
-      vvs::controller::load_controller_config(dir.write("b.yaml", kGood + "otg: {mode: project}\n"));
+  const auto project = vvs::controller::load_controller_config(
+      dir.write("b.yaml", kGood + "otg: {mode: project}\n"));
   EXPECT_NEAR(project.core.max_joint_acceleration_rad_s2, 3000 * M_PI / 180, 1e-9);
   std::string set = kGood;
-  set.replace(set.find("max_step_deg: 5}"), 16, "max_step_deg: 5, max_joint_acceleration_deg_s2: 500}");
+  set.replace(set.find("max_step_deg: 5}"), 16,
+              "max_step_deg: 5, max_joint_acceleration_deg_s2: 500}");
   const auto given = vvs::controller::load_controller_config(dir.write("c.yaml", set));
   EXPECT_NEAR(given.core.max_joint_acceleration_rad_s2, 500 * M_PI / 180, 1e-9);
 }

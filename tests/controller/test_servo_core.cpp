@@ -348,8 +348,8 @@ TEST(ServoCore, AJointAcceleratingPastItsLimitEndsInAJointSpaceStopNamingIt) {
   vvs::kin::Joints v_prev = vvs::kin::Joints::Zero();
   bool stopped = false;
   for (int k = 0; k < 400; ++k) {
-    const auto& s = k % 10 == 0 && !stopped ? rig.send(Mode::servo, Vector3d(0.002, 0.001, 0))
-                                            : rig.tick();
+    const auto& s =
+        k % 10 == 0 && !stopped ? rig.send(Mode::servo, Vector3d(0.002, 0.001, 0)) : rig.tick();
     expect_safe(vvs::test::core_model(), s.q_command, s.q_command - s.qd_command * c.otg.period_s,
                 c.otg.period_s, k);
     if (s.fault != Fault::none) {
