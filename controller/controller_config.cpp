@@ -23,6 +23,17 @@ ControllerConfig load_controller_config(const std::filesystem::path& file) {
   }
 
   auto control = root.section("control");
+  // Commands stay this far inside the robot file's joint limits: a stop that
+  // ends at a limit leaves the drive room to settle (a simulated one overshot
+  // q6's limit by 0.02 deg), as a robot's soft limits sit inside its hard ones.
+  const double margin = control.number("joint_limit_margin_deg", 0.0, 10.0, 1.0) * kDeg;
+  for (auto& l : c.robot.limits) {
+    if (l.max_rad - l.min_rad <= 2 * margin)
+      control.fail("joint_limit_margin_deg",
+                   "leaves a joint of " + c.robot_file.string() + " no range to move in");
+    l.min_rad += margin;
+    l.max_rad -= margin;
+  }
   c.core.otg.period_s = control.number("period_ms", 0.125, 10.0) * 1e-3;
   c.limits.max_step_m = control.number("max_step_mm", 0.01, 100.0) * 1e-3;
   c.limits.max_step_rad = control.number("max_step_deg", 0.01, 30.0) * kDeg;

@@ -17,6 +17,7 @@ control:
   max_command_age_ms: 1000    # |own clock - send time| limit, [1, 60000]; needs synced clocks
   watchdog_cycles: 3          # no command for this many T while servoing: stop, hold; [1, 100]
   joint_deceleration_deg_s2: 300  # joint-space stop when the Cartesian path is lost
+  joint_limit_margin_deg: 1   # commands stay this far inside the robot's joint limits, [0, 10]
   # max_joint_acceleration_deg_s2: 3000  # IK joints changing speed faster stop the arm
   #                           #   (a singularity or joint limit ahead); [0, 100000], 0: off;
   #                           #   default 3000 with otg.mode project, 0 with paper

@@ -105,3 +105,25 @@ TEST(ControllerConfig, TheJointAccelerationGuardFollowsTheOtgMode) {
   EXPECT_NEAR(given.core.max_joint_acceleration_rad_s2, 500 * M_PI / 180, 1e-9);
 }
 }  // namespace
+
+namespace {
+TEST(ControllerConfig, CommandsKeepAMarginInsideTheRobotsJointLimits) {
+  vvs::test::TempDir dir;
+  vvs::test::write_key(dir.path());
+  const auto file = vvs::kin::load_robot(VVS_SOURCE_DIR "/hw/robots/iiwa14.yaml");
+  const auto c = vvs::controller::load_controller_config(dir.write("a.yaml", kGood));
+  for (std::size_t i = 0; i < file.limits.size(); ++i) {
+    EXPECT_NEAR(c.robot.limits[i].max_rad, file.limits[i].max_rad - M_PI / 180, 1e-12);
+    EXPECT_NEAR(c.robot.limits[i].min_rad, file.limits[i].min_rad + M_PI / 180, 1e-12);
+  }
+  std::string none = kGood;
+  none.replace(none.find("max_step_deg: 5}"), 16, "max_step_deg: 5, joint_limit_margin_deg: 0}");
+  EXPECT_EQ(
+      vvs::controller::load_controller_config(dir.write("b.yaml", none)).robot.limits[5].max_rad,
+      file.limits[5].max_rad);
+  std::string wide = kGood;
+  wide.replace(wide.find("max_step_deg: 5}"), 16, "max_step_deg: 5, joint_limit_margin_deg: 11}");
+  EXPECT_NE(error_for(wide).find("control.joint_limit_margin_deg"), std::string::npos)
+      << error_for(wide);
+}
+}  // namespace
