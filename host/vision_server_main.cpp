@@ -190,7 +190,8 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   run_cmd
       ->add_option("--until-settled", run.until_settled,
-                   "stop after this many settled frames in a row (0: never)")
+                   "stop once the mean error of the last N servo frames is within "
+                   "pbvs.settle_mm/settle_deg (0: never)")
       ->check(CLI::NonNegativeNumber);
   vvs::server::TeachOptions teach;
   auto* teach_cmd = app.add_subcommand("teach", "store ObjectM's pose relative to ObjectF");

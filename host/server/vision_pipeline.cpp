@@ -177,6 +177,14 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
   std::uint64_t frames = 0, servo = 0, camera_timeouts = 0;
   std::vector<std::uint64_t> frame_commands;  // sequences of the commands made from frames
   int settled_run = 0;
+  // --until-settled N stops once the mean error of the last N servo frames is
+  // within the settle tolerances: at a tolerance near the estimates' noise, N
+  // single frames in a row within it are rare, and the mean is what the arm
+  // follows. A hold empties the window.
+  const std::size_t window = static_cast<std::size_t>(std::max(1, options.until_settled));
+  std::vector<Eigen::Matrix<double, 6, 1>> recent(window);
+  std::size_t recent_n = 0, recent_next = 0;
+  bool window_settled = false;
   Eigen::Vector3d commanded = Eigen::Vector3d::Zero();
   Eigen::Matrix<double, 6, 1> last_error = Eigen::Matrix<double, 6, 1>::Zero();
   std::string failure;
@@ -255,6 +263,19 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
         rec.settled = settled(out.error, v.pbvs.settle_m, v.pbvs.settle_rad);
       }
       settled_run = rec.settled ? settled_run + 1 : 0;
+      if (rec.hold == HoldReason::kNone) {
+        recent[recent_next] = out.error;
+        recent_next = (recent_next + 1) % window;
+        recent_n = std::min(recent_n + 1, window);
+      } else {
+        recent_n = 0;
+      }
+      if (options.until_settled > 0 && recent_n == window) {
+        Eigen::Matrix<double, 6, 1> mean = Eigen::Matrix<double, 6, 1>::Zero();
+        for (const auto& e : recent) mean += e;
+        window_settled =
+            settled(mean / static_cast<double>(window), v.pbvs.settle_m, v.pbvs.settle_rad);
+      }
       const bool moves = rec.hold == HoldReason::kNone;
       rec.mode = moves ? "SERVO" : "HOLD";
       if (moves) {
@@ -297,7 +318,10 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
         overlay->draw(frames, left, right, est, caption);
       }
       if (options.max_frames > 0 && frames >= static_cast<std::uint64_t>(options.max_frames)) break;
-      if (options.until_settled > 0 && settled_run >= options.until_settled) break;
+      if (window_settled) {
+        settled_run = options.until_settled;  // the summary's settled_run=N: settled
+        break;
+      }
     }
   } catch (const std::exception& e) {
     // Estimation, overlay or log trouble: end like any failure, in a held arm.

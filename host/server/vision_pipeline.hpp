@@ -20,8 +20,9 @@
 namespace vvs::server {
 
 struct RunOptions {
-  int max_frames = 0;        // stop after this many frames (0: when the source ends)
-  int until_settled = 0;     // stop after this many settled frames in a row (0: never)
+  int max_frames = 0;  // stop after this many frames (0: when the source ends)
+  int until_settled =
+      0;  // stop once the mean error of this many servo frames is settled (0: never)
   double ack_timeout_s = 2;  // enable and final-hold acknowledgements
 };
 

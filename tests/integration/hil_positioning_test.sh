@@ -43,8 +43,8 @@ bin=$(cd "${1:?usage: hil_positioning_test.sh BIN_DIR [relative|table1] [TRIALS]
 task=${2:-relative}
 trials=${3:-1}
 backend=${4:-canopen}
-step_mm=5 step_deg=2
-[ "$task" = table1 ] && { step_mm=1.5; step_deg=0.5; }
+step_mm=5 step_deg=2 settle_mm=0.1 settle_deg=0.1
+[ "$task" = table1 ] && { step_mm=1.5; step_deg=0.5; settle_deg=0.05; }
 src=$(cd "$(dirname "$0")/../.." && pwd)
 name=hil-positioning
 [ -z "${VVS_HIL_OUT:-}" ] || { mkdir -p "$VVS_HIL_OUT"; VVS_HIL_OUT=$(cd "$VVS_HIL_OUT" && pwd); }
@@ -115,7 +115,9 @@ echo "ok: cell-sim's drives ($backend) enabled by servo-controller; frames in $s
   printf 'pbvs: {gain: %s, taught_pose: goal.yaml, max_step_mm: %s, max_step_deg: %s,\n' \
     "${VVS_HIL_GAIN:-0.3}" "${VVS_HIL_MAX_STEP_MM:-$step_mm}" "${VVS_HIL_MAX_STEP_DEG:-$step_deg}"
   grep '^grasp:' cell.yaml | sed 's/^grasp:/       hand_T_m:/; s/$/,/'
-  printf '       settle_mm: 0.1, settle_deg: 0.1}\n'
+  # Settled: 10 frames in a row within the target as the estimates see it
+  # (table1: the issue's 0.1 mm / 0.05 deg).
+  printf '       settle_mm: %s, settle_deg: %s}\n' "$settle_mm" "$settle_deg"
   printf 'telemetry: {frames_csv: frames.csv, controller_csv: controller.csv}\n'
   # VVS_HIL_OVERLAY=N: every N-th frame's outlines as PNGs in the work folder's overlay/.
   [ -z "${VVS_HIL_OVERLAY:-}" ] || printf 'overlay: {mode: images, path: overlay, every: %s}\n' "$VVS_HIL_OVERLAY"
