@@ -47,7 +47,8 @@ pbvs:
   max_step_deg: 1             # [0.001, 30]; likewise max_step_deg
   max_position_std_mm: 1      # quality gate: a less certain estimate sends HOLD, [0.0001, 100]
   max_rotation_std_deg: 0.5   # [0.0001, 30]
-  settle_mm: 0.1              # |e| below both: settled (run --until-settled N), [0, 100]
+  settle_mm: 0.1              # mean |e| of the last N frames below both: settled
+                              #   (run --until-settled N stops there), [0, 100]
   settle_deg: 0.05            # [0, 30]
   cycle_window: 10            # T: moving average over this many image cycles, [1, 1000]
   max_hand_disagreement_mm: 5 # ObjectM's estimated motion vs the hand's: HOLD past it,
