@@ -160,14 +160,15 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
   const GateLimits limits{v.pbvs.max_position_std_m, v.pbvs.max_rotation_std_rad};
   HandAgreement hand_agreement;
   host::CycleAverage cycle(static_cast<std::size_t>(v.pbvs.cycle_window), nominal_cycle_s);
-  // A paced source's images cannot come faster than they were captured: T is
-  // at least the capture-to-capture average. (Frames queued while the run
-  // started were estimated back to back: T was 6 ms for the first commands of
-  // a 25 frames/s camera, and the controller's watchdog, k·T, stopped the arm.)
-  // A free-running recording is estimated as fast as it goes: T is that.
-  host::CycleAverage captured(static_cast<std::size_t>(v.pbvs.cycle_window), nominal_cycle_s);
+  // A paced source's images cannot come faster than its frame rate: T is at
+  // least the nominal frame period. (Frames queued while the run started were
+  // estimated back to back: T was 6 ms for the first commands of a 25 frames/s
+  // camera, and the controller's watchdog, k·T, stopped the arm. Capture stamps
+  // are no floor: a stale first frame after a restart made T 202 ms, above the
+  // controller's limit.) A free-running recording is estimated as fast as it
+  // goes: T is that.
   const auto image_cycle_s = [&] {
-    return v.cameras.realtime ? std::max(cycle.seconds(), captured.seconds()) : cycle.seconds();
+    return v.cameras.realtime ? std::max(cycle.seconds(), nominal_cycle_s) : cycle.seconds();
   };
   capture::StereoFrame frame;
   cv::Mat left, right;
@@ -201,8 +202,6 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
         ++holds[HoldReason::kCameraLost];
         // The gap is no image cycle: T restarts from its last value when frames return.
         cycle = host::CycleAverage(static_cast<std::size_t>(v.pbvs.cycle_window), cycle.seconds());
-        captured =
-            host::CycleAverage(static_cast<std::size_t>(v.pbvs.cycle_window), captured.seconds());
         spdlog::warn("no stereo pair for {:.0f} ms: holding", v.cameras.timeout_s * 1e3);
         ctl.send(still_command(++sequence, vvs::v1::COMMAND_MODE_HOLD, image_cycle_s()));
         continue;
@@ -219,7 +218,6 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
       const double est_s =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       cycle.tick(monotonic_ns());
-      captured.tick(frame.capture_time_ns());
       ++frames;
 
       FrameRecord rec;
