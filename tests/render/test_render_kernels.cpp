@@ -24,8 +24,8 @@ struct Kernels : ::testing::Test {
   Eigen::Isometry3d truth = [] {
     Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
     // Turned half about x: the plug's frame runs from its tip back along the pin
-    // (hw/parts/make_parts.py), and this shows the camera the faces it did before.
-    t.linear() = (Eigen::AngleAxisd(0.6, Eigen::Vector3d(1, 0.4, 0.2).normalized()) *
+    // (hw/parts/make_parts.py); this shows the camera its grip and pin from the side.
+    t.linear() = (Eigen::AngleAxisd(0.6, Eigen::Vector3d(-1, 0.4, 0.2).normalized()) *
                   Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()))
                      .toRotationMatrix();
     t.translation() = Eigen::Vector3d(0.005, -0.01, 0.45);
@@ -186,9 +186,9 @@ TEST_F(Kernels, GaussNewtonOnOneTemplateRecoversALateralOffset) {
   }
   const Eigen::Vector3d error = (o.delta * start).translation() - truth.translation();
   EXPECT_LT(error.head<2>().norm(), 0.0001) << error.transpose();  // from 2.5 mm to < 0.1 mm
-  // Down to the noise (σ² = 4) plus texture resampling (about 26 grey² per pixel
-  // on the faces this view shows; the cost starts at about 430).
-  EXPECT_LT(last.cost / last.pixels, 0.08 * first.cost / first.pixels);
+  // Down to the noise (σ² = 4) plus texture resampling (about 19 grey² per pixel
+  // in this view, from about 660 at the start).
+  EXPECT_LT(last.cost / last.pixels, 0.05 * first.cost / first.pixels);
 }
 
 TEST_F(Kernels, KernelsRefuseWindowsTheirInputsDoNotCover) {
