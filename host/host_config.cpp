@@ -79,6 +79,11 @@ PbvsConfig read_pbvs(ConfigSection root) {
   PbvsConfig p;
   auto s = root.section("pbvs");
   p.law.gain = s.number("gain", 0.001, 1.0);
+  p.law.fine_gain = s.number("fine_gain", 0.0, 1.0, 0.0);
+  if (p.law.fine_gain > p.law.gain)
+    s.fail("fine_gain", "must not exceed gain (it is the gain at the goal, gain the one away)");
+  p.law.fine_m = s.number("fine_mm", 0.001, 100.0, 1.0) * 1e-3;
+  p.law.fine_rad = s.number("fine_deg", 0.001, 30.0, 0.5) * kDeg;
   p.law.orientation = s.choice("orientation_error", {"so3", "paper"}, "so3") == "paper"
                           ? pbvs::OrientationError::kPaper
                           : pbvs::OrientationError::kSo3;

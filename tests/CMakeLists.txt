@@ -45,6 +45,7 @@ if(VVS_BUILD_HOST)
   vvs_add_gtest(test_vision LABEL vision
     SOURCES vision/test_host_config.cpp vision/test_cycle_average.cpp vision/test_pbvs_law.cpp
             vision/test_taught_pose.cpp vision/test_stereo_pairer.cpp vision/test_servo_gate.cpp
+            vision/test_controller_link.cpp
     LIBS vvs_host vvs_pbvs vvs_common vvs_server)
   vvs_add_gtest(test_camera_sources LABEL vision
     SOURCES vision/test_camera_sources.cpp vision/test_overlay.cpp
@@ -122,6 +123,32 @@ if(VVS_BUILD_HOST AND VVS_BUILD_CONTROLLER)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
                    ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} camera)
   set_tests_properties(hil_cell_camera_dropout PROPERTIES LABELS "hil" TIMEOUT 300)
+  # servo-controller killed while servoing: vision-server stops on the silence,
+  # the drives' heartbeat consumers stop the arm; a new controller completes the move.
+  add_test(NAME hil_cell_controller_killed
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
+                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} fault)
+  set_tests_properties(hil_cell_controller_killed PROPERTIES LABELS "hil" TIMEOUT 300
+                                                             ENVIRONMENT "VVS_HIL_FAULT=controller")
+  # cell-sim killed (the cell loses power): the controller stops on the lost bus;
+  # the cell back where the arm stood and a new controller complete the move.
+  add_test(NAME hil_cell_cell_killed
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
+                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} fault)
+  set_tests_properties(hil_cell_cell_killed PROPERTIES LABELS "hil" TIMEOUT 300
+                                                       ENVIRONMENT "VVS_HIL_FAULT=cell")
+  # A bar hides the plug for 1.5 s: HOLD (ObjectM lost), then the goal.
+  add_test(NAME hil_cell_occlusion
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
+                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} camera)
+  set_tests_properties(hil_cell_occlusion PROPERTIES LABELS "hil" TIMEOUT 300
+                                                     ENVIRONMENT "VVS_HIL_FAULT=occlusion")
+  # The jack leaves the view and comes back (3 s): HOLD (ObjectF lost), then the goal.
+  add_test(NAME hil_cell_jack_leaves_view
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
+                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} camera)
+  set_tests_properties(hil_cell_jack_leaves_view PROPERTIES LABELS "hil" TIMEOUT 300
+                                                            ENVIRONMENT "VVS_HIL_FAULT=leave")
 endif()
 
 add_subdirectory(tools)

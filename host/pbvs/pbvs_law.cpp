@@ -1,5 +1,6 @@
 #include "host/pbvs/pbvs_law.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace vvs::pbvs {
@@ -28,6 +29,12 @@ Eigen::Matrix3d from_rpy(const Eigen::Vector3d& v) {
       .toRotationMatrix();
 }
 
+double effective_gain(const PbvsParameters& k, const Eigen::Matrix<double, 6, 1>& e) {
+  if (!(k.fine_gain > 0)) return k.gain;
+  const double r = std::max(e.head<3>().norm() / k.fine_m, e.tail<3>().norm() / k.fine_rad);
+  return k.fine_gain + (k.gain - k.fine_gain) * std::min(1.0, r);
+}
+
 PbvsOutput pbvs_step(const PbvsParameters& k, const PbvsInput& in) {
   PbvsOutput out;
   if (k.orientation == OrientationError::kSo3) {
@@ -46,8 +53,9 @@ PbvsOutput pbvs_step(const PbvsParameters& k, const PbvsInput& in) {
   // the translation while the body turns: Δp_H = Δp_M + S(T) Δo.
   const Eigen::Vector3d v = out.error.head<3>() + skew(in.hand_to_m_left) * out.error.tail<3>();
   const Eigen::Matrix3d left_to_base = k.base_to_left.transpose();
-  out.dp = -k.gain * (left_to_base * v);
-  out.dw = -k.gain * (left_to_base * out.error.tail<3>());
+  const double gain = effective_gain(k, out.error);
+  out.dp = -gain * (left_to_base * v);
+  out.dw = -gain * (left_to_base * out.error.tail<3>());
   return out;
 }
 

@@ -21,7 +21,15 @@ namespace vvs::pbvs {
 enum class OrientationError { kSo3, kPaper };
 
 struct PbvsParameters {
-  double gain = 0.5;                                           // λ, per command
+  double gain = 0.5;  // λ, per command
+  // Fine approach (0: off): within fine_m and fine_rad of the goal λ falls
+  // linearly with the larger of the two error ratios, to fine_gain at zero.
+  // At rest the hand follows an average of about 2/λ frames' estimates, so a
+  // low gain there averages their noise away (the stationary spread goes as
+  // √(λ / (2 − λ)) of one frame's) while the approach keeps `gain`'s speed.
+  double fine_gain = 0;
+  double fine_m = 0.001;
+  double fine_rad = 0.5 * 3.14159265358979323846 / 180;
   Eigen::Matrix3d base_to_left = Eigen::Matrix3d::Identity();  // R_L: Σ -> Σ_L
   OrientationError orientation = OrientationError::kSo3;
 };
@@ -42,6 +50,9 @@ struct PbvsOutput {
 // Roll, pitch, yaw (R = Rz(yaw) Ry(pitch) Rx(roll)) and back, for the paper mode.
 Eigen::Vector3d rpy(const Eigen::Matrix3d& r);
 Eigen::Matrix3d from_rpy(const Eigen::Vector3d& rpy);
+
+// λ for an error e (`gain` unless the fine approach is on and e is inside it).
+double effective_gain(const PbvsParameters& parameters, const Eigen::Matrix<double, 6, 1>& e);
 
 PbvsOutput pbvs_step(const PbvsParameters& parameters, const PbvsInput& input);
 

@@ -9,8 +9,11 @@
 
 namespace vvs::server {
 
-ControllerLink::ControllerLink(const proto::Link& link, const std::filesystem::path& csv)
-    : link_(link), endpoint_(link.open(proto::PeerRole::host, proto::PeerRole::controller)) {
+ControllerLink::ControllerLink(const proto::Link& link, const std::filesystem::path& csv,
+                               double silence_s)
+    : link_(link),
+      silence_ns_(static_cast<std::int64_t>(silence_s * 1e9)),
+      endpoint_(link.open(proto::PeerRole::host, proto::PeerRole::controller)) {
   if (!csv.empty()) {
     csv_.open(csv);
     if (!csv_) throw std::runtime_error("cannot write " + csv.string());
@@ -83,7 +86,18 @@ void ControllerLink::receive_loop() {
       changed_.notify_all();
       return;
     }
-    if (!got || !in.envelope.has_telemetry()) continue;
+    if (!got || !in.envelope.has_telemetry()) {
+      std::lock_guard lock(mutex_);
+      const std::int64_t quiet_ns = monotonic_ns() - status_.last_telemetry_ns;
+      if (status_.seen && !status_.faulted && quiet_ns > silence_ns_) {
+        status_.faulted = true;
+        status_.fault = "the controller went silent: no telemetry for " +
+                        std::to_string(quiet_ns / 1'000'000) + " ms";
+        spdlog::error("{}", status_.fault);
+        changed_.notify_all();
+      }
+      continue;
+    }
     const auto& t = in.envelope.telemetry();
     std::lock_guard lock(mutex_);
     // Older than the newest is reordered, unless far older: a restarted controller
@@ -107,6 +121,7 @@ void ControllerLink::receive_loop() {
     if (!status_.seen) status_.first = t;
     status_.latest = t;
     status_.seen = true;
+    status_.last_telemetry_ns = monotonic_ns();
     ++status_.telemetry;
     log_csv(t);
     changed_.notify_all();

@@ -26,11 +26,12 @@
 namespace vvs::server {
 
 struct ControllerStatus {
-  bool seen = false;                 // any telemetry yet
-  bool faulted = false;              // a fault reported since the last clear_fault()
-  std::string fault;                 // its reason, as the controller words it
-  vvs::v1::Telemetry first, latest;  // the first and the newest telemetry
-  std::uint64_t telemetry = 0;       // messages received
+  bool seen = false;                   // any telemetry yet
+  bool faulted = false;                // a fault reported since the last clear_fault()
+  std::string fault;                   // its reason, as the controller words it
+  vvs::v1::Telemetry first, latest;    // the first and the newest telemetry
+  std::uint64_t telemetry = 0;         // messages received
+  std::int64_t last_telemetry_ns = 0;  // monotonic time of the newest
 };
 
 // A command the controller reported applied, and its capture-to-motion latency.
@@ -41,8 +42,11 @@ struct AppliedCommand {
 
 class ControllerLink {
  public:
-  // `csv` (empty: none) gets one line per telemetry message.
-  ControllerLink(const proto::Link& link, const std::filesystem::path& csv);
+  // `csv` (empty: none) gets one line per telemetry message. Telemetry that
+  // stops for `silence_s` once it has started counts as a fault (the
+  // controller died, or the network between went down): the controller sends
+  // it at a fixed rate in every state, so silence is never normal.
+  ControllerLink(const proto::Link& link, const std::filesystem::path& csv, double silence_s = 0.5);
   ~ControllerLink();
   ControllerLink(const ControllerLink&) = delete;
   ControllerLink& operator=(const ControllerLink&) = delete;
@@ -69,6 +73,7 @@ class ControllerLink {
   void log_csv(const vvs::v1::Telemetry& t);
 
   const proto::Link& link_;
+  const std::int64_t silence_ns_;
   std::unique_ptr<proto::SecureEndpoint> endpoint_;
   mutable std::mutex mutex_;
   mutable std::condition_variable changed_;

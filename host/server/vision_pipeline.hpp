@@ -27,7 +27,7 @@ struct RunOptions {
 };
 
 // Exit codes: 0 done and acknowledged; 1 failure (named on stderr);
-// 3 the controller reported a fault (motion stopped).
+// 3 the controller reported a fault or went silent (motion stopped).
 int run_pipeline(const host::HostConfig& config, const proto::Link& link,
                  const RunOptions& options);
 

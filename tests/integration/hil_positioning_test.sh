@@ -24,13 +24,23 @@
 #     vision: vision-server is killed (SIGKILL) while servoing: the
 #     controller's watchdog stops the arm and holds, saying why in its log; a
 #     restarted vision-server completes the move.
-#   camera: the relative move with cell-sim's cameras dark for 1.5 s while the
-#     arm servoes: vision-server holds (camera lost), then completes the move.
+#     controller: servo-controller is killed (SIGKILL): vision-server stops on
+#     the telemetry's silence (exit 3), the drives' heartbeat consumers stop
+#     the arm; a new controller configures them and the next run completes.
+#     cell: cell-sim is killed (the cell loses power): the controller stops on
+#     the lost bus (exit 3 with its reason); cell-sim again from the joints
+#     where the arm stood, and a new controller, complete the move.
+#   camera: the relative move with an event in cell-sim's cameras while the
+#     arm servoes (VVS_HIL_FAULT): dropout (default), the cameras dark for
+#     1.5 s; occlusion, a bar in front of the plug for 1.5 s; leave, the jack
+#     leaves the view and comes back (3 s). vision-server holds (camera lost,
+#     ObjectM or ObjectF lost), then completes the move.
 # Both: no drive loses power while moving; figures are printed either way.
 # BACKEND modbus puts cell-sim's drives behind a Modbus TCP gateway instead.
-# VVS_HIL_GAIN, VVS_HIL_MAX_STEP_MM, VVS_HIL_MAX_STEP_DEG tune the servo (0.3, and
-# steps of 5 mm / 2 deg; table1: 1.5 mm / 0.5 deg, which keeps the plug tracked
-# on the 70 mm, 30 deg approach). VVS_HIL_METHOD picks the estimator (ours);
+# VVS_HIL_GAIN, VVS_HIL_FINE_GAIN, VVS_HIL_MAX_STEP_MM, VVS_HIL_MAX_STEP_DEG tune
+# the servo (0.3, no fine approach, and steps of 5 mm / 2 deg; table1: fine gain
+# 0.1 within 1 mm / 0.5 deg, steps of 1.5 mm / 0.5 deg, which keeps the plug
+# tracked on the 70 mm, 30 deg approach). VVS_HIL_METHOD picks the estimator (ours);
 # VVS_HIL_START="x y z roll pitch yaw" (mm, deg) where the plug starts in the
 # jack's frame (the cell's start_m_in_f); VVS_HIL_FRAMES bounds each run (600);
 # VVS_HIL_OUT=DIR keeps the CSVs and outputs there with result.txt (one line:
@@ -43,8 +53,8 @@ bin=$(cd "${1:?usage: hil_positioning_test.sh BIN_DIR [relative|table1] [TRIALS]
 task=${2:-relative}
 trials=${3:-1}
 backend=${4:-canopen}
-step_mm=5 step_deg=2 settle_mm=0.1 settle_deg=0.1
-[ "$task" = table1 ] && { step_mm=1.5; step_deg=0.5; settle_deg=0.05; }
+step_mm=5 step_deg=2 settle_mm=0.1 settle_deg=0.1 fine_gain=0
+[ "$task" = table1 ] && { step_mm=1.5; step_deg=0.5; settle_deg=0.05; fine_gain=0.1; }
 src=$(cd "$(dirname "$0")/../.." && pwd)
 name=hil-positioning
 [ -z "${VVS_HIL_OUT:-}" ] || { mkdir -p "$VVS_HIL_OUT"; VVS_HIL_OUT=$(cd "$VVS_HIL_OUT" && pwd); }
@@ -80,10 +90,15 @@ sed "s#shared_memory: /vvs-frames-cell#shared_memory: $shm#; s#\\.\\./#$src/hw/#
   sed -i "s#^start_m_in_f:.*#start_m_in_f: {position_mm: [$sx, $sy, $sz], rpy_deg: [$sr, $sp, $sw]}#" cell.yaml
 }
 fault_kind=${VVS_HIL_FAULT:-drive}
+[ "$task" = camera ] && fault_kind=${VVS_HIL_FAULT:-dropout}
 [ "$fault_kind" = bus ] && [ "$backend" = modbus ] && { echo "FAIL: bus faults are fakecan-hub's (CANopen)"; exit 1; }
 printf 'events:\n  - {at_s: 0.0, drive_fault: {joint: 5, code: "0x7305"}}\n' > fault.yaml
 printf 'events:\n  - {at_s: 0.0, object_f_motion: table2}\n' > tracking.yaml
-printf 'events:\n  - {at_s: 0.0, camera_dropout_ms: 1500}\n' > camera.yaml
+case "$fault_kind" in
+  occlusion) printf 'events:\n  - {at_s: 0.0, occlusion_ms: 1500}\n' > camera.yaml ;;
+  leave) printf 'events:\n  - {at_s: 0.0, object_f_motion: leave-view}\n' > camera.yaml ;;
+  *) printf 'events:\n  - {at_s: 0.0, camera_dropout_ms: 1500}\n' > camera.yaml ;;
+esac
 script=()
 [ "$task" = fault ] && [ "$fault_kind" = drive ] && script=(--script fault.yaml --script-on-sigusr1)
 [ "$task" = tracking ] && script=(--script tracking.yaml --script-on-sigusr1)
@@ -112,8 +127,9 @@ echo "ok: cell-sim's drives ($backend) enabled by servo-controller; frames in $s
   [ "$method" = ours ] && settings+=("\"template_supersample=$(awk '/^ *supersample:/ { print $2 }' cell.yaml)\"")
   [ -n "${VVS_HIL_SETTINGS:-}" ] && settings+=("$VVS_HIL_SETTINGS")
   printf 'estimator: {method: %s, settings: [%s]}\n' "$method" "$(IFS=,; echo "${settings[*]}")"
-  printf 'pbvs: {gain: %s, taught_pose: goal.yaml, max_step_mm: %s, max_step_deg: %s,\n' \
-    "${VVS_HIL_GAIN:-0.3}" "${VVS_HIL_MAX_STEP_MM:-$step_mm}" "${VVS_HIL_MAX_STEP_DEG:-$step_deg}"
+  printf 'pbvs: {gain: %s, fine_gain: %s, taught_pose: goal.yaml, max_step_mm: %s, max_step_deg: %s,\n' \
+    "${VVS_HIL_GAIN:-0.3}" "${VVS_HIL_FINE_GAIN:-$fine_gain}" "${VVS_HIL_MAX_STEP_MM:-$step_mm}" \
+    "${VVS_HIL_MAX_STEP_DEG:-$step_deg}"
   grep '^grasp:' cell.yaml | sed 's/^grasp:/       hand_T_m:/; s/$/,/'
   # Settled: 10 frames in a row within the target as the estimates see it
   # (table1: the issue's 0.1 mm / 0.05 deg).
@@ -183,6 +199,10 @@ for t in $(seq "$trials"); do
     for _ in $(seq 300); do servoing && break; sleep 0.1; done
     if [ "$fault_kind" = vision ]; then
       kill -KILL "$vs_pid"
+    elif [ "$fault_kind" = controller ]; then
+      kill -KILL "$ctl_pid"
+    elif [ "$fault_kind" = cell ]; then
+      kill -KILL "$cell_pid"
     elif [ "$fault_kind" = bus ]; then
       "$bin/fakecan-fault" --port "$hub_port" can1 bus-off-ms 300 > bus-fault.out 2>&1 ||
         { cat bus-fault.out; echo "FAIL: fakecan-fault"; fail=1; }
@@ -200,12 +220,40 @@ for t in $(seq "$trials"); do
     else echo "FAIL: vision-server exited $frc after the fault, expected 3"; fail=1; fi
     reason="joint 5.*EMCY 0x7305 position encoder error"
     [ "$fault_kind" = bus ] && reason="can1"
+    [ "$fault_kind" = controller ] && reason="the controller went silent"
+    [ "$fault_kind" = cell ] && reason="drive bus lost"
     if [ "$fault_kind" != vision ]; then
       grep -q "motion stopped: the controller reported a fault: .*$reason" "fault$t.err" &&
         echo "ok: the reason reached vision-server: $(grep -o 'reported a fault: .*' "fault$t.err" | head -1)" ||
         { echo "FAIL: no '$reason' in the stop reason"; fail=1; }
     fi
     [ "$fault_kind" = bus ] && sleep 1  # the bus is back; the controller re-enables on ENABLE
+    if [ "$fault_kind" = controller ]; then
+      # Without their master the drives' heartbeat consumers stop the arm: the
+      # joints in cell-sim's truth stand still, then a new controller configures
+      # the drives again (they are in FAULT) and the next run re-enables them.
+      sleep 0.5
+      still=$(tail -n 6 truth.csv | awk -F, 'NR == 1 { for (i = 4; i <= 10; ++i) q[i] = $i; next }
+        { for (i = 4; i <= 10; ++i) { d = $i - q[i]; if (d < 0) d = -d; if (d > m) m = d } } END { printf "%.5f", m }')
+      awk -v m="$still" 'BEGIN { exit !(m < 0.001) }' &&
+        echo "ok: the drives stopped the arm without their master (joints moved $still deg over the last 5 frames)" ||
+        { echo "FAIL: the arm still moves without its controller ($still deg over 5 frames)"; fail=1; }
+      start_controller
+    fi
+    if [ "$fault_kind" = cell ]; then
+      # The cell lost power and comes back with the arm where it stopped: cell-sim
+      # again, from the last joints its truth shows, then a new controller (the
+      # drives booted afresh and must be configured).
+      q=$(tail -n 1 truth.csv | cut -d, -f4-10 | sed 's/,/, /g')
+      sed "/^start_m_in_f:/d; s#^start_joints_deg:.*#start_joints_deg: [$q]#" cell.yaml > cell-restart.yaml
+      kill -TERM "$ctl_pid" 2>/dev/null || true; wait "$ctl_pid" 2>/dev/null || true
+      cp truth.csv truth-before.csv
+      "$bin/cell-sim" --cell cell-restart.yaml --controller-config servo-controller.yaml --truth truth.csv \
+        > cell.out 2> cell.log &
+      cell_pid=$!; pids+=("$cell_pid")
+      wait_for cell.out "ready"
+      start_controller
+    fi
   fi
   if [ "$task" = camera ]; then
     # The cameras go dark for 1.5 s once the arm servoes: HOLD, then on to the goal.
@@ -220,8 +268,13 @@ for t in $(seq "$trials"); do
   if [ $rc -eq 0 ] && grep -q " settled_run=10 " "run$t.out"; then echo "ok: trial $t settled and held"
   else cat "run$t.err"; echo "FAIL: trial $t exited $rc without settling"; fail=1; fi
   if [ "$task" = camera ]; then
-    grep -q "holds=\[.*camera_lost:[1-9]" "run$t.out" && echo "ok: held while the cameras were dark" ||
-      { echo "FAIL: no camera-lost hold in the dropout"; fail=1; }
+    case "$fault_kind" in
+      occlusion) held="ObjectM_[a-z]*" what="while the bar hid the plug" ;;
+      leave) held="ObjectF_[a-z]*" what="once the jack left the view" ;;
+      *) held="camera_lost" what="while the cameras were dark" ;;
+    esac
+    grep -q "holds=\[.*$held:[1-9]" "run$t.out" && echo "ok: held $what: $(grep -o 'holds=\[[^]]*\]' "run$t.out")" ||
+      { echo "FAIL: no $held hold $what"; fail=1; }
   fi
   sleep 0.5  # a few more frames of the arm at rest
   got=$(relative)

@@ -37,6 +37,39 @@ TEST(PbvsLaw, ATranslationErrorIsScaledByTheGainAndTurnedIntoTheBaseFrame) {
   EXPECT_TRUE(out.dp.isApprox(Eigen::Vector3d(0, 0.005, 0), 1e-12)) << out.dp.transpose();
 }
 
+TEST(PbvsLaw, TheFineApproachLowersTheGainLinearlyToFineGainAtTheGoal) {
+  PbvsParameters k;
+  k.gain = 0.4;
+  k.fine_gain = 0.1;
+  k.fine_m = 0.001;
+  k.fine_rad = 0.01;
+  Eigen::Matrix<double, 6, 1> e = Eigen::Matrix<double, 6, 1>::Zero();
+  EXPECT_DOUBLE_EQ(effective_gain(k, e), 0.1);
+  e[0] = 0.0005;  // half the position band: half-way between the gains
+  EXPECT_DOUBLE_EQ(effective_gain(k, e), 0.25);
+  e[4] = 0.0075;  // the rotation ratio is larger (0.75): it decides
+  EXPECT_DOUBLE_EQ(effective_gain(k, e), 0.1 + 0.3 * 0.75);
+  e[0] = 0.05;  // outside the band: the full gain, and no more
+  EXPECT_DOUBLE_EQ(effective_gain(k, e), 0.4);
+  // Continuous at the band's edge, and monotonic in the error.
+  double last = 0.1;
+  for (double x = 0.0001; x <= 0.0015; x += 0.0001) {
+    Eigen::Matrix<double, 6, 1> ex = Eigen::Matrix<double, 6, 1>::Zero();
+    ex[1] = x;
+    const double g = effective_gain(k, ex);
+    EXPECT_GE(g, last);
+    EXPECT_LE(g - last, 0.031);
+    last = g;
+  }
+  // The step uses it: 0.2 mm off in x moves 0.16 * 0.2 mm back.
+  PbvsInput in;
+  in.left_T_m = pose({0.0002, 0, 0.5}, Eigen::Matrix3d::Identity());
+  in.left_T_f = pose({0, 0, 0.5}, Eigen::Matrix3d::Identity());
+  EXPECT_TRUE(pbvs_step(k, in).dp.isApprox(Eigen::Vector3d(-0.16 * 0.0002, 0, 0), 1e-12));
+  k.fine_gain = 0;  // off: the gain throughout
+  EXPECT_DOUBLE_EQ(effective_gain(k, Eigen::Matrix<double, 6, 1>::Zero()), 0.4);
+}
+
 TEST(PbvsLaw, TheHandToObjectOffsetCouplesRotationIntoTranslation) {
   // M sits at its goal position but turned θ about z; the hand is 0.1 m from
   // M's origin along x. Turning back by λθ about the hand would swing M's origin
