@@ -41,6 +41,10 @@ struct PartState {
   bool measured = false;  // `pose` came from tracking (not from start())
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity(), prev = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d last_good = Eigen::Isometry3d::Identity();
+  // Where the last frame left the part, before any predict_motion(): what
+  // "coming to rest" is judged against.
+  Eigen::Isometry3d last_frame = Eigen::Isometry3d::Identity();
+  bool predicted = false;  // predict_motion() moved `pose` since the last frame
   std::array<std::vector<Template>, kCameras> templates;  // [camera][level]
   // Gain and bias per level and camera: a coarse level's (its renders blur
   // edges differently from pyrDown) must not leak into the finer ones.
@@ -531,7 +535,7 @@ struct PhotometricTracker::Impl {
     if (s.lost) {
       x = search(i);
       s.reset_photometric(o.levels);
-    } else if (o.predict && s.has_prev) {
+    } else if (o.predict && s.has_prev && !s.predicted) {
       const Eigen::Isometry3d step = s.pose * s.prev.inverse();
       x = step * s.pose;
     }
@@ -556,7 +560,7 @@ struct PhotometricTracker::Impl {
     // refresh_* away, they bias the pose (0.1-0.2 deg on the plug), and at rest
     // the render is paid once rather than every frame.
     const bool settling =
-        fine_ok && !moved(x, s.pose, o.refresh_translation_m / 4, o.refresh_rotation_rad / 4);
+        fine_ok && !moved(x, s.last_frame, o.refresh_translation_m / 4, o.refresh_rotation_rad / 4);
     for (int k = 0; (!fine_ok || settling) && k < o.final_rerenders; ++k) {
       const Template& t0 = s.templates[0][0];
       if (!moved(x, t0.rendered_at, o.final_translation_m, o.final_rotation_rad)) break;
@@ -599,6 +603,8 @@ struct PhotometricTracker::Impl {
       s.measured = false;
       s.pose = s.last_good;
     }
+    s.last_frame = s.pose;
+    s.predicted = false;
     out.tracked = ok;
     out.camera_T_part = s.pose;
   }
@@ -620,10 +626,22 @@ void PhotometricTracker::start(int part, const Eigen::Isometry3d& camera_T_part)
   s.lost = false;
   s.has_prev = false;
   s.measured = false;
-  s.pose = s.last_good = camera_T_part;
+  s.pose = s.last_good = s.last_frame = camera_T_part;
+  s.predicted = false;
   s.reset_photometric(impl_->o.levels);
   for (auto& per_camera : s.templates)
     for (auto& t : per_camera) t.valid = false;
+}
+
+void PhotometricTracker::predict_motion(int part, const Eigen::Isometry3d& motion) {
+  if (part < 0 || part >= static_cast<int>(impl_->parts.size())) return;
+  PartState& s = impl_->parts[static_cast<std::size_t>(part)];
+  if (!s.started || !motion.matrix().allFinite()) return;
+  // The whole state moves with the part (a lost one's search starts there too).
+  s.pose = motion * s.pose;
+  s.prev = motion * s.prev;
+  s.last_good = motion * s.last_good;
+  s.predicted = true;
 }
 
 void PhotometricTracker::track(const cv::Mat& left, const cv::Mat& right,

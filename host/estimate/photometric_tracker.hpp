@@ -92,6 +92,7 @@ class PhotometricTracker final : public StereoEstimator {
   ~PhotometricTracker() override;
   std::string_view name() const override { return "ours"; }
   void start(int part, const Eigen::Isometry3d& camera_T_part) override;
+  void predict_motion(int part, const Eigen::Isometry3d& motion) override;
   void track(const cv::Mat& left, const cv::Mat& right, std::vector<PartEstimate>& out) override;
 
   struct Impl;

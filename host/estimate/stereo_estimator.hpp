@@ -52,6 +52,11 @@ class StereoEstimator {
   virtual std::string_view name() const = 0;
   // The initial pose of part `part` (index into the parts given at construction).
   virtual void start(int part, const Eigen::Isometry3d& camera_T_part) = 0;
+  // A motion of part `part` known from outside since the last frame (the hand's,
+  // from the robot's kinematics, for the part it holds), left-multiplied in Σ_L:
+  // the next track() starts from motion · pose. Estimators without a motion
+  // model ignore it (the default). Real-time rules as for track().
+  virtual void predict_motion(int /*part*/, const Eigen::Isometry3d& /*motion*/) {}
   // One stereo frame (8-bit grey, the calibration's size): every started part.
   virtual void track(const cv::Mat& left, const cv::Mat& right, std::vector<PartEstimate>& out) = 0;
 };

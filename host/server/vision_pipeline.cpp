@@ -190,6 +190,8 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
   Eigen::Matrix<double, 6, 1> last_error = Eigen::Matrix<double, 6, 1>::Zero();
   std::string failure;
   bool faulted = false;
+  const bool held_by_hand = v.m.initial == PartConfig::Initial::kHand;
+  std::optional<Eigen::Isometry3d> hand_at_last_frame;
   try {
     while (!stop_requested()) {
       if (ctl.status().faulted) {  // no motion command after a fault
@@ -214,6 +216,19 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
       }
       undistort(setup, frame, left, right);
       const auto t0 = std::chrono::steady_clock::now();
+      // ObjectM moves with the hand: the hand's motion since the last frame, as
+      // the controller reports it, is where the estimator starts (while the
+      // hand servoes at speed, the last estimate alone is up to 2 mm and 1 deg
+      // behind each frame: the plug was lost repeatedly in Table II).
+      if (held_by_hand) {
+        if (const auto hand = reported_hand(ctl)) {
+          if (hand_at_last_frame)
+            setup.estimator->predict_motion(0, v.pbvs.base_T_left.inverse() * *hand *
+                                                   hand_at_last_frame->inverse() *
+                                                   v.pbvs.base_T_left);
+          hand_at_last_frame = *hand;
+        }
+      }
       setup.estimator->track(left, right, est);
       const double est_s =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

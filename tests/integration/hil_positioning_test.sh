@@ -54,7 +54,7 @@ task=${2:-relative}
 trials=${3:-1}
 backend=${4:-canopen}
 step_mm=5 step_deg=2 settle_mm=0.1 settle_deg=0.1 fine_gain=0
-[ "$task" = table1 ] && { step_mm=1.5; step_deg=0.5; settle_deg=0.05; fine_gain=0.1; }
+[ "$task" = table1 ] && { step_mm=1.5; step_deg=0.5; settle_mm=0.05; settle_deg=0.025; fine_gain=0.1; }
 src=$(cd "$(dirname "$0")/../.." && pwd)
 name=hil-positioning
 [ -z "${VVS_HIL_OUT:-}" ] || { mkdir -p "$VVS_HIL_OUT"; VVS_HIL_OUT=$(cd "$VVS_HIL_OUT" && pwd); }
@@ -85,6 +85,13 @@ fi
 shm="/vvs-hil-$base"
 sed "s#shared_memory: /vvs-frames-cell#shared_memory: $shm#; s#\\.\\./#$src/hw/#g" \
   "$src/hw/cells/paper-cell.yaml" > cell.yaml
+# The tracking run holds the plug 25 mm over the socket, tilted as at the
+# Table I start: 60 mm away the jack's 81 deg turn swings it out of view, and
+# at the Table I goal itself it covers the jack in the left image and the path
+# bends the wrist through 100 deg. Here, tracked ideally at the cell's arm
+# angle, every joint stays 25 deg inside its limits, the wrist 18 deg from
+# straight, and the plug 59 px inside the left image.
+[ "$task" = tracking ] && : "${VVS_HIL_START:=10 10 25 -15 10 20}"
 [ -z "${VVS_HIL_START:-}" ] || {
   read -r sx sy sz sr sp sw <<< "$VVS_HIL_START"
   sed -i "s#^start_m_in_f:.*#start_m_in_f: {position_mm: [$sx, $sy, $sz], rpy_deg: [$sr, $sp, $sw]}#" cell.yaml
