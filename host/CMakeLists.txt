@@ -27,7 +27,7 @@ target_link_libraries(vvs_parts PUBLIC OpenCV::core Eigen3::Eigen
                                         vvs_warnings)
 
 # The PBVS law (1)-(2), pure math on Eigen, and the taught-pose file (issue 8).
-add_library(vvs_pbvs pbvs/pbvs_law.cpp pbvs/taught_pose.cpp)
+add_library(vvs_pbvs pbvs/pbvs_law.cpp pbvs/part_velocity.cpp pbvs/taught_pose.cpp)
 target_include_directories(vvs_pbvs PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vvs_pbvs PUBLIC Eigen3::Eigen PRIVATE vvs_common vvs_warnings)
 

@@ -108,6 +108,9 @@ PbvsConfig read_pbvs(ConfigSection root) {
   p.settle_rad = s.number("settle_deg", 0.0, 30.0, 0.05) * kDeg;
   p.cycle_window = static_cast<int>(s.integer("cycle_window", 1, 1000, 10));
   p.max_hand_disagreement_m = s.number("max_hand_disagreement_mm", 0.0, 1000.0, 5.0) * 1e-3;
+  p.feed_forward_tau_s = s.number("feed_forward_tau_ms", 0.0, 10'000.0, 0.0) * 1e-3;
+  p.feed_forward_min_m_s = s.number("feed_forward_min_mm_s", 0.0, 1000.0, 1.0) * 1e-3;
+  p.feed_forward_min_rad_s = s.number("feed_forward_min_deg_s", 0.0, 360.0, 0.5) * kDeg;
   return p;
 }
 

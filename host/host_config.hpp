@@ -62,6 +62,12 @@ struct PbvsConfig {
   // ObjectM's estimated motion may differ from the hand's reported motion by
   // this much before the gate holds (0: not checked, for parts not in a hand).
   double max_hand_disagreement_m = 0.005;
+  // Feed-forward of ObjectF's motion (0: off): its velocity from the estimates,
+  // smoothed with this time constant, moves the goal over the next image cycle
+  // in the command and predicts ObjectF's next pose for the estimator, while
+  // it is faster than either bound.
+  double feed_forward_tau_s = 0;
+  double feed_forward_min_m_s = 0.001, feed_forward_min_rad_s = 0.0087;
 };
 
 struct OverlayConfig {

@@ -45,7 +45,7 @@ if(VVS_BUILD_HOST)
   vvs_add_gtest(test_vision LABEL vision
     SOURCES vision/test_host_config.cpp vision/test_cycle_average.cpp vision/test_pbvs_law.cpp
             vision/test_taught_pose.cpp vision/test_stereo_pairer.cpp vision/test_servo_gate.cpp
-            vision/test_controller_link.cpp
+            vision/test_controller_link.cpp vision/test_part_velocity.cpp
     LIBS vvs_host vvs_pbvs vvs_common vvs_server)
   vvs_add_gtest(test_camera_sources LABEL vision
     SOURCES vision/test_camera_sources.cpp vision/test_overlay.cpp

@@ -12,6 +12,16 @@ Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
   return s;
 }
 
+// ObjectM's displacement d = (Δp_M, Δo) in Σ_L as the hand's in Σ: the hand
+// moves so that the object's origin, T away from the hand's, makes the
+// translation while the body turns: Δp_H = Δp_M + S(T) Δo.
+void to_hand(const PbvsParameters& k, const Eigen::Matrix<double, 6, 1>& d,
+             const Eigen::Vector3d& hand_to_m_left, PbvsOutput& out) {
+  const Eigen::Matrix3d left_to_base = k.base_to_left.transpose();
+  out.dp = left_to_base * (d.head<3>() + skew(hand_to_m_left) * d.tail<3>());
+  out.dw = left_to_base * d.tail<3>();
+}
+
 }  // namespace
 
 Eigen::Vector3d rpy(const Eigen::Matrix3d& r) {
@@ -49,13 +59,19 @@ PbvsOutput pbvs_step(const PbvsParameters& k, const PbvsInput& in) {
     out.error.tail<3>() =
         rpy(in.left_T_m.linear()) - (rpy(in.left_T_f.linear()) + rpy(in.f_T_goal.linear()));
   }
-  // The hand moves so that the object's origin, T away from the hand's, makes
-  // the translation while the body turns: Δp_H = Δp_M + S(T) Δo.
-  const Eigen::Vector3d v = out.error.head<3>() + skew(in.hand_to_m_left) * out.error.tail<3>();
-  const Eigen::Matrix3d left_to_base = k.base_to_left.transpose();
-  const double gain = effective_gain(k, out.error);
-  out.dp = -gain * (left_to_base * v);
-  out.dw = -gain * (left_to_base * out.error.tail<3>());
+  to_hand(k, -effective_gain(k, out.error) * out.error, in.hand_to_m_left, out);
+  return out;
+}
+
+PbvsOutput goal_feed_forward(const PbvsParameters& k, const PbvsInput& in,
+                             const Eigen::Isometry3d& goal_motion) {
+  const Eigen::Isometry3d goal = in.left_T_f * in.f_T_goal;
+  Eigen::Matrix<double, 6, 1> d;
+  d.head<3>() = goal_motion * goal.translation() - goal.translation();
+  const Eigen::AngleAxisd turn(goal_motion.linear());
+  d.tail<3>() = turn.angle() * turn.axis();
+  PbvsOutput out;
+  to_hand(k, d, in.hand_to_m_left, out);
   return out;
 }
 

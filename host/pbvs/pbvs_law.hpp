@@ -56,4 +56,11 @@ double effective_gain(const PbvsParameters& parameters, const Eigen::Matrix<doub
 
 PbvsOutput pbvs_step(const PbvsParameters& parameters, const PbvsInput& input);
 
+// The hand displacement (Σ) that moves the goal's pose by `goal_motion` (a
+// transform left-multiplied in Σ_L, e.g. ObjectF's predicted motion over the
+// next image cycle): the feed-forward added to pbvs_step's output while ObjectF
+// moves. The same coupling as the law, at gain 1; `error` stays zero.
+PbvsOutput goal_feed_forward(const PbvsParameters& parameters, const PbvsInput& input,
+                             const Eigen::Isometry3d& goal_motion);
+
 }  // namespace vvs::pbvs

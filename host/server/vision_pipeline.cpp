@@ -14,6 +14,7 @@
 #include "common/process.hpp"
 #include "host/capture/video_capture_source.hpp"
 #include "host/cycle_average.hpp"
+#include "host/pbvs/part_velocity.hpp"
 #include "host/pbvs/pbvs_law.hpp"
 #include "host/pbvs/taught_pose.hpp"
 #include "host/server/controller_link.hpp"
@@ -191,6 +192,8 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
   std::string failure;
   bool faulted = false;
   const bool held_by_hand = v.m.initial == PartConfig::Initial::kHand;
+  const bool feed_forward = v.pbvs.feed_forward_tau_s > 0;
+  pbvs::PartVelocity f_velocity(feed_forward ? v.pbvs.feed_forward_tau_s : 1.0);
   std::optional<Eigen::Isometry3d> hand_at_last_frame;
   try {
     while (!stop_requested()) {
@@ -229,6 +232,13 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
           hand_at_last_frame = *hand;
         }
       }
+      // A moving ObjectF: its next pose predicted from its velocity.
+      if (feed_forward &&
+          f_velocity.moving(v.pbvs.feed_forward_min_m_s, v.pbvs.feed_forward_min_rad_s))
+        setup.estimator->predict_motion(
+            1, f_velocity.motion(
+                   static_cast<double>(frame.capture_time_ns() - f_velocity.last_capture_ns()) *
+                   1e-9));
       setup.estimator->track(left, right, est);
       const double est_s =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -268,9 +278,22 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
       rec.error = out.error;
       if (rec.hold == HoldReason::kNone && !(out.dp.allFinite() && out.dw.allFinite()))
         rec.hold = HoldReason::kNotFinite;
+      if (est[1].tracked) {
+        f_velocity.update(rec.capture_time_ns, est[1].camera_T_part);
+      } else {
+        f_velocity.reset();
+      }
       if (rec.hold == HoldReason::kNone) {
         rec.dp = out.dp;
         rec.dw = out.dw;
+        // The goal moves with ObjectF over the cycle this command runs for.
+        if (feed_forward &&
+            f_velocity.moving(v.pbvs.feed_forward_min_m_s, v.pbvs.feed_forward_min_rad_s)) {
+          const pbvs::PbvsOutput ff =
+              pbvs::goal_feed_forward(v.pbvs.law, in, f_velocity.motion(rec.cycle_s));
+          rec.dp += ff.dp;
+          rec.dw += ff.dw;
+        }
         limit_step(rec.dp, rec.dw, v.pbvs.max_step_m, v.pbvs.max_step_rad);
         last_error = out.error;
         rec.settled = settled(out.error, v.pbvs.settle_m, v.pbvs.settle_rad);

@@ -1,6 +1,8 @@
 // Our estimator on synthetic stereo frames: convergence from a perturbed
 // start, noise, tracking the Table II motion, loss and recovery.
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "estimate/estimator_fixture.hpp"
 
@@ -55,6 +57,45 @@ TEST_F(EstimatorTest, OursTracksTheFastTableTwoMotionInEveryFrame) {
     EXPECT_LT(mean[static_cast<std::size_t>(a)], 0.05e-3) << stats.summary();
     EXPECT_LT(mean[static_cast<std::size_t>(a) + 3], 0.1 * M_PI / 180) << stats.summary();
   }
+}
+
+TEST_F(EstimatorTest, OursStartsFromAKnownMotion) {
+  // The fast Table II path at 6 frames/s: up to 17 mm and 8° between frames,
+  // more than one frame's refinement reaches from the last pose. Told each
+  // frame's motion (as the vision server tells it the hand's), the tracker
+  // starts there and keeps the part in every frame with fewer iterations.
+  auto s = testing::spec("cd", "table2-fast", 2, 2, 0);
+  s.fps = 6;
+  synth::Generator g(ctx, s);
+  int iterations[2] = {0, 0}, tracked[2] = {0, 0};
+  double worst_mm = 0;
+  for (int told = 0; told < 2; ++told) {
+    auto est = make_estimator("ours", ctx, g.rig(), testing::meshes(g.info()));
+    synth::StereoFrame f;
+    g.frame(0, f);
+    est->start(0, f.truth.camera_T_part[0]);
+    Eigen::Isometry3d last = f.truth.camera_T_part[0];
+    std::vector<PartEstimate> out;
+    for (int k = 1; k < g.info().frames; ++k) {
+      g.frame(k, f);
+      if (told) est->predict_motion(0, f.truth.camera_T_part[0] * last.inverse());
+      last = f.truth.camera_T_part[0];
+      est->track(f.left, f.right, out);
+      iterations[told] += out[0].iterations;
+      if (out[0].tracked) ++tracked[told];
+      if (told)
+        worst_mm =
+            std::max(worst_mm, pose_error(out[0].camera_T_part, last).translation_m.norm() * 1e3);
+    }
+  }
+  const int frames = g.info().frames - 1;
+  EXPECT_LT(tracked[0], frames) << "the premise: beyond what the last pose alone reaches";
+  EXPECT_EQ(tracked[1], frames);
+  EXPECT_LT(worst_mm, 0.1);
+  EXPECT_LT(iterations[1], iterations[0]) << "told " << iterations[1] << ", not told "
+                                          << iterations[0] << " (tracked " << tracked[0] << ")";
+  std::printf("not told: %d of %d frames tracked, %d iterations; told: %d\n", tracked[0], frames,
+              iterations[0], iterations[1]);
 }
 
 TEST_F(EstimatorTest, OursReportsLossWhenThePartLeavesAndRecoversWhenItReturns) {

@@ -40,7 +40,8 @@
 # VVS_HIL_GAIN, VVS_HIL_FINE_GAIN, VVS_HIL_MAX_STEP_MM, VVS_HIL_MAX_STEP_DEG tune
 # the servo (0.3, no fine approach, and steps of 5 mm / 2 deg; table1: fine gain
 # 0.1 within 1 mm / 0.5 deg, steps of 1.5 mm / 0.5 deg, which keeps the plug
-# tracked on the 70 mm, 30 deg approach). VVS_HIL_METHOD picks the estimator (ours);
+# tracked on the 70 mm, 30 deg approach). VVS_HIL_FEED_FORWARD_MS: ObjectF's
+# velocity feed-forward time constant (tracking: 250 ms; 0: off, the others). VVS_HIL_METHOD picks the estimator (ours);
 # VVS_HIL_START="x y z roll pitch yaw" (mm, deg) where the plug starts in the
 # jack's frame (the cell's start_m_in_f); VVS_HIL_FRAMES bounds each run (600);
 # VVS_HIL_OUT=DIR keeps the CSVs and outputs there with result.txt (one line:
@@ -140,7 +141,8 @@ echo "ok: cell-sim's drives ($backend) enabled by servo-controller; frames in $s
   grep '^grasp:' cell.yaml | sed 's/^grasp:/       hand_T_m:/; s/$/,/'
   # Settled: 10 frames in a row within the target as the estimates see it
   # (table1: the issue's 0.1 mm / 0.05 deg).
-  printf '       settle_mm: %s, settle_deg: %s}\n' "$settle_mm" "$settle_deg"
+  printf '       settle_mm: %s, settle_deg: %s, feed_forward_tau_ms: %s}\n' "$settle_mm" "$settle_deg" \
+    "${VVS_HIL_FEED_FORWARD_MS:-$([ "$task" = tracking ] && echo 250 || echo 0)}"
   printf 'telemetry: {frames_csv: frames.csv, controller_csv: controller.csv}\n'
   # VVS_HIL_OVERLAY=N: every N-th frame's outlines as PNGs in the work folder's overlay/.
   [ -z "${VVS_HIL_OVERLAY:-}" ] || printf 'overlay: {mode: images, path: overlay, every: %s}\n' "$VVS_HIL_OVERLAY"

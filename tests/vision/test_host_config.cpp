@@ -99,7 +99,8 @@ TEST(HostConfig, CameraPipelineInSIUnits) {
   EXPECT_EQ(v.settings[1].first, "iterations");
   EXPECT_EQ(v.settings[1].second, "5");
   EXPECT_DOUBLE_EQ(v.pbvs.law.gain, 0.25);
-  EXPECT_DOUBLE_EQ(v.pbvs.law.fine_gain, 0.0);  // the fine approach is off unless asked for
+  EXPECT_DOUBLE_EQ(v.pbvs.law.fine_gain, 0.0);       // the fine approach is off unless asked for
+  EXPECT_DOUBLE_EQ(v.pbvs.feed_forward_tau_s, 0.0);  // so is the feed-forward
   EXPECT_EQ(v.pbvs.law.orientation, vvs::pbvs::OrientationError::kPaper);
   EXPECT_DOUBLE_EQ(v.pbvs.max_step_m, 0.002);
   EXPECT_NEAR(v.pbvs.max_rotation_std_rad, 0.2 * M_PI / 180, 1e-15);
@@ -155,6 +156,7 @@ TEST(HostConfig, CameraPipelineErrorsNameTheKey) {
       {variant("gain: 0.25", "gain: 2"), "pbvs.gain: expected a number in [0.001, 1]"},
       {variant("gain: 0.25", "gain: 0.25\n  fine_gain: 0.5"),
        "pbvs.fine_gain: must not exceed gain"},
+      {variant("gain: 0.25", "gain: 0.25\n  feed_forward_tau_ms: -5"), "pbvs.feed_forward_tau_ms"},
       {variant("max_step_mm: 2", "max_step_mm: 2\n  step: 1"), "pbvs.step"},
       {variant("mode: video, path: out.avi,", "mode: auto,"), "overlay.path: auto needs a path"},
       {variant("timeout_ms: 500", "timeout_ms: 500, max_skew_ms: 4"),
