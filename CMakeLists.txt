@@ -48,6 +48,7 @@ if(VVS_BUILD_HOST)
   add_subdirectory(host)
 endif()
 add_subdirectory(hw)
+include(Packaging)
 
 if(VVS_BUILD_TESTS)
   enable_testing()

@@ -17,6 +17,8 @@ add_library(vvs_controller_config controller_config.cpp drives_config.cpp)
 target_link_libraries(vvs_controller_config PUBLIC vvs_controller vvs_canopen vvs_modbus
                                             PRIVATE vvs_warnings)
 
+# sd_notify: readiness and the watchdog under systemd (a no-op elsewhere).
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 add_executable(servo-controller servo_controller_main.cpp)
 target_link_libraries(servo-controller PRIVATE vvs_controller_config CLI11::CLI11 spdlog::spdlog
-                                               vvs_warnings)
+                                               PkgConfig::SYSTEMD vvs_warnings)

@@ -16,6 +16,7 @@
 
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
+#include <systemd/sd-daemon.h>
 
 #include "common/clock.hpp"
 #include "common/config_reader.hpp"
@@ -197,6 +198,17 @@ int run(const ControllerConfig& cfg, const vvs::proto::Link& link,
   }
   std::printf("servo-controller: listening on %s\n", endpoint->local_address().to_string().c_str());
   std::fflush(stdout);
+  // Under systemd (Type=notify): ready once the drives are configured and the
+  // loop runs; with WatchdogSec=, the network thread pets the watchdog only
+  // while the control loop's tick count advances, so a stalled loop gets the
+  // process killed and restarted (the drives' heartbeat consumers stop the arm
+  // meanwhile; a restarted controller waits disabled for an ENABLE).
+  sd_notifyf(0, "READY=1\nSTATUS=drives configured, holding; listening on %s",
+             endpoint->local_address().to_string().c_str());
+  std::uint64_t watchdog_usec = 0;
+  const bool watchdog = sd_watchdog_enabled(0, &watchdog_usec) > 0;
+  std::uint64_t petted_ticks = 0;
+  auto next_pet_ns = vvs::monotonic_ns();
   if (!rt_problems.empty()) {
     spdlog::warn("NOT REAL-TIME: {}; the loop runs, telemetry says realtime=false", rt_problems);
   } else {
@@ -236,6 +248,11 @@ int run(const ControllerConfig& cfg, const vvs::proto::Link& link,
       }
     }
     if (published.update()) latest = published.front();
+    if (watchdog && vvs::monotonic_ns() >= next_pet_ns && latest.ticks != petted_ticks) {
+      sd_notify(0, "WATCHDOG=1");
+      petted_ticks = latest.ticks;
+      next_pet_ns = vvs::monotonic_ns() + static_cast<std::int64_t>(watchdog_usec) * 1000 / 4;
+    }
     if (vvs::monotonic_ns() < next_telemetry_ns) continue;
     const auto& s = latest.core;
     auto& t = *out.mutable_telemetry();

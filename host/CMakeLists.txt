@@ -60,9 +60,7 @@ target_link_libraries(vvs_synth PUBLIC vvs_part_renderer vvs_camera
                                 PRIVATE vvs_common OpenCV::imgcodecs OpenCV::imgproc vvs_warnings)
 
 add_executable(vvs-synth synth/vvs_synth_main.cpp)
-target_compile_definitions(vvs-synth PRIVATE
-                           VVS_DEFAULT_RIG="${PROJECT_SOURCE_DIR}/hw/cameras/paper-stereo.yaml"
-                           VVS_DEFAULT_PARTS="${PROJECT_SOURCE_DIR}/hw/parts")
+target_compile_definitions(vvs-synth PRIVATE VVS_SOURCE_HW="${PROJECT_SOURCE_DIR}/hw")
 target_link_libraries(vvs-synth PRIVATE vvs_synth CLI11::CLI11 vvs_warnings)
 
 # Pose estimation (issue 7): the paper's estimators, ours, and their reports.

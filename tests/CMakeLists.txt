@@ -151,6 +151,19 @@ if(VVS_BUILD_HOST AND VVS_BUILD_CONTROLLER)
                                                             ENVIRONMENT "VVS_HIL_FAULT=leave")
 endif()
 
+# Bring-up (issue 10): the RT-box check and CAN set-up scripts (any build), and
+# the Debian packages with their units (the full build: every package).
+add_test(NAME bringup_rt_check
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/rt_check_test.sh
+                 ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+set_tests_properties(bringup_rt_check PROPERTIES LABELS "bringup" TIMEOUT 120)
+if(VVS_BUILD_HOST AND VVS_BUILD_CONTROLLER)
+  add_test(NAME bringup_packages
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/packaging_test.sh
+                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+  set_tests_properties(bringup_packages PROPERTIES LABELS "bringup" TIMEOUT 600)
+endif()
+
 add_subdirectory(tools)
 add_subdirectory(bench)
 

@@ -40,6 +40,12 @@ estimator:
   settings: []                # method options as key=value, e.g. ["levels=2"]
 pbvs:
   gain: 0.3                   # λ per command, [0.001, 1]
+  fine_gain: 0                # λ at the goal, falling linearly from gain inside fine_mm /
+  fine_mm: 1                  #   fine_deg: averages the estimates' noise at rest; [0, gain],
+  fine_deg: 0.5               #   0: off
+  feed_forward_tau_ms: 0      # ObjectF's velocity (smoothed over this) moves the goal in
+  feed_forward_min_mm_s: 1    #   each command and predicts ObjectF: a moving jack is
+  feed_forward_min_deg_s: 0.5 #   tracked without lag; 0: off; slower than both: at rest
   orientation_error: so3      # so3 | paper (the paper's angle arithmetic)
   taught_pose: taught.yaml    # written by `vision-server teach`
   hand_T_m: {position_mm: [0, 0, 100], rpy_deg: [0, 0, 0]}  # the grasp: ObjectM in the hand frame

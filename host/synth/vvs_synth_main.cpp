@@ -2,19 +2,34 @@
 // docs/sequences.md), e.g.
 //   vvs-synth --scene cd --motion table2 --frames 300 --noise 2 --out /tmp/cd-table2
 #include <cstdio>
+#include <filesystem>
 #include <string>
 
 #include <CLI/CLI.hpp>
 
 #include "host/synth/generator.hpp"
 
+namespace {
+// Installed (/usr/bin/vvs-synth) the defaults are the packaged data beside it
+// (/usr/share/vvs); run from the build tree, the source tree's hw/.
+std::filesystem::path data_dir() {
+  std::error_code ec;
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const auto installed = exe.parent_path().parent_path() / "share" / "vvs";
+    if (std::filesystem::exists(installed / "parts", ec)) return installed;
+  }
+  return VVS_SOURCE_HW;
+}
+}  // namespace
+
 int main(int argc, char** argv) {
   CLI::App app{"vvs-synth: synthetic stereo sequences of the parts with ground-truth poses"};
   vvs::synth::GeneratorSpec spec;
   std::string out, platform = "auto";
   std::vector<double> noise{2.0};
-  spec.calibration = VVS_DEFAULT_RIG;
-  spec.parts_dir = VVS_DEFAULT_PARTS;
+  spec.calibration = data_dir() / "cameras" / "paper-stereo.yaml";
+  spec.parts_dir = data_dir() / "parts";
   app.add_option("--calibration", spec.calibration, "stereo calibration (OpenCV FileStorage)");
   app.add_option("--parts", spec.parts_dir, "folder with plug.yaml, jack.yaml, cd.yaml");
   app.add_option("--scene", spec.scene, "cd | plug-jack")
