@@ -72,7 +72,7 @@ vvs_packaged_config(${PROJECT_SOURCE_DIR}/bringup/config/vision-server-cameras.y
   "frames_csv: frames.csv" "frames_csv: /var/lib/vvs/frames.csv"
   "controller_csv: controller.csv" "controller_csv: /var/lib/vvs/controller.csv"
   "  mode: auto                  # off | auto" "  mode: off                   # off | auto"
-  "  path: overlay               #" "  path: /var/lib/vvs/overlay  #")
+  "  path: overlay               #" "  # path: /var/lib/vvs/overlay #")
 install(FILES ${gen}/vision-server.yaml DESTINATION /etc/vvs
         COMPONENT vision)
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/hw/parts DESTINATION ${VVS_SHARE} COMPONENT vision

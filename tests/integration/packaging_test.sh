@@ -103,9 +103,19 @@ grep -q "^WATCHDOG=1" "$work/notify.out" && ok "it pets the watchdog while the l
   bad "no WATCHDOG=1 on the notify socket"
 kill -TERM "$ctl"; wait "$ctl" 2>/dev/null || true
 
+# The packaged vision-server.yaml is valid too, its absolute paths taken into
+# the unpacked root (the key from the controller, as the guide says to copy it).
+dpkg-deb -x "$(ls "$work"/out/vvs-vision_*.deb)" "$root"
+sed "s#/usr/share/vvs/#$root/usr/share/vvs/#g; s#/var/lib/vvs/#$work/var/#g; s#key_file: link.key#key_file: $root/etc/vvs/link.key#" \
+  "$root/etc/vvs/vision-server.yaml" > "$work/vision-server.yaml"
+"$bin/vision-server" --config "$work/vision-server.yaml" --check-config > "$work/vs-check.out" 2>&1 &&
+  ok "the packaged vision-server.yaml passes --check-config: $(grep -o 'is valid.*' "$work/vs-check.out")" ||
+  { cat "$work/vs-check.out"; bad "the packaged vision-server.yaml"; }
+grep -q "taught_pose: /var/lib/vvs/taught.yaml" "$root/etc/vvs/vision-server.yaml" &&
+  ok "vision-server writes to /var/lib/vvs" || bad "the packaged vision-server.yaml writes elsewhere"
+
 # The units, against the binaries they start (in the unpacked roots) and
 # this system's own units (the targets they order against).
-dpkg-deb -x "$(ls "$work"/out/vvs-vision_*.deb)" "$root"
 cp -rn /usr/lib/systemd/system/. "$root/usr/lib/systemd/system/"
 for unit in servo-controller vision-server; do
   if systemd-analyze verify --root="$root" "/usr/lib/systemd/system/$unit.service" > "$work/$unit.verify" 2>&1 &&
