@@ -28,6 +28,12 @@ function(vvs_packaged_config in out)
   set(i 2)
   while(i LESS ARGC)
     math(EXPR j "${i} + 1")
+    # An example edited so that a pattern no longer matches must not ship its
+    # development paths unnoticed.
+    string(FIND "${text}" "${ARGV${i}}" at)
+    if(at EQUAL -1)
+      message(FATAL_ERROR "${in}: no '${ARGV${i}}' to replace for the package")
+    endif()
     string(REPLACE "${ARGV${i}}" "${ARGV${j}}" text "${text}")
     math(EXPR i "${i} + 2")
   endwhile()
@@ -60,6 +66,9 @@ install(FILES ${PROJECT_SOURCE_DIR}/bringup/systemd/servo-controller.service
 install(FILES ${PROJECT_SOURCE_DIR}/docs/operator-guide.md ${PROJECT_SOURCE_DIR}/docs/protocol.md
         DESTINATION ${CMAKE_INSTALL_DATAROOTDIR}/doc/vvs-controller COMPONENT controller)
 
+# The host packages need the host build (the RT box's controller-only build
+# packages the controller alone).
+if(VVS_BUILD_HOST)
 # --- vvs-vision
 vvs_install_programs(vision vision-server vvs-calibrate vvs-track vvs-render vvs-gl-info vvs-synth)
 vvs_packaged_config(${PROJECT_SOURCE_DIR}/bringup/config/vision-server-cameras.yaml
@@ -92,6 +101,7 @@ install(FILES ${PROJECT_SOURCE_DIR}/hw/cells/paper-cell.yaml DESTINATION ${VVS_S
         COMPONENT tools)
 install(FILES ${PROJECT_SOURCE_DIR}/hw/robots/iiwa14.yaml DESTINATION ${VVS_SHARE}/robots
         COMPONENT tools)
+endif()
 
 # --- CPack
 set(CPACK_GENERATOR DEB)
@@ -100,7 +110,11 @@ set(CPACK_PACKAGE_VENDOR "VVS cell")
 set(CPACK_PACKAGE_CONTACT "VVS cell team <vvs@localhost>")
 set(CPACK_PACKAGE_VERSION ${PROJECT_VERSION})
 set(CPACK_DEB_COMPONENT_INSTALL ON)
-set(CPACK_COMPONENTS_ALL controller vision tools)
+if(VVS_BUILD_HOST)
+  set(CPACK_COMPONENTS_ALL controller vision tools)
+else()
+  set(CPACK_COMPONENTS_ALL controller)
+endif()
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_DEBIAN_PACKAGE_SECTION misc)
 # Dependencies from what the binaries link (dpkg-shlibdeps), per package.
@@ -126,7 +140,8 @@ file(CHMOD ${gen}/controller/postinst ${gen}/vision/postinst
 set(CPACK_DEBIAN_CONTROLLER_PACKAGE_CONTROL_EXTRA ${gen}/controller/postinst
                                                   ${gen}/controller/conffiles)
 set(CPACK_DEBIAN_VISION_PACKAGE_CONTROL_EXTRA ${gen}/vision/postinst ${gen}/vision/conffiles)
-set(CPACK_DEBIAN_CONTROLLER_PACKAGE_DEPENDS "adduser")
+# vvs-can-setup and vvs-rt-check run ip (iproute2).
+set(CPACK_DEBIAN_CONTROLLER_PACKAGE_DEPENDS "adduser, iproute2")
 set(CPACK_DEBIAN_VISION_PACKAGE_DEPENDS "adduser")
 # cell-sim renders the parts and the rig that vvs-vision installs.
 set(CPACK_DEBIAN_TOOLS_PACKAGE_DEPENDS "vvs-vision (= ${PROJECT_VERSION})")

@@ -100,7 +100,8 @@ ControllerConfig load_controller_config(const std::filesystem::path& file) {
   if (auto d = root.optional_section("drives"))
     c.drives = read_drives_config(*d, c.robot, c.core.otg.period_s);
 
-  c.telemetry_rate_hz = root.section("telemetry").number("rate_hz", 1.0, 1000.0);
+  // At least 10 Hz: vision-server takes 0.5 s without telemetry for a dead controller.
+  c.telemetry_rate_hz = root.section("telemetry").number("rate_hz", 10.0, 1000.0);
   c.log_level = root.choice("log_level", {"trace", "debug", "info", "warn", "error"}, "info");
   doc.finish();
   return c;

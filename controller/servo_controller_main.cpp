@@ -203,8 +203,9 @@ int run(const ControllerConfig& cfg, const vvs::proto::Link& link,
   // while the control loop's tick count advances, so a stalled loop gets the
   // process killed and restarted (the drives' heartbeat consumers stop the arm
   // meanwhile; a restarted controller waits disabled for an ENABLE).
-  sd_notifyf(0, "READY=1\nSTATUS=drives configured, holding; listening on %s",
-             endpoint->local_address().to_string().c_str());
+  sd_notifyf(0, "READY=1\nSTATUS=drives configured, holding; listening on %s; %s",
+             endpoint->local_address().to_string().c_str(),
+             rt_problems.empty() ? "real-time" : "NOT real-time (see the log)");
   std::uint64_t watchdog_usec = 0;
   const bool watchdog = sd_watchdog_enabled(0, &watchdog_usec) > 0;
   std::uint64_t petted_ticks = 0;

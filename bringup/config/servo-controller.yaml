@@ -59,5 +59,5 @@ dry_run:                      # --dry-run: loopback drives (measured = set-point
   start_joints_deg: [0, 30, 0, -75, 0, 45, 0]
   lag_ms: 5
 telemetry:
-  rate_hz: 50                 # [1, 1000]
+  rate_hz: 50                 # [10, 1000]; vision-server takes 0.5 s of silence for a lost controller
 log_level: info               # trace | debug | info | warn | error

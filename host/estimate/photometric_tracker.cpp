@@ -591,7 +591,7 @@ struct PhotometricTracker::Impl {
     out.iterations = iterations;
     out.renders = renders;
     if (ok) {
-      s.prev = s.pose;
+      s.prev = s.last_frame;               // the last frame's result (s.pose may be predicted)
       s.has_prev = s.measured && !s.lost;  // a start pose gives no velocity
       s.measured = true;
       s.pose = x;

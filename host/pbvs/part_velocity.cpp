@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "host/pbvs/pbvs_law.hpp"
+
 namespace vvs::pbvs {
 
 void PartVelocity::update(std::int64_t capture_ns, const Eigen::Isometry3d& left_T_part) {
@@ -9,8 +11,8 @@ void PartVelocity::update(std::int64_t capture_ns, const Eigen::Isometry3d& left
   if (samples_ > 0) {
     const double dt = static_cast<double>(capture_ns - last_ns_) * 1e-9;
     const Eigen::Vector3d v = (left_T_part.translation() - last_.translation()) / dt;
-    const Eigen::AngleAxisd turn(left_T_part.linear() * last_.linear().transpose());
-    const Eigen::Vector3d w = turn.angle() * turn.axis() / dt;
+    const Eigen::Vector3d w =
+        rotation_vector(left_T_part.linear() * last_.linear().transpose()) / dt;
     // The first difference is taken whole; later ones are blended by how much
     // time they cover against tau (frames at irregular intervals weigh fairly).
     const double a = samples_ == 1 ? 1.0 : 1.0 - std::exp(-dt / tau_s_);

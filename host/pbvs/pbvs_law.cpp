@@ -24,6 +24,11 @@ void to_hand(const PbvsParameters& k, const Eigen::Matrix<double, 6, 1>& d,
 
 }  // namespace
 
+Eigen::Vector3d rotation_vector(const Eigen::Matrix3d& r) {
+  const Eigen::AngleAxisd aa(r);
+  return aa.angle() * aa.axis();
+}
+
 Eigen::Vector3d rpy(const Eigen::Matrix3d& r) {
   // R = Rz(c) Ry(b) Rx(a): the common robotics convention.
   const double b = std::atan2(-r(2, 0), std::hypot(r(0, 0), r(1, 0)));
@@ -50,8 +55,7 @@ PbvsOutput pbvs_step(const PbvsParameters& k, const PbvsInput& in) {
   if (k.orientation == OrientationError::kSo3) {
     const Eigen::Isometry3d goal = in.left_T_f * in.f_T_goal;
     out.error.head<3>() = in.left_T_m.translation() - goal.translation();
-    const Eigen::AngleAxisd aa(in.left_T_m.linear() * goal.linear().transpose());
-    out.error.tail<3>() = aa.angle() * aa.axis();
+    out.error.tail<3>() = rotation_vector(in.left_T_m.linear() * goal.linear().transpose());
   } else {
     // s* = s_F + (p_r, o_r): positions and angle triples added as vectors.
     out.error.head<3>() =
@@ -68,8 +72,7 @@ PbvsOutput goal_feed_forward(const PbvsParameters& k, const PbvsInput& in,
   const Eigen::Isometry3d goal = in.left_T_f * in.f_T_goal;
   Eigen::Matrix<double, 6, 1> d;
   d.head<3>() = goal_motion * goal.translation() - goal.translation();
-  const Eigen::AngleAxisd turn(goal_motion.linear());
-  d.tail<3>() = turn.angle() * turn.axis();
+  d.tail<3>() = rotation_vector(goal_motion.linear());
   PbvsOutput out;
   to_hand(k, d, in.hand_to_m_left, out);
   return out;

@@ -47,6 +47,9 @@ struct PbvsOutput {
   Eigen::Matrix<double, 6, 1> error = Eigen::Matrix<double, 6, 1>::Zero();  // e in Σ_L
 };
 
+// θu, the rotation vector of R (valid for any angle below π).
+Eigen::Vector3d rotation_vector(const Eigen::Matrix3d& r);
+
 // Roll, pitch, yaw (R = Rz(yaw) Ry(pitch) Rx(roll)) and back, for the paper mode.
 Eigen::Vector3d rpy(const Eigen::Matrix3d& r);
 Eigen::Matrix3d from_rpy(const Eigen::Vector3d& rpy);

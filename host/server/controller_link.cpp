@@ -86,7 +86,7 @@ void ControllerLink::receive_loop() {
       changed_.notify_all();
       return;
     }
-    if (!got || !in.envelope.has_telemetry()) {
+    {  // every pass: datagrams that are no (fresh) telemetry do not count as life
       std::lock_guard lock(mutex_);
       const std::int64_t quiet_ns = monotonic_ns() - status_.last_telemetry_ns;
       if (status_.seen && !status_.faulted && quiet_ns > silence_ns_) {
@@ -96,8 +96,8 @@ void ControllerLink::receive_loop() {
         spdlog::error("{}", status_.fault);
         changed_.notify_all();
       }
-      continue;
     }
+    if (!got || !in.envelope.has_telemetry()) continue;
     const auto& t = in.envelope.telemetry();
     std::lock_guard lock(mutex_);
     // Older than the newest is reordered, unless far older: a restarted controller

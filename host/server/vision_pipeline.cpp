@@ -207,6 +207,7 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
         ++holds[HoldReason::kCameraLost];
         // The gap is no image cycle: T restarts from its last value when frames return.
         cycle = host::CycleAverage(static_cast<std::size_t>(v.pbvs.cycle_window), cycle.seconds());
+        f_velocity.reset();  // no extrapolation across the gap
         spdlog::warn("no stereo pair for {:.0f} ms: holding", v.cameras.timeout_s * 1e3);
         ctl.send(still_command(++sequence, vvs::v1::COMMAND_MODE_HOLD, image_cycle_s()));
         continue;
@@ -219,18 +220,21 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
       }
       undistort(setup, frame, left, right);
       const auto t0 = std::chrono::steady_clock::now();
-      // ObjectM moves with the hand: the hand's motion since the last frame, as
-      // the controller reports it, is where the estimator starts (while the
-      // hand servoes at speed, the last estimate alone is up to 2 mm and 1 deg
-      // behind each frame: the plug was lost repeatedly in Table II).
-      if (held_by_hand) {
-        if (const auto hand = reported_hand(ctl)) {
-          if (hand_at_last_frame)
-            setup.estimator->predict_motion(0, v.pbvs.base_T_left.inverse() * *hand *
-                                                   hand_at_last_frame->inverse() *
-                                                   v.pbvs.base_T_left);
-          hand_at_last_frame = *hand;
-        }
+      // The hand as the controller reports it, in Σ_L (once per frame: the
+      // prediction and the agreement check see the same telemetry).
+      std::optional<Eigen::Isometry3d> left_T_hand;
+      if (const auto hand = reported_hand(ctl)) left_T_hand = v.pbvs.base_T_left.inverse() * *hand;
+      // ObjectM moves with the hand: the hand's motion since the last frame is
+      // where the estimator starts (while the hand servoes at speed, the last
+      // estimate alone is up to 2 mm and 1 deg behind each frame: the plug was
+      // lost repeatedly in Table II). The agreement check below then catches an
+      // estimate the images pull away from the hand; one the images do not move
+      // from the prediction is the tracker's correlation and inlier checks'
+      // business (it reports the part lost).
+      if (held_by_hand && left_T_hand) {
+        if (hand_at_last_frame)
+          setup.estimator->predict_motion(0, *left_T_hand * hand_at_last_frame->inverse());
+        hand_at_last_frame = left_T_hand;
       }
       // A moving ObjectF: its next pose predicted from its velocity.
       if (feed_forward &&
@@ -255,9 +259,8 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
       rec.parts[1] = &est[1];
       rec.hold = gate(est[0], est[1], limits);
       if (rec.hold == HoldReason::kNone && v.pbvs.max_hand_disagreement_m > 0) {
-        if (const auto hand = reported_hand(ctl)) {
-          const Eigen::Vector3d from_hand =
-              (v.pbvs.base_T_left.inverse() * *hand * v.pbvs.hand_T_m).translation();
+        if (left_T_hand) {
+          const Eigen::Vector3d from_hand = (*left_T_hand * v.pbvs.hand_T_m).translation();
           rec.hand_disagreement_m =
               hand_agreement.update(est[0].camera_T_part.translation(), from_hand);
           if (*rec.hand_disagreement_m > v.pbvs.max_hand_disagreement_m)

@@ -22,6 +22,7 @@
 #include <csignal>
 #include <cstdio>
 #include <numbers>
+#include <string>
 #include <thread>
 
 #include <CLI/CLI.hpp>
@@ -180,6 +181,11 @@ int main(int argc, char** argv) {
         vvs::rt::MonotonicClock clock;
         std::int64_t t = clock.now_ns();
         rack->power_on(t);
+        // The drives' power states, logged as they change (checked every 100 ms):
+        // a fault reaction of the drives themselves (a heartbeat consumer that
+        // lost its master) shows here, whoever else is gone.
+        std::string logged_states;
+        std::uint64_t steps = 0;
         while (!stop.load(std::memory_order_relaxed)) {
           t += vvs::canopen::SimDriveRack::kStepPeriodNs;
           clock.sleep_until(t);
@@ -194,6 +200,13 @@ int main(int argc, char** argv) {
             drive_events.fetch_add(1, std::memory_order_relaxed);
           }
           rack->step(now);
+          if (++steps % 400 == 0) {
+            std::string states = rack->states();
+            if (states != logged_states) {
+              std::fprintf(stderr, "cell-sim: drives %s\n", states.c_str());
+              logged_states = std::move(states);
+            }
+          }
           if (now - t > 50'000'000) t = now;  // far behind (a stopped process): no burst
         }
       } catch (const std::exception& e) {  // no exception may end a thread (std::terminate)

@@ -28,9 +28,10 @@ object_f:
 # (Table I starts here), in view of both cameras. start_joints_deg chooses the
 # elbow (arm angle and branch) of the hand pose that puts it there; without
 # start_m_in_f the arm starts at start_joints_deg itself. Arm angle -30 deg:
-# along the whole Table II path (tracked ideally, the elbow kept where it was)
-# every joint stays 23 deg inside its limits and the wrist (q6) 17 deg from
-# straight; at +40 deg q6 reached its limit 9.6 s into the path.
+# along the whole Table II path (tracked ideally, the elbow kept where it was,
+# the plug held as the tracking run holds it) every joint stays 25 deg inside
+# its limits and the wrist (q6) 18 deg from straight; at +40 deg q6 reached its
+# limit 9.6 s into the path.
 start_m_in_f: {position_mm: [-30, 25, 60], rpy_deg: [-15, 10, 20]}
 start_joints_deg: [46.976, 41.630, -46.900, -87.941, 8.186, 22.961, 0.619]
 cameras:

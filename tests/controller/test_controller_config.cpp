@@ -51,6 +51,11 @@ TEST(ControllerConfig, ErrorsNameKeyAndRange) {
   bad.replace(bad.find("period_ms: 1.0"), 14, "period_ms: 50");
   EXPECT_EQ(error_for(bad),
             "servo.yaml: control.period_ms: expected a number in [0.125, 10], got 50");
+  // Telemetry below 10 Hz would read as a dead controller to vision-server (0.5 s).
+  std::string slow = kGood;
+  slow.replace(slow.find("rate_hz: 50"), 11, "rate_hz: 5");
+  EXPECT_EQ(error_for(slow),
+            "servo.yaml: telemetry.rate_hz: expected a number in [10, 1000], got 5");
   EXPECT_EQ(error_for(std::string(kGood) + "log_level: loud\n"),
             "servo.yaml: log_level: expected one of {trace, debug, info, warn, error}, got 'loud'");
   std::string inverted = kGood;

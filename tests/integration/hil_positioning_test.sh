@@ -242,6 +242,9 @@ for t in $(seq "$trials"); do
       # joints in cell-sim's truth stand still, then a new controller configures
       # the drives again (they are in FAULT) and the next run re-enables them.
       sleep 0.5
+      grep -q "cell-sim: drives fault,fault,fault,fault,fault,fault,fault" cell.log &&
+        echo "ok: every drive's heartbeat consumer tripped: the drives are in FAULT (cell-sim)" ||
+        { grep "cell-sim: drives" cell.log | tail -3; echo "FAIL: the drives did not fault without their master"; fail=1; }
       still=$(tail -n 6 truth.csv | awk -F, 'NR == 1 { for (i = 4; i <= 10; ++i) q[i] = $i; next }
         { for (i = 4; i <= 10; ++i) { d = $i - q[i]; if (d < 0) d = -d; if (d > m) m = d } } END { printf "%.5f", m }')
       awk -v m="$still" 'BEGIN { exit !(m < 0.001) }' &&

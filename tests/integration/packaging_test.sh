@@ -25,7 +25,7 @@ bad() { echo "FAIL: $*"; fail=1; }
 cpack --config "$build/CPackConfig.cmake" -B "$work/out" > "$work/cpack.log" 2>&1 ||
   { cat "$work/cpack.log"; echo "FAIL: cpack"; exit 1; }
 for p in controller vision tools; do
-  deb=$(ls "$work"/out/vvs-${p}_*.deb 2>/dev/null | head -1)
+  deb=$(ls "$work"/out/vvs-${p}_*.deb 2>/dev/null | head -1 || true)
   [ -n "$deb" ] && ok "package $(basename "$deb")" || { bad "no vvs-$p package"; continue; }
   dpkg-deb -c "$deb" | awk '{ print $6 }' | sed 's#^\./#/#' > "$work/$p.files"
   dpkg-deb -f "$deb" Depends > "$work/$p.depends"
