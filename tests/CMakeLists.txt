@@ -92,63 +92,39 @@ if(VVS_BUILD_HOST AND VVS_BUILD_CONTROLLER)
                    ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
   set_tests_properties(vision_pipeline PROPERTIES LABELS "vision;bringup" TIMEOUT 240)
   # The closed loop (issue 9, shortened): fakecan-hub + cell-sim + servo-controller +
-  # vision-server; a taught pose plus 3 mm, checked against cell-sim's ground truth.
-  add_test(NAME hil_cell_relative_move
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
-                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} relative)
-  set_tests_properties(hil_cell_relative_move PROPERTIES LABELS "hil" TIMEOUT 300)
-  add_test(NAME hil_cell_relative_move_modbus
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
-                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} relative 1 modbus)
-  set_tests_properties(hil_cell_relative_move_modbus PROPERTIES LABELS "hil" TIMEOUT 300)
+  # vision-server, checked against cell-sim's ground truth. vvs_add_hil(NAME FAULT
+  # TASK [ARGS...]): hil_positioning_test.sh TASK ARGS with VVS_HIL_FAULT=FAULT
+  # ("-": the task's default).
+  function(vvs_add_hil name fault)
+    add_test(NAME ${name}
+             COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
+                     ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${ARGN})
+    set_tests_properties(${name} PROPERTIES LABELS "hil" TIMEOUT 300)
+    if(NOT fault STREQUAL "-")
+      set_tests_properties(${name} PROPERTIES ENVIRONMENT "VVS_HIL_FAULT=${fault}")
+    endif()
+  endfunction()
+  # A taught pose plus 3 mm, over CANopen and over Modbus.
+  vvs_add_hil(hil_cell_relative_move - relative)
+  vvs_add_hil(hil_cell_relative_move_modbus - relative 1 modbus)
   # A drive fault while servoing: a controlled stop with its reason, then re-enabled.
-  add_test(NAME hil_cell_drive_fault
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
-                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} fault)
-  set_tests_properties(hil_cell_drive_fault PROPERTIES LABELS "hil" TIMEOUT 300)
+  vvs_add_hil(hil_cell_drive_fault - fault)
   # can1 bus-off (fakecan-fault) while servoing: the same stop, reason and restart.
-  add_test(NAME hil_cell_bus_loss
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
-                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} fault)
-  set_tests_properties(hil_cell_bus_loss PROPERTIES LABELS "hil" TIMEOUT 300
-                                                    ENVIRONMENT "VVS_HIL_FAULT=bus")
+  vvs_add_hil(hil_cell_bus_loss bus fault)
   # vision-server killed while servoing: the controller's watchdog stops and holds.
-  add_test(NAME hil_cell_vision_server_killed
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
-                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} fault)
-  set_tests_properties(hil_cell_vision_server_killed PROPERTIES LABELS "hil" TIMEOUT 300
-                                                                ENVIRONMENT "VVS_HIL_FAULT=vision")
-  # The cameras dark for 1.5 s while servoing: HOLD (camera lost), then the goal.
-  add_test(NAME hil_cell_camera_dropout
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
-                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} camera)
-  set_tests_properties(hil_cell_camera_dropout PROPERTIES LABELS "hil" TIMEOUT 300)
+  vvs_add_hil(hil_cell_vision_server_killed vision fault)
   # servo-controller killed while servoing: vision-server stops on the silence,
   # the drives' heartbeat consumers stop the arm; a new controller completes the move.
-  add_test(NAME hil_cell_controller_killed
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
-                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} fault)
-  set_tests_properties(hil_cell_controller_killed PROPERTIES LABELS "hil" TIMEOUT 300
-                                                             ENVIRONMENT "VVS_HIL_FAULT=controller")
+  vvs_add_hil(hil_cell_controller_killed controller fault)
   # cell-sim killed (the cell loses power): the controller stops on the lost bus;
   # the cell back where the arm stood and a new controller complete the move.
-  add_test(NAME hil_cell_cell_killed
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
-                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} fault)
-  set_tests_properties(hil_cell_cell_killed PROPERTIES LABELS "hil" TIMEOUT 300
-                                                       ENVIRONMENT "VVS_HIL_FAULT=cell")
+  vvs_add_hil(hil_cell_cell_killed cell fault)
+  # The cameras dark for 1.5 s while servoing: HOLD (camera lost), then the goal.
+  vvs_add_hil(hil_cell_camera_dropout - camera)
   # A bar hides the plug for 1.5 s: HOLD (ObjectM lost), then the goal.
-  add_test(NAME hil_cell_occlusion
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
-                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} camera)
-  set_tests_properties(hil_cell_occlusion PROPERTIES LABELS "hil" TIMEOUT 300
-                                                     ENVIRONMENT "VVS_HIL_FAULT=occlusion")
+  vvs_add_hil(hil_cell_occlusion occlusion camera)
   # The jack leaves the view and comes back (3 s): HOLD (ObjectF lost), then the goal.
-  add_test(NAME hil_cell_jack_leaves_view
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/hil_positioning_test.sh
-                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} camera)
-  set_tests_properties(hil_cell_jack_leaves_view PROPERTIES LABELS "hil" TIMEOUT 300
-                                                            ENVIRONMENT "VVS_HIL_FAULT=leave")
+  vvs_add_hil(hil_cell_jack_leaves_view leave camera)
 endif()
 
 # Bring-up (issue 10): the RT-box check and CAN set-up scripts (any build), and

@@ -11,14 +11,8 @@ set -euo pipefail
 bin=$(cd "${1:?usage: packaging_test.sh BIN_DIR}" && pwd)
 build=$(dirname "$bin")
 src=$(cd "$(dirname "$0")/../.." && pwd)
-work=$(mktemp -d /tmp/vvs-packaging.XXXXXX)
-pids=()
-cleanup() {
-  for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
-  if [ -n "${VVS_KEEP_WORK:-}" ]; then echo "work folder kept: $work"; else rm -rf "$work"; fi
-}
-trap cleanup EXIT
-fail=0
+name=packaging
+. "$(dirname "$0")/cell_common.sh"  # the work folder, process clean-up, fail
 ok() { echo "ok: $*"; }
 bad() { echo "FAIL: $*"; fail=1; }
 
