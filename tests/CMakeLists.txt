@@ -68,7 +68,7 @@ endif()
 if(VVS_BUILD_HOST AND VVS_BUILD_CONTROLLER)
   vvs_add_gtest(test_cell LABEL hil
     SOURCES cell/test_cell.cpp
-    LIBS vvs_cell OpenCV::core)
+    LIBS vvs_cell vvs_estimate vvs_pbvs OpenCV::core)
   add_test(NAME command_lines
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/cli_test.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
   set_tests_properties(command_lines PROPERTIES LABELS bringup)

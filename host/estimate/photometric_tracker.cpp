@@ -102,7 +102,9 @@ struct PhotometricTracker::Impl {
   int levels_built = 0;                                // this frame's
   std::vector<PartState> parts;
   // Scratch reused every frame.
-  cv::Mat fine_grey, fine_depth, fine_mask, fine_f, intensity, depth, coverage, tgrad_x, tgrad_y;
+  cv::Mat fine_grey, fine_depth, fine_ids, fine_mask, fine_f, intensity, depth, coverage, tgrad_x,
+      tgrad_y;
+  cv::Mat other_mask, other_fine, other_grey, other_cov;  // the other parts' samples in a window
   std::vector<render::SceneItem> scene;
   cv::Mat not_mask;
   struct Residual {
@@ -196,11 +198,19 @@ struct PhotometricTracker::Impl {
     // the part, and depth where covered.
     v.renderer->read_intensity(fine_grey);
     v.renderer->read_depth(fine_depth);
-    v.renderer->read_mask(fine_mask);
+    v.renderer->read_mask(fine_ids);
     const cv::Size size(win.width, win.height);
-    cv::compare(fine_mask, cv::Scalar(i + 1), fine_mask, cv::CMP_EQ);
-    if (scene.size() > 1) {  // samples on another part count as off this one
-      cv::bitwise_not(fine_mask, not_mask);
+    cv::compare(fine_ids, cv::Scalar(i + 1), fine_mask, cv::CMP_EQ);
+    cv::bitwise_not(fine_mask, not_mask);
+    const bool others = scene.size() > 1;
+    if (others) {  // samples on another part count as off this one...
+      cv::compare(fine_ids, cv::Scalar(0), other_mask, cv::CMP_GT);
+      other_mask.setTo(0, fine_mask);
+      cv::bitwise_and(fine_grey, other_mask, other_fine);
+      other_fine.convertTo(fine_f, CV_32F);
+      cv::resize(fine_f, other_grey, size, 0, 0, cv::INTER_AREA);  // sum / ss²
+      other_mask.convertTo(fine_f, CV_32F, 1.0 / 255);
+      cv::resize(fine_f, other_cov, size, 0, 0, cv::INTER_AREA);
       fine_grey.setTo(0, not_mask);
       fine_depth.setTo(0, not_mask);
     }
@@ -209,12 +219,38 @@ struct PhotometricTracker::Impl {
     fine_mask.convertTo(fine_f, CV_32F, 1.0 / 255);
     cv::resize(fine_f, coverage, size, 0, 0, cv::INTER_AREA);
     cv::resize(fine_depth, depth, size, 0, 0, cv::INTER_AREA);
-    // Off the part, the template shows what the camera shows there (the render
-    // is black): the image where no sample hit the part, and for a silhouette
-    // pixel (partly covered) the mean of its wholly uncovered neighbours, as
-    // its own image value already holds part of the part. Then the same
-    // smoothing as the images.
     const cv::Mat& img = raw[static_cast<std::size_t>(j)][static_cast<std::size_t>(l)];
+    // ...and their render, mapped to the image's grey levels (a line fitted
+    // where a pixel is wholly on another part), says what is behind a
+    // silhouette pixel where that is another part: beside the jack the plug's
+    // silhouette pixels were 5-10 grey levels off when guessed from their
+    // neighbours, and pulled its pose 0.03-0.05 deg off.
+    double gain = 0, offset = 0;
+    bool mapped = false;
+    if (others) {
+      double n = 0, sx = 0, sy = 0, sxx = 0, sxy = 0;
+      for (int y = 0; y < win.height; ++y) {
+        const float* oc = other_cov.ptr<float>(y);
+        const float* og = other_grey.ptr<float>(y);
+        const float* i_row = img.ptr<float>(y + win.y0) + win.x0;
+        for (int q = 0; q < win.width; ++q) {
+          if (oc[q] < 1) continue;
+          n += 1, sx += og[q], sy += i_row[q], sxx += og[q] * og[q], sxy += og[q] * i_row[q];
+        }
+      }
+      const double vx = sxx - sx * sx / std::max(n, 1.0);
+      if (n >= 20 && vx > n) {  // enough pixels and contrast (σ > 1 grey level)
+        gain = (sxy - sx * sy / n) / vx;
+        offset = (sy - gain * sx) / n;
+        mapped = gain > 0.5 && gain < 2;
+      }
+    }
+    // Off the part, the template shows what the camera shows there (the render
+    // is black): the image where no sample hit the part. A silhouette pixel's
+    // own image value already holds part of the part: the rest of it is the
+    // other parts' mapped render where they cover it, and elsewhere the mean
+    // of its neighbours wholly off all parts (or off this one). Then the same
+    // smoothing as the images.
     for (int y = 0; y < win.height; ++y) {
       float* t_row = intensity.ptr<float>(y);
       float* d_row = depth.ptr<float>(y);
@@ -223,23 +259,34 @@ struct PhotometricTracker::Impl {
       for (int q = 0; q < win.width; ++q) {
         const float c = c_row[q];
         if (c >= 1) continue;
-        float background = i_row[q];
-        if (c > 0) {
-          float sum = 0;
-          int n = 0;
-          for (int dy = -1; dy <= 1; ++dy) {
-            for (int dx = -1; dx <= 1; ++dx) {
-              const int yy = y + dy, xx = q + dx;
-              if (yy < 0 || xx < 0 || yy >= win.height || xx >= win.width) continue;
-              if (coverage.at<float>(yy, xx) > 0) continue;
-              sum += img.at<float>(yy + win.y0, xx + win.x0);
-              ++n;
-            }
-          }
-          if (n > 0) background = sum / static_cast<float>(n);
-        }
-        t_row[q] += (1 - c) * background;
         d_row[q] = c > 0 ? d_row[q] / c : 0;  // the covered samples' mean
+        if (c <= 0) {
+          t_row[q] += i_row[q];
+          continue;
+        }
+        const float oc = mapped ? other_cov.at<float>(y, q) : 0.0f;
+        float sum = 0, sum_free = 0;
+        int n = 0, n_free = 0;
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int yy = y + dy, xx = q + dx;
+            if (yy < 0 || xx < 0 || yy >= win.height || xx >= win.width) continue;
+            if (coverage.at<float>(yy, xx) > 0) continue;
+            const float b = img.at<float>(yy + win.y0, xx + win.x0);
+            sum += b, ++n;
+            if (mapped && other_cov.at<float>(yy, xx) <= 0) sum_free += b, ++n_free;
+          }
+        }
+        float background = i_row[q];
+        if (n_free > 0)
+          background = sum_free / static_cast<float>(n_free);
+        else if (n > 0)
+          background = sum / static_cast<float>(n);
+        const float rest = std::max(0.0f, 1 - c - oc);
+        t_row[q] += rest * background;
+        if (oc > 0)
+          t_row[q] += static_cast<float>(gain) * other_grey.at<float>(y, q) +
+                      static_cast<float>(offset) * oc;
       }
     }
     if (o.smoothing_sigma > 0)

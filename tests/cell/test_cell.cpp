@@ -4,6 +4,9 @@
 
 #include "common/config_reader.hpp"
 #include "controller/kinematics/forward_kinematics.hpp"
+#include "host/estimate/stereo_estimator.hpp"
+#include "host/pbvs/pbvs_law.hpp"
+#include "host/synth/stereo_scene.hpp"
 #include "hw/cell/cell_cameras.hpp"
 #include "hw/cell/cell_config.hpp"
 #include "hw/cell/cell_script.hpp"
@@ -127,6 +130,50 @@ TEST(CellCameras, PublishesWhatTheArmHoldsWithItsTruth) {
   const cv::Rect around(static_cast<int>(uv.x()) - 8, static_cast<int>(uv.y()) - 8, 16, 16);
   EXPECT_GT(cv::norm(first(around), second(around), cv::NORM_L1) / 256, 10.0)
       << "the plug is not where its truth says";
+}
+
+// Table I's last step: the plug at the goal, 10 mm over the jack, where its
+// silhouette runs along the jack's. Tracked from the truth in noise-free
+// pictures, ours holds the plug's pose relative to the jack (what the servo
+// regulates) well inside Table I's 0.05 deg. When the template guessed its
+// silhouette pixels' share of the bright jack from their neighbours, the
+// mean was (0.017, 0.030, -0.012) deg: most of the error budget.
+TEST(TableOneGoal, OursHoldsThePlugOverTheJackWithoutBias) {
+  const auto cell = vvs::cell::load_cell_config(kCell);
+  const auto rig = vvs::camera::load_stereo_calibration(cell.stereo);
+  vvs::render::GlContext gl;
+  vvs::synth::SceneLook look;
+  look.supersample = cell.supersample;
+  look.noise_left = look.noise_right = 0;
+  vvs::synth::StereoScene scene(gl, rig, look);
+  const std::vector<vvs::parts::Mesh> meshes{vvs::parts::load_part(cell.object_m).mesh,
+                                             vvs::parts::load_part(cell.object_f).mesh};
+  for (const auto& m : meshes) scene.add_part(m);
+  const Eigen::Isometry3d goal(Eigen::Translation3d(0.01, 0.01, 0.01));
+  const Eigen::Isometry3d left_T_f = cell.base_T_left.inverse() * cell.base_T_f;
+  const Eigen::Isometry3d left_T_m = left_T_f * goal;
+  auto est = vvs::estimate::make_estimator(
+      "ours", gl, rig, meshes, {{"template_supersample", std::to_string(cell.supersample)}});
+  est->start(0, left_T_m);
+  est->start(1, left_T_f);
+  const int frames = 24, skip = 6;  // the mean once settled
+  cv::Mat left, right;
+  std::vector<vvs::estimate::PartEstimate> out;
+  Eigen::Vector3d sum_mm = Eigen::Vector3d::Zero(), sum_deg = Eigen::Vector3d::Zero();
+  for (int k = 0; k < frames; ++k) {
+    scene.render({left_T_m, left_T_f}, std::nullopt, 1, 0, static_cast<std::uint64_t>(k), left,
+                 right);
+    est->track(left, right, out);
+    ASSERT_TRUE(out[0].tracked && out[1].tracked) << "frame " << k;
+    const Eigen::Isometry3d err =
+        goal.inverse() * out[1].camera_T_part.inverse() * out[0].camera_T_part;
+    if (k < skip) continue;
+    sum_mm += err.translation() * 1e3;
+    sum_deg += vvs::pbvs::rotation_vector(err.linear()) / kDeg;
+  }
+  const Eigen::Vector3d mean_mm = sum_mm / (frames - skip), mean_deg = sum_deg / (frames - skip);
+  EXPECT_LT(mean_mm.cwiseAbs().maxCoeff(), 0.02) << mean_mm.transpose();
+  EXPECT_LT(mean_deg.cwiseAbs().maxCoeff(), 0.01) << mean_deg.transpose();
 }
 
 TEST(CellScript, EventsAreSplitSortedAndCheckedByName) {
