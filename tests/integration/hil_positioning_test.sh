@@ -55,7 +55,11 @@ task=${2:-relative}
 trials=${3:-1}
 backend=${4:-canopen}
 step_mm=5 step_deg=2 settle_mm=0.1 settle_deg=0.1 fine_gain=0
-[ "$task" = table1 ] && { step_mm=1.5; step_deg=0.5; settle_mm=0.05; settle_deg=0.025; fine_gain=0.1; }
+# table1 settles at a quarter of its target (0.1 mm, 0.05 deg): the run ends the
+# first frame the last 10 estimates' mean is within, and with the fine gain's
+# slow approach that mean is then still on the side it came from (at half the
+# target, 0.01-0.02 deg of rx remained in every run).
+[ "$task" = table1 ] && { step_mm=1.5; step_deg=0.5; settle_mm=0.025; settle_deg=0.0125; fine_gain=0.1; }
 src=$(cd "$(dirname "$0")/../.." && pwd)
 name=hil-positioning
 [ -z "${VVS_HIL_OUT:-}" ] || { mkdir -p "$VVS_HIL_OUT"; VVS_HIL_OUT=$(cd "$VVS_HIL_OUT" && pwd); }
@@ -139,8 +143,8 @@ echo "ok: cell-sim's drives ($backend) enabled by servo-controller; frames in $s
     "${VVS_HIL_GAIN:-0.3}" "${VVS_HIL_FINE_GAIN:-$fine_gain}" "${VVS_HIL_MAX_STEP_MM:-$step_mm}" \
     "${VVS_HIL_MAX_STEP_DEG:-$step_deg}"
   grep '^grasp:' cell.yaml | sed 's/^grasp:/       hand_T_m:/; s/$/,/'
-  # Settled: 10 frames in a row within the target as the estimates see it
-  # (table1: the issue's 0.1 mm / 0.05 deg).
+  # Settled: the mean of the last 10 frames within the tolerance as the
+  # estimates see it.
   printf '       settle_mm: %s, settle_deg: %s, feed_forward_tau_ms: %s}\n' "$settle_mm" "$settle_deg" \
     "${VVS_HIL_FEED_FORWARD_MS:-$([ "$task" = tracking ] && echo 250 || echo 0)}"
   printf 'telemetry: {frames_csv: frames.csv, controller_csv: controller.csv}\n'
