@@ -39,10 +39,6 @@ PhotometricOptions photometric_options(const Settings& settings) {
       o.template_supersample = static_cast<int>(number(k, v, 1, 4));
     else if (k == "smoothing_sigma")
       o.smoothing_sigma = number(k, v, 0, 10);
-    else if (k == "steady_alpha")
-      o.steady_alpha = number(k, v, 0, 1);
-    else if (k == "steady_threshold")
-      o.steady_threshold = number(k, v, 0, 255);
     else if (k == "final_translation_m")
       o.final_translation_m = number(k, v, 0, 1);
     else if (k == "final_rotation_rad")

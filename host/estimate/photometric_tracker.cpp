@@ -28,7 +28,6 @@ struct Template {
   // Where the other parts were (their estimates) when it was rendered: they
   // hide some of this part, so the template is stale when they move too.
   std::vector<Eigen::Isometry3d> others_at;
-  long frame = 0;  // the frame it was rendered in
   bool valid = false;
 };
 
@@ -45,9 +44,6 @@ struct PartState {
   // Where the last frame left the part, before any predict_motion(): what
   // "coming to rest" is judged against.
   Eigen::Isometry3d last_frame = Eigen::Isometry3d::Identity();
-  // Where the fill's running average began for it: moving on from there by
-  // more than the final re-render's threshold starts the average afresh.
-  Eigen::Isometry3d rest_at = Eigen::Isometry3d::Identity();
   bool predicted = false;  // predict_motion() moved `pose` since the last frame
   std::array<std::vector<Template>, kCameras> templates;  // [camera][level]
   // Gain and bias per level and camera: a coarse level's (its renders blur
@@ -102,9 +98,6 @@ struct PhotometricTracker::Impl {
   std::array<Eigen::Isometry3d, kCameras> e;           // left -> camera j
   std::array<std::vector<View>, kCameras> views;       // [camera][level]
   std::array<std::vector<cv::Mat>, kCameras> raw;      // CV_32F per level
-  std::array<cv::Mat, kCameras> steady, steady_reset;  // level 0's running average (fill)
-  long frame = 0;                                      // track() calls
-  int steady_n = 0;  // frames in `steady` (0: start afresh with the next)
   std::array<std::vector<cv::Mat>, kCameras> pyramid;  // the same, smoothed
   int levels_built = 0;                                // this frame's
   std::vector<PartState> parts;
@@ -170,7 +163,6 @@ struct PhotometricTracker::Impl {
     View& v = view(j, l);
     t.points.clear();
     t.rendered_at = x;
-    t.frame = frame;
     t.valid = true;
     const Eigen::Isometry3d xj = e[static_cast<std::size_t>(j)] * x;
     // The window: the projected bounding box, a margin, clipped to the image.
@@ -227,8 +219,7 @@ struct PhotometricTracker::Impl {
     fine_mask.convertTo(fine_f, CV_32F, 1.0 / 255);
     cv::resize(fine_f, coverage, size, 0, 0, cv::INTER_AREA);
     cv::resize(fine_depth, depth, size, 0, 0, cv::INTER_AREA);
-    const cv::Mat& img = l == 0 ? steady[static_cast<std::size_t>(j)]
-                                : raw[static_cast<std::size_t>(j)][static_cast<std::size_t>(l)];
+    const cv::Mat& img = raw[static_cast<std::size_t>(j)][static_cast<std::size_t>(l)];
     // ...and their render, mapped to the image's grey levels (a line fitted
     // where a pixel is wholly on another part), says what is behind a
     // silhouette pixel where that is another part: beside the jack the plug's
@@ -536,23 +527,8 @@ struct PhotometricTracker::Impl {
         throw std::invalid_argument("ours: expected 8-bit grey images of the calibration's size");
       raw[static_cast<std::size_t>(j)].resize(static_cast<std::size_t>(o.levels));
       pyramid[static_cast<std::size_t>(j)].resize(static_cast<std::size_t>(o.levels));
-      cv::Mat& r = raw[static_cast<std::size_t>(j)][0];
-      img.convertTo(r, CV_32F);
-      cv::Mat& a = steady[static_cast<std::size_t>(j)];
-      if (o.steady_alpha <= 0 || o.steady_alpha >= 1 || steady_n == 0 || a.size() != r.size()) {
-        r.copyTo(a);
-        continue;
-      }
-      // The mean of the frames since the parts came to rest, then a running
-      // average: a part moving under it would leave a ghost in the fill.
-      const double w = std::max(o.steady_alpha, 1.0 / (steady_n + 1));
-      cv::Mat& reset = steady_reset[static_cast<std::size_t>(j)];
-      cv::absdiff(r, a, reset);
-      cv::compare(reset, cv::Scalar(o.steady_threshold), reset, cv::CMP_GT);
-      cv::accumulateWeighted(r, a, w);
-      r.copyTo(a, reset);
+      img.convertTo(raw[static_cast<std::size_t>(j)][0], CV_32F);
     }
-    ++steady_n;
     levels_built = 0;
     ensure_level(0);
   }
@@ -632,15 +608,9 @@ struct PhotometricTracker::Impl {
     // the render is paid once rather than every frame.
     const bool settling =
         fine_ok && !moved(x, s.last_frame, o.refresh_translation_m / 4, o.refresh_rotation_rad / 4);
-    // At rest, also once the running average behind the fill has taken in
-    // 1/steady_alpha frames since the template was rendered: its noise then
-    // differs, and the servo averages the offsets out.
-    const long steady_age =
-        o.steady_alpha > 0 ? static_cast<long>(std::ceil(1 / o.steady_alpha)) : 0;
     for (int k = 0; (!fine_ok || settling) && k < o.final_rerenders; ++k) {
       const Template& t0 = s.templates[0][0];
-      const bool aged = k == 0 && steady_age > 0 && frame - t0.frame >= steady_age;
-      if (!aged && !moved(x, t0.rendered_at, o.final_translation_m, o.final_rotation_rad)) break;
+      if (!moved(x, t0.rendered_at, o.final_translation_m, o.final_rotation_rad)) break;
       for (int j = 0; j < kCameras; ++j) render_template(i, j, 0, x);
       iterations += refine(i, 0, x, last);
     }
@@ -724,7 +694,6 @@ void PhotometricTracker::predict_motion(int part, const Eigen::Isometry3d& motio
 void PhotometricTracker::track(const cv::Mat& left, const cv::Mat& right,
                                std::vector<PartEstimate>& out) {
   impl_->ctx.require_current("PhotometricTracker::track");
-  ++impl_->frame;
   impl_->build_pyramids(left, right);
   out.resize(impl_->parts.size());
   for (std::size_t i = 0; i < impl_->parts.size(); ++i) {
@@ -733,14 +702,6 @@ void PhotometricTracker::track(const cv::Mat& left, const cv::Mat& right,
       continue;
     }
     impl_->track_part(static_cast<int>(i), out[i]);
-  }
-  const PhotometricOptions& o = impl_->o;
-  for (PartState& s : impl_->parts) {
-    if (!s.started) continue;
-    if (s.lost || moved(s.pose, s.rest_at, o.final_translation_m, o.final_rotation_rad)) {
-      s.rest_at = s.pose;
-      impl_->steady_n = 0;
-    }
   }
 }
 

@@ -46,19 +46,8 @@ struct PhotometricOptions {
   // Both the images and the templates are smoothed by this Gaussian (px) before
   // sampling: bilinear interpolation of a sharp texture is far from what the
   // camera would see at a sub-pixel shift, which biases the minimum towards
-  // pixel-aligned poses. Template pixels off the part take the camera image
-  // (steady_alpha).
+  // pixel-aligned poses. Template pixels off the part take the camera image.
   double smoothing_sigma = 1.0;
-  // The full-resolution fill comes from the images averaged while every part
-  // is at rest (within final_translation_m / final_rotation_rad of where the
-  // average began): their mean, then a running average with weight
-  // `steady_alpha` for the newest (0: the newest image alone); a pixel starts
-  // afresh where it changes by more than `steady_threshold` grey levels
-  // (something moved there). A template's fill from one noisy frame stays in
-  // it until it is rendered again: at rest that froze a 0.01-0.05 deg offset
-  // into the plug's pose, different in every run.
-  double steady_alpha = 0.1;
-  double steady_threshold = 6;
   double min_gradient = 4.0;             // grey levels per pixel, in the template
   double refresh_translation_m = 0.001;  // re-render the template past this...
   double refresh_rotation_rad = 0.02;    // ...or this (about 1.1°)

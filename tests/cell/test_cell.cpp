@@ -133,18 +133,21 @@ TEST(CellCameras, PublishesWhatTheArmHoldsWithItsTruth) {
 }
 
 // Table I's last step: the plug at the goal, 10 mm over the jack, where its
-// silhouette runs along the jack's. Tracked from the truth in noise-free
-// pictures, ours holds the plug's pose relative to the jack (what the servo
-// regulates) well inside Table I's 0.05 deg. When the template guessed its
-// silhouette pixels' share of the bright jack from their neighbours, the
-// mean was (0.017, 0.030, -0.012) deg: most of the error budget.
-TEST(TableOneGoal, OursHoldsThePlugOverTheJackWithoutBias) {
+// silhouette runs along the jack's. Both parts tracked by ours from the truth
+// in `frames` pictures at rest: the mean error of the plug's pose relative to
+// the jack (what the servo regulates) after the first `skip`.
+struct GoalHold {
+  Eigen::Vector3d mean_mm = Eigen::Vector3d::Zero(), mean_deg = Eigen::Vector3d::Zero();
+};
+
+GoalHold hold_at_goal(vvs::render::GlContext& gl, double noise, std::uint64_t seed, int frames,
+                      int skip) {
   const auto cell = vvs::cell::load_cell_config(kCell);
   const auto rig = vvs::camera::load_stereo_calibration(cell.stereo);
-  vvs::render::GlContext gl;
   vvs::synth::SceneLook look;
   look.supersample = cell.supersample;
-  look.noise_left = look.noise_right = 0;
+  look.noise_left = look.noise_right = noise;
+  look.seed = seed;
   vvs::synth::StereoScene scene(gl, rig, look);
   const std::vector<vvs::parts::Mesh> meshes{vvs::parts::load_part(cell.object_m).mesh,
                                              vvs::parts::load_part(cell.object_f).mesh};
@@ -156,24 +159,45 @@ TEST(TableOneGoal, OursHoldsThePlugOverTheJackWithoutBias) {
       "ours", gl, rig, meshes, {{"template_supersample", std::to_string(cell.supersample)}});
   est->start(0, left_T_m);
   est->start(1, left_T_f);
-  const int frames = 24, skip = 6;  // the mean once settled
   cv::Mat left, right;
   std::vector<vvs::estimate::PartEstimate> out;
-  Eigen::Vector3d sum_mm = Eigen::Vector3d::Zero(), sum_deg = Eigen::Vector3d::Zero();
+  GoalHold h;
   for (int k = 0; k < frames; ++k) {
     scene.render({left_T_m, left_T_f}, std::nullopt, 1, 0, static_cast<std::uint64_t>(k), left,
                  right);
     est->track(left, right, out);
-    ASSERT_TRUE(out[0].tracked && out[1].tracked) << "frame " << k;
+    EXPECT_TRUE(out[0].tracked && out[1].tracked) << "frame " << k;
     const Eigen::Isometry3d err =
         goal.inverse() * out[1].camera_T_part.inverse() * out[0].camera_T_part;
     if (k < skip) continue;
-    sum_mm += err.translation() * 1e3;
-    sum_deg += vvs::pbvs::rotation_vector(err.linear()) / kDeg;
+    h.mean_mm += err.translation() * 1e3 / (frames - skip);
+    h.mean_deg += vvs::pbvs::rotation_vector(err.linear()) / kDeg / (frames - skip);
   }
-  const Eigen::Vector3d mean_mm = sum_mm / (frames - skip), mean_deg = sum_deg / (frames - skip);
-  EXPECT_LT(mean_mm.cwiseAbs().maxCoeff(), 0.02) << mean_mm.transpose();
-  EXPECT_LT(mean_deg.cwiseAbs().maxCoeff(), 0.01) << mean_deg.transpose();
+  return h;
+}
+
+// Noise-free, ours holds it well inside Table I's 0.05 deg. When the template
+// guessed its silhouette pixels' share of the bright jack from their
+// neighbours, the mean was (0.017, 0.030, -0.012) deg: most of the error budget.
+TEST(TableOneGoal, OursHoldsThePlugOverTheJackWithoutBias) {
+  vvs::render::GlContext gl;
+  const GoalHold h = hold_at_goal(gl, 0, 1, 24, 6);
+  EXPECT_LT(h.mean_mm.cwiseAbs().maxCoeff(), 0.02) << h.mean_mm.transpose();
+  EXPECT_LT(h.mean_deg.cwiseAbs().maxCoeff(), 0.01) << h.mean_deg.transpose();
+}
+
+// With the cameras' noise (cell-sim's 2 grey levels), whatever its draw, the
+// mean at rest stays within half of Table I's target: the other half is the
+// servo's.
+TEST(TableOneGoal, OursHoldsThePlugOverTheJackUnderNoise) {
+  vvs::render::GlContext gl;
+  for (std::uint64_t seed = 1; seed <= 4; ++seed) {
+    const GoalHold h = hold_at_goal(gl, 2, seed, 40, 15);
+    EXPECT_LT(h.mean_mm.cwiseAbs().maxCoeff(), 0.05)
+        << "seed " << seed << ": " << h.mean_mm.transpose();
+    EXPECT_LT(h.mean_deg.cwiseAbs().maxCoeff(), 0.025)
+        << "seed " << seed << ": " << h.mean_deg.transpose();
+  }
 }
 
 TEST(CellScript, EventsAreSplitSortedAndCheckedByName) {
