@@ -57,9 +57,14 @@ struct PhotometricOptions {
   // refined once more while the result is this far from where the template was
   // rendered (its background fill and shading then agree), at most
   // `final_rerenders` times. Other frames skip this (the template is near, and
-  // each render pair costs more than all iterations on llvmpipe).
+  // each render pair costs more than all iterations on llvmpipe). A template
+  // rendered this far from the pose biases the estimate towards it: at
+  // 0.002 rad (2.3 times Table I's 0.05 deg) the plug settled with 0.036 deg
+  // of roll on average from one start pose, 0.012 deg at 0.001 rad. Tighter
+  // (0.0005 rad) re-renders at every noisy frame, and a template that follows
+  // the estimate drifts with it where the part is half hidden.
   double final_translation_m = 0.0001;
-  double final_rotation_rad = 0.002;
+  double final_rotation_rad = 0.001;
   int final_rerenders = 2;
   double tukey_c = 4.685;   // in units of σ
   double min_sigma = 0.5;   // grey levels (noise-free images)
