@@ -214,6 +214,12 @@ void PaperVvs::start(int part, const Eigen::Isometry3d& camera_T_part) {
   impl_->started[static_cast<std::size_t>(part)] = true;
 }
 
+void PaperVvs::predict_motion(int part, const Eigen::Isometry3d& motion) {
+  if (part < 0 || part >= static_cast<int>(impl_->pose.size())) return;
+  const auto i = static_cast<std::size_t>(part);
+  if (impl_->started[i] && motion.matrix().allFinite()) impl_->pose[i] = motion * impl_->pose[i];
+}
+
 void PaperVvs::track(const cv::Mat& left, const cv::Mat& right, std::vector<PartEstimate>& out) {
   Impl& m = *impl_;
   m.ctx.require_current("PaperVvs::track");

@@ -42,6 +42,10 @@ class PaperVvs final : public StereoEstimator {
   ~PaperVvs() override;
   std::string_view name() const override;
   void start(int part, const Eigen::Isometry3d& camera_T_part) override;
+  // The next frame starts from motion · pose, as ours does: in the cell both
+  // get the hand's motion for the plug, so Table I compares the estimators
+  // rather than who is told where the hand went.
+  void predict_motion(int part, const Eigen::Isometry3d& motion) override;
   void track(const cv::Mat& left, const cv::Mat& right, std::vector<PartEstimate>& out) override;
 
   struct Impl;
