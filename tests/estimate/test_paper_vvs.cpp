@@ -36,6 +36,28 @@ TEST_F(EstimatorTest, ThePapersMethodsConvergeFromFiveMillimetresAndThreeDegrees
   }
 }
 
+TEST_F(EstimatorTest, ThePapersMethodsStartFromAKnownMotion) {
+  // As ours: told the part's motion since the last frame (the hand's, in the
+  // cell), the next frame starts from it. Started 5 mm and 3 deg off, one
+  // frame's descent alone does not get there; told the motion, it is there.
+  synth::Generator g(ctx, testing::spec("cd", "static", 0, 0, 2));
+  synth::StereoFrame f;
+  g.frame(1, f);
+  const Eigen::Isometry3d truth = f.truth.camera_T_part[0];
+  const Eigen::Isometry3d start = testing::perturbed(truth, 5, 3);
+  double error_mm[2] = {0, 0};
+  for (int told = 0; told < 2; ++told) {
+    auto est = make_estimator("paper-wls", ctx, g.rig(), testing::meshes(g.info()));
+    est->start(0, start);
+    if (told) est->predict_motion(0, truth * start.inverse());
+    std::vector<PartEstimate> out;
+    est->track(f.left, f.right, out);
+    error_mm[told] = pose_error(out[0].camera_T_part, truth).translation_m.norm() * 1e3;
+  }
+  EXPECT_GT(error_mm[0], 1.0) << "the premise: one frame's descent from 5 mm off";
+  EXPECT_LT(error_mm[1], 0.1);
+}
+
 TEST_F(EstimatorTest, UnknownMethodsAndSettingsAreRefusedByName) {
   synth::Generator g(ctx, testing::spec("cd", "static", 0, 0, 1));
   const auto m = testing::meshes(g.info());
