@@ -74,13 +74,11 @@ ControllerConfig load_controller_config(const std::filesystem::path& file) {
     l.max_angular_jerk_rad_s3 =
         otg->number("max_angular_jerk_deg_s3", 1, 10'000'000, 11'000) * kDeg;
   }
-  c.core.otg.timeout_cycles = c.core.watchdog_cycles;
-  // The project OTG is jerk-limited: joints accelerating past 3000 deg/s² mean a
-  // singularity or a joint limit. The paper's steps the speed at each packet.
+  c.core.max_image_cycle_s = c.limits.max_image_cycle_s;
+  // Joints accelerating past 3000 deg/s² mean a singularity or a joint limit: the
+  // generator plans within a share of it, and the tick stops the arm beyond it.
   c.core.max_joint_acceleration_rad_s2 =
-      control.number("max_joint_acceleration_deg_s2", 0.0, 100'000.0,
-                     c.core.otg.mode == otg::OtgMode::project ? 3000.0 : 0.0) *
-      kDeg;
+      control.number("max_joint_acceleration_deg_s2", 0.0, 100'000.0, 3000.0) * kDeg;
 
   if (auto r = root.optional_section("realtime")) {
     c.realtime.priority = static_cast<int>(r->integer("priority", 0, 99, 80));

@@ -82,6 +82,8 @@ vvs::v1::FaultCode to_proto(Fault f) {
       return vvs::v1::FAULT_CODE_IK_FAILED;
     case Fault::drive:
       return vvs::v1::FAULT_CODE_DRIVE;
+    case Fault::not_enabled:
+      return vvs::v1::FAULT_CODE_NOT_ENABLED;
   }
   return vvs::v1::FAULT_CODE_INTERNAL;
 }
@@ -227,6 +229,7 @@ int run(const ControllerConfig& cfg, const vvs::proto::Link& link,
   Fault reported_fault = Fault::none;
   std::uint64_t reported_fault_sequence = 0;
   std::uint64_t reported_watchdog = 0;
+  std::uint64_t reported_refusals = 0;
   Eigen::Vector3d start_hand = vvs::kin::fk_tool(cfg.robot, first.position_rad).translation();
   Published latest;
 
@@ -267,6 +270,12 @@ int run(const ControllerConfig& cfg, const vvs::proto::Link& link,
       reported_fault = s.fault;
       reported_fault_sequence = s.fault_sequence;
     }
+    if (s.refusals != reported_refusals) {
+      // Only the newest refusal since the last telemetry carries its text; all are counted.
+      fill_fault(*t.add_faults(), to_proto(s.refusal), s.refusal_detail, s.refusal_sequence);
+      spdlog::warn("refused command {}: {}", s.refusal_sequence, s.refusal_detail);
+      reported_refusals = s.refusals;
+    }
     if (s.watchdog_stops != reported_watchdog) {
       spdlog::warn("{}", s.fault_detail);
       reported_watchdog = s.watchdog_stops;
@@ -302,7 +311,8 @@ int run(const ControllerConfig& cfg, const vvs::proto::Link& link,
                                          : std::string(s.fault_detail),
                  s.fault_sequence);
     endpoint->receiver().fill(*t.mutable_rejected());
-    t.set_commands_accepted(accepted);
+    // A command the tick refused was counted as accepted when it was queued.
+    t.set_commands_accepted(accepted - std::min(accepted, s.commands_refused));
     t.set_commands_refused(refused + s.commands_refused);
     t.set_realtime(realtime);
     for (StateEvent e; core.pop_event(e);) {
@@ -340,7 +350,7 @@ int run(const ControllerConfig& cfg, const vvs::proto::Link& link,
       "ticks=%llu overruns=%llu wakeup_p99_us=%.1f wakeup_max_us=%.1f realtime=%d %s "
       "hand_moved_mm=[%.3f, %.3f, %.3f] drive_cycles=%llu drive_missed_feedback=%llu "
       "drive_link_errors=%llu drive_emergencies=%llu\n",
-      static_cast<unsigned long long>(accepted),
+      static_cast<unsigned long long>(accepted - std::min(accepted, s.commands_refused)),
       static_cast<unsigned long long>(refused + s.commands_refused),
       static_cast<unsigned long long>(s.last_sequence), to_string(s.state), to_string(s.fault),
       static_cast<unsigned long long>(latest.ticks),

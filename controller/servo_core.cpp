@@ -44,6 +44,8 @@ const char* to_string(Fault f) noexcept {
       return "ik_failed";
     case Fault::drive:
       return "drive";
+    case Fault::not_enabled:
+      return "not_enabled";
   }
   return "unknown";
 }
@@ -73,6 +75,45 @@ void ServoCore::raise(Fault f, std::uint64_t sequence, const char* detail) noexc
   }
 }
 
+void ServoCore::refuse(Fault f, std::uint64_t sequence, const char* detail) noexcept {
+  ++out_.commands_refused;
+  ++out_.refusals;
+  out_.refusal = f;
+  out_.refusal_sequence = sequence;
+  std::snprintf(out_.refusal_detail, sizeof out_.refusal_detail, "%s", detail);
+}
+
+bool ServoCore::joint_rates(otg::JointRates& out) noexcept {
+  // Finite differences through the tracking IK itself: the rates of the motion
+  // it will command (the elbow held), not of some other inverse.
+  const otg::HandState& h = otg_.state();
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.linear() = h.rotation;
+  pose.translation() = h.position_m;
+  constexpr double kH = 1e-6;
+  for (int k = 0; k < 6; ++k) {
+    Eigen::Isometry3d moved = pose;
+    if (k < 3) {
+      moved.translation()[k] += kH;
+    } else {
+      moved.linear() =
+          Eigen::AngleAxisd(kH, Eigen::Vector3d::Unit(k - 3)).toRotationMatrix() * pose.linear();
+    }
+    const kin::IkSolution s = kin::track_ik(model_, moved, q_prev_, {.dt_s = config_.otg.period_s});
+    if (!kin::has_solution(s.status)) return false;
+    out.rates.col(k) = (s.q - q_prev_) / kH;
+  }
+  for (int i = 0; i < kin::kJoints; ++i) {
+    out.max_velocity[i] =
+        config_.joint_limit_share * model_.limits[static_cast<std::size_t>(i)].max_velocity_rad_s;
+    out.max_acceleration[i] =
+        config_.max_joint_acceleration_rad_s2 > 0
+            ? config_.joint_limit_share * config_.max_joint_acceleration_rad_s2
+            : 1e300;
+  }
+  return true;
+}
+
 void ServoCore::enable_from(const kin::Joints& measured) noexcept {
   // No jump: the commanded joints, hand and trajectory start where the arm is.
   q_prev_ = measured;
@@ -96,11 +137,10 @@ void ServoCore::apply(const Command& c, std::int64_t now_ns,
       // controller could not hold it without a jump (outside the limits).
       if (fb.status != drives::DriveStatus::ok || !fb.position_rad.allFinite() ||
           !model_.within_limits(fb.position_rad)) {
-        ++out_.commands_refused;
-        std::snprintf(out_.fault_detail, sizeof out_.fault_detail, "%s",
-                      fb.status != drives::DriveStatus::ok
-                          ? "enable refused: drives not ready"
-                          : "enable refused: arm outside the joint limits");
+        const bool drives_ok = fb.status == drives::DriveStatus::ok;
+        refuse(drives_ok ? Fault::joint_limit : Fault::drive, c.sequence,
+               drives_ok ? "enable refused: the arm stands outside the joint limits"
+                         : "enable refused: the drives are not ready");
         return;
       }
       set_state(State::enabling);
@@ -133,7 +173,18 @@ void ServoCore::apply(const Command& c, std::int64_t now_ns,
       out_.state == State::holding || out_.state == State::servoing ||
       (out_.state == State::stopping && (!(fault_stop || stop_requested) || c.mode == Mode::stop));
   if (!allowed) {
-    ++out_.commands_refused;
+    if (out_.state == State::disabled || out_.state == State::fault) {
+      if (c.mode == Mode::stop) {  // already at rest with the drives out: nothing to do
+        out_.last_sequence = c.sequence;
+        ++out_.commands_applied;
+        return;
+      }
+      refuse(Fault::not_enabled, c.sequence,
+             out_.state == State::fault ? "refused: the controller is faulted; send ENABLE"
+                                        : "refused: the controller is disabled; send ENABLE");
+    } else {
+      refuse(Fault::not_enabled, c.sequence, "refused: a stop is in progress");
+    }
     return;
   }
   out_.last_sequence = c.sequence;
@@ -146,7 +197,9 @@ void ServoCore::apply(const Command& c, std::int64_t now_ns,
       p.delta_position_m = c.delta_position_m;
       p.delta_rotation_rad = c.delta_rotation_rad;
       p.image_cycle_s = c.image_cycle_s;
-      otg_.command(p, otg_.time_s());
+      otg::JointRates rates;
+      const bool have_rates = !joint_stopping_ && joint_rates(rates);
+      otg_.command(p, otg_.time_s(), have_rates ? &rates : nullptr);
       last_packet_ns_ = now_ns;
       last_cycle_s_ = c.image_cycle_s;
       set_state(State::servoing);
@@ -167,11 +220,20 @@ void ServoCore::apply(const Command& c, std::int64_t now_ns,
   }
 }
 
+void ServoCore::start_joint_stop() noexcept {
+  // Every joint reaches rest at the same time, the fastest at the deceleration
+  // limit: the joints keep their direction, so the hand stays near its path.
+  joint_stopping_ = true;
+  const double t_stop = out_.qd_command.cwiseAbs().maxCoeff() / config_.joint_deceleration_rad_s2;
+  joint_deceleration_ = t_stop > 0 ? kin::Joints(out_.qd_command.cwiseAbs() / t_stop)
+                                   : kin::Joints(kin::Joints::Zero());
+}
+
 void ServoCore::joint_stop_step() noexcept {
   const double dt = config_.otg.period_s;
-  const double dv = config_.joint_deceleration_rad_s2 * dt;
   for (int i = 0; i < kin::kJoints; ++i) {
     double& v = out_.qd_command[i];
+    const double dv = joint_deceleration_[i] * dt;
     v = v > 0 ? std::max(0.0, v - dv) : std::min(0.0, v + dv);
     const auto& l = model_.limits[static_cast<std::size_t>(i)];
     double q = out_.q_command[i] + v * dt;
@@ -200,9 +262,12 @@ const kin::Joints& ServoCore::tick(std::int64_t now_ns, const drives::DriveFeedb
   }
   if (fresh != nullptr) apply(*fresh, now_ns, fb);
 
-  // Watchdog: servoing, and no packet within k·T: stop within the limits, then hold.
-  if (out_.state == State::servoing && static_cast<double>(now_ns - last_packet_ns_) * 1e-9 >
-                                           config_.watchdog_cycles * last_cycle_s_) {
+  // Watchdog: servoing, no packet within k·T and the last one delivered (or
+  // k·max_image_cycle_s in any case): stop within the limits, then hold.
+  const double silence_s = static_cast<double>(now_ns - last_packet_ns_) * 1e-9;
+  if (out_.state == State::servoing &&
+      ((silence_s > config_.watchdog_cycles * last_cycle_s_ && !otg_.delivering()) ||
+       silence_s > config_.watchdog_cycles * config_.max_image_cycle_s)) {
     otg_.stop();
     after_stop_ = State::holding;
     set_state(State::stopping);
@@ -226,13 +291,15 @@ const kin::Joints& ServoCore::tick(std::int64_t now_ns, const drives::DriveFeedb
     target.translation() = h.position_m;
     kin::IkSolution s;
     // Where a Cartesian stop begun now would end, at the stop's acceleration and
-    // jerk limits (with one period of margin): reaching the box's edge there
-    // starts that stop, so the hand stays inside.
+    // jerk limits: reaching the box's edge there starts that stop, so the hand
+    // stays inside.
     const auto& lim = config_.otg.limits;
+    const double dt = config_.otg.period_s;
     const double v = h.velocity_m_s.norm();
+    const double a_stop = lim.max_acceleration_m_s2 * otg_.acceleration_scale();
     const double braking =
-        v * v / (2 * lim.max_acceleration_m_s2) +
-        v * (lim.max_acceleration_m_s2 / lim.max_jerk_m_s3 + config_.otg.period_s);
+        otg::braking_distance(v, v > 0 ? h.acceleration_m_s2.dot(h.velocity_m_s) / v : 0.0, a_stop,
+                              lim.max_jerk_m_s3, dt);
     const Eigen::Vector3d ahead =
         v > 0 ? Eigen::Vector3d(h.position_m + h.velocity_m_s / v * braking) : h.position_m;
     bool abandon = false;
@@ -270,9 +337,31 @@ const kin::Joints& ServoCore::tick(std::int64_t now_ns, const drives::DriveFeedb
         }
       }
     }
+    if (!abandon && kin::has_solution(s.status) && out_.state != State::stopping) {
+      // A joint heading for its limit: brake on the path while a Cartesian stop
+      // (as long as the slower of the linear and angular ones, each joint held at
+      // its speed throughout: conservative) still ends inside the limit.
+      const double w = h.angular_velocity_rad_s.norm();
+      const double al_stop = lim.max_angular_acceleration_rad_s2 * otg_.acceleration_scale();
+      const double t_stop = std::max(v / a_stop + a_stop / lim.max_jerk_m_s3,
+                                     w / al_stop + al_stop / lim.max_angular_jerk_rad_s3) +
+                            2 * dt;
+      for (int i = 0; i < kin::kJoints; ++i) {
+        const auto& l = model_.limits[static_cast<std::size_t>(i)];
+        const double qd = (s.q[i] - q_prev_[i]) / dt;
+        const double room = qd > 0 ? l.max_rad - s.q[i] : s.q[i] - l.min_rad;
+        if (std::abs(qd) * t_stop >= room) {
+          char detail[96];
+          std::snprintf(detail, sizeof detail, "braking on the path before joint %d's limit",
+                        i + 1);
+          raise(Fault::joint_limit, out_.last_sequence, detail);
+          break;
+        }
+      }
+    }
     if (abandon || !kin::has_solution(s.status)) {
       // The Cartesian path is abandoned: decelerate the joints from where they go.
-      joint_stopping_ = true;
+      start_joint_stop();
       joint_stop_step();
     } else {
       out_.qd_command = (s.q - q_prev_) / config_.otg.period_s;

@@ -31,6 +31,7 @@ enum class Fault : std::uint8_t {
   joint_limit,      // IK: no solution inside the joint limits
   ik_failed,        // IK: unreachable, singular or too fast for the joints
   drive,            // a drive reported a fault, or the bus was lost
+  not_enabled,      // refusal only: a SERVO or HOLD while disabled or faulted
 };
 const char* to_string(Fault f) noexcept;
 
@@ -58,15 +59,22 @@ struct CoreConfig {
   otg::OtgConfig otg;        // its period_s is the control period Δt
   double max_step_m = 0.02;  // per packet
   double max_step_rad = 0.087;
-  double watchdog_cycles = 3.0;  // no packet for k·T while servoing -> stop, hold
+  // Watchdog: no packet for k·T while servoing, and the generator has delivered
+  // the last one (a segment the limits slowed down is not cut short), -> stop,
+  // hold. Never later than k·max_image_cycle_s after the last packet.
+  double watchdog_cycles = 3.0;
+  double max_image_cycle_s = 0.2;
   Eigen::AlignedBox3d workspace{Eigen::Vector3d(-1.0, -1.0, 0.0), Eigen::Vector3d(1.0, 1.0, 1.4)};
   double joint_deceleration_rad_s2 = 5.0;  // joint-space stop
   // The IK's joints may change speed by at most this per second. Near the
   // wrist's singularity, or where the arm angle turns to keep a joint inside its
   // limit, a smooth hand path asks for joint accelerations no drive follows
   // (the drives then fault on following error): stopped instead, in joint space.
-  // 0: not checked (the paper's OTG changes the hand's speed in steps by design).
+  // The generator plans within `joint_limit_share` of it and of each joint's
+  // speed limit (the rest absorbs the arm's change of configuration within a
+  // segment). 0: neither planned nor checked.
   double max_joint_acceleration_rad_s2 = 0.0;
+  double joint_limit_share = 0.8;
 };
 
 // What the tick publishes each period (copied by value through a triple buffer).
@@ -84,6 +92,13 @@ struct CoreState {
   std::uint64_t state_changes = 0;
   std::uint64_t state_events_dropped = 0;
   std::uint64_t watchdog_stops = 0;
+  // The newest command the tick refused without a fault of its own (an ENABLE the
+  // drives or the arm's pose do not allow, a SERVO or HOLD while disabled or
+  // faulted): its reason, for telemetry. `refusals` counts them.
+  std::uint64_t refusals = 0;
+  Fault refusal = Fault::none;
+  std::uint64_t refusal_sequence = 0;
+  char refusal_detail[96] = {};
   kin::Joints q_command = kin::Joints::Zero();
   kin::Joints q_measured = kin::Joints::Zero();
   kin::Joints qd_command = kin::Joints::Zero();
@@ -117,14 +132,19 @@ class ServoCore {
   void set_state(State s) noexcept;
   void raise(Fault f, std::uint64_t sequence, const char* detail) noexcept;
   void apply(const Command& c, std::int64_t now_ns, const drives::DriveFeedback& fb) noexcept;
+  void refuse(Fault f, std::uint64_t sequence, const char* detail) noexcept;
   void enable_from(const kin::Joints& measured) noexcept;
+  void start_joint_stop() noexcept;
   void joint_stop_step() noexcept;
+  // The tracking IK's joint rates per unit hand twist at the generator's pose.
+  bool joint_rates(otg::JointRates& out) noexcept;
 
   const kin::RobotModel& model_;
   CoreConfig config_;
   otg::Otg otg_;
   CoreState out_;
   kin::Joints q_prev_ = kin::Joints::Zero();
+  kin::Joints joint_deceleration_ = kin::Joints::Zero();  // per joint, in a joint-space stop
   bool joint_stopping_ = false;  // Cartesian path abandoned: decelerating joints
   bool have_setpoint_ = false;   // q_command holds a real set-point (not the initial zero)
   State after_stop_ = State::holding;

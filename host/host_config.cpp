@@ -107,6 +107,11 @@ PbvsConfig read_pbvs(ConfigSection root) {
   p.settle_m = s.number("settle_mm", 0.0, 100.0, 0.1) * 1e-3;
   p.settle_rad = s.number("settle_deg", 0.0, 30.0, 0.05) * kDeg;
   p.cycle_window = static_cast<int>(s.integer("cycle_window", 1, 1000, 10));
+  // The controller's ranges and defaults (control.min/max_image_cycle_ms).
+  p.min_image_cycle_s = s.number("min_image_cycle_ms", 0.1, 1000.0, 1.0) * 1e-3;
+  p.max_image_cycle_s = s.number("max_image_cycle_ms", 1.0, 5000.0, 200.0) * 1e-3;
+  if (p.min_image_cycle_s >= p.max_image_cycle_s)
+    s.fail("min_image_cycle_ms", "must be below pbvs.max_image_cycle_ms");
   p.max_hand_disagreement_m = s.number("max_hand_disagreement_mm", 0.0, 1000.0, 5.0) * 1e-3;
   p.feed_forward_tau_s = s.number("feed_forward_tau_ms", 0.0, 10'000.0, 0.0) * 1e-3;
   p.feed_forward_min_m_s = s.number("feed_forward_min_mm_s", 0.0, 1000.0, 1.0) * 1e-3;

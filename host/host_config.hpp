@@ -59,6 +59,9 @@ struct PbvsConfig {
   double max_position_std_m = 0.001, max_rotation_std_rad = 0.01;  // gate: above, hold
   double settle_m = 0.0001, settle_rad = 0.001;                    // |e| below both: settled
   int cycle_window = 10;  // T: moving average of this many cycles
+  // The controller's limits on T (control.min/max_image_cycle_ms): a T below the
+  // minimum is sent as the minimum, a frame whose T is above the maximum holds.
+  double min_image_cycle_s = 0.001, max_image_cycle_s = 0.200;
   // ObjectM's estimated motion may differ from the hand's reported motion by
   // this much before the gate holds (0: not checked, for parts not in a hand).
   double max_hand_disagreement_m = 0.005;

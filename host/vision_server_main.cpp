@@ -19,6 +19,7 @@
 #include "host/estimate/stereo_estimator.hpp"
 #include "host/host_config.hpp"
 #include "host/parts/part_model.hpp"
+#include "host/server/controller_link.hpp"
 #include "host/server/teach.hpp"
 #include "host/server/vision_pipeline.hpp"
 #include "proto/eigen_convert.hpp"
@@ -35,6 +36,7 @@ struct ControllerView {
   bool faulted = false;
   vvs::v1::Telemetry first;  // the hand where this stream found it
   vvs::v1::Telemetry latest;
+  std::string newest_fault;  // the newest fault text since the ENABLE (new_fault_text)
 };
 
 // Receives telemetry until `until_ns` (monotonic); true if the stream must stop.
@@ -53,6 +55,9 @@ bool drain_telemetry(vvs::proto::SecureEndpoint& endpoint, std::int64_t until_ns
       view.faulted = true;
     }
     if (t.state() == vvs::v1::SUPERVISOR_STATE_FAULT) view.faulted = true;
+    if (std::string text = vvs::server::new_fault_text(t, view.seen ? &view.latest : nullptr);
+        !text.empty())
+      view.newest_fault = std::move(text);
     if (!view.seen) view.first = t;
     view.latest = t;
     view.seen = true;
@@ -77,7 +82,11 @@ bool wait_enabled(vvs::proto::SecureEndpoint& endpoint, double timeout_s, Contro
     }
     view.faulted = false;
   }
-  spdlog::error("the controller did not report itself enabled within {:.0f} ms", timeout_s * 1e3);
+  if (view.newest_fault.empty()) {
+    spdlog::error("the controller did not report itself enabled within {:.0f} ms", timeout_s * 1e3);
+  } else {
+    spdlog::error("the controller did not enable: {}", view.newest_fault);
+  }
   view.faulted = true;
   return false;
 }
@@ -124,7 +133,10 @@ int run_test_stream(const TestStreamConfig& s, const vvs::proto::Link& link) {
   auto next_ns = vvs::monotonic_ns();
   for (std::uint64_t seq = 1; seq <= total; ++seq) {
     drain_telemetry(*endpoint, next_ns, view);
-    if (seq == 1) view.faulted = false;  // a fault from before is why we enable
+    if (seq == 1) {  // a fault from before is why we enable
+      view.faulted = false;
+      view.newest_fault.clear();
+    }
     if (view.faulted || vvs::stop_requested()) break;
     cycle.tick(vvs::monotonic_ns());
     env.Clear();

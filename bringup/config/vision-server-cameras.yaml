@@ -57,6 +57,10 @@ pbvs:
                               #   (run --until-settled N stops there), [0, 100]
   settle_deg: 0.05            # [0, 30]
   cycle_window: 10            # T: moving average over this many image cycles, [1, 1000]
+  min_image_cycle_ms: 1       # the controller's control.min_image_cycle_ms: a shorter T is
+                              #   sent as this, [0.1, 1000]
+  max_image_cycle_ms: 200     # the controller's control.max_image_cycle_ms: a longer T holds
+                              #   (it would refuse the SERVO), [1, 5000]
   max_hand_disagreement_mm: 5 # ObjectM's estimated motion vs the hand's: HOLD past it,
                               #   [0, 1000]; 0: off (ObjectM not in the hand: sequences)
 overlay:

@@ -16,9 +16,26 @@ Eigen::Matrix3d exp_so3(const Vector3d& rv) noexcept {
   return Eigen::AngleAxisd(angle, rv / angle).toRotationMatrix();
 }
 
+Vector3d log_so3(const Eigen::Matrix3d& r) noexcept {
+  const Eigen::AngleAxisd aa(r);
+  return aa.angle() * aa.axis();
+}
+
 Vector3d clamp_norm(const Vector3d& v, double max) noexcept {
   const double n = v.norm();
   return n > max && n > 0 ? Vector3d(v * (max / n)) : v;
+}
+
+Twist twist(const Vector3d& v, const Vector3d& w) noexcept {
+  Twist t;
+  t << v, w;
+  return t;
+}
+
+// The largest speed from which a stop at a_max and j_max ends within d.
+double stoppable_speed(double d, double a_max, double j_max) noexcept {
+  const double ramp = a_max / j_max;
+  return a_max * (std::sqrt(ramp * ramp + 2 * d / a_max) - ramp);
 }
 
 // One period of jerk-limited tracking of a goal velocity: the acceleration heads
@@ -36,11 +53,22 @@ void track_velocity(Vector3d& v, Vector3d& a, const Vector3d& goal, double v_max
   Vector3d a_goal = Vector3d::Zero();
   if (en > 0) a_goal = e / en * std::min({a_max, std::sqrt(2 * j_max * en), en / dt});
   const Vector3d a_next = a + clamp_norm(a_goal - a, j_max * dt);
-  // The speed limit caps growth only: a stop that starts above it (paper mode has
-  // no speed limit) brakes at the acceleration limit instead of stepping down.
+  // The speed limit caps growth only: a stop never steps the speed down.
   const Vector3d v_next = v + 0.5 * (a + a_next) * dt;
   v = clamp_norm(v_next, std::max(v_max, v.norm()));
   a = a_next;
+}
+
+// The share of the Cartesian acceleration limits the joints allow (≤ 1): a
+// conservative bound, each joint's rate rows against the full limits.
+double joint_acceleration_scale(const JointRates& j, const OtgLimits& l) noexcept {
+  double s = 1.0;
+  for (int i = 0; i < 7; ++i) {
+    const double need = j.rates.row(i).head<3>().norm() * l.max_acceleration_m_s2 +
+                        j.rates.row(i).tail<3>().norm() * l.max_angular_acceleration_rad_s2;
+    if (need > j.max_acceleration[i]) s = std::min(s, j.max_acceleration[i] / need);
+  }
+  return s;
 }
 
 }  // namespace
@@ -63,6 +91,53 @@ Vector3d paper_velocity(const Vector3d& v0, const Vector3d& v1, double T, double
   return v1;
 }
 
+double paper_stretched_cycle(const Vector3d& dp, const Vector3d& dof, const Vector3d& v0,
+                             const Vector3d& w0, double T, const OtgConfig& c,
+                             const JointRates* joints) noexcept {
+  const auto& l = c.limits;
+  const double dt = c.period_s;
+  constexpr double kTol = 1 + 1e-9;
+  // The blend's speed is a convex combination of v0 and v1 and its acceleration
+  // (v1 - v0)·β'(t) peaks at 4|v1 - v0|/T: the end points bound the whole segment.
+  auto feasible = [&](double cycle) noexcept {
+    const Vector3d v1 = paper_end_velocity(dp, v0, cycle, dt);
+    const Vector3d w1 = paper_end_velocity(dof, w0, cycle, dt);
+    if (v1.norm() > l.max_velocity_m_s * kTol) return false;
+    if (w1.norm() > l.max_angular_velocity_rad_s * kTol) return false;
+    if (4 * (v1 - v0).norm() / cycle > l.max_acceleration_m_s2 * kTol) return false;
+    if (4 * (w1 - w0).norm() / cycle > l.max_angular_acceleration_rad_s2 * kTol) return false;
+    if (joints != nullptr) {
+      const JointVector qd = joints->rates * twist(v1, w1);
+      const JointVector qdd = joints->rates * twist(v1 - v0, w1 - w0) * (4 / cycle);
+      for (int i = 0; i < 7; ++i) {
+        if (std::abs(qd[i]) > joints->max_velocity[i] * kTol) return false;
+        if (std::abs(qdd[i]) > joints->max_acceleration[i] * kTol) return false;
+      }
+    }
+    return true;
+  };
+  if (feasible(T)) return T;
+  double lo = T, hi = 2 * T;
+  while (!feasible(hi)) {
+    if (hi >= c.max_segment_s) return c.max_segment_s;
+    lo = hi;
+    hi = std::min(2 * hi, c.max_segment_s);
+  }
+  for (int k = 0; k < 40 && hi - lo > 1e-7 * hi; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (feasible(mid) ? hi : lo) = mid;
+  }
+  return hi;
+}
+
+double braking_distance(double v, double a0, double a_max, double j_max, double dt) noexcept {
+  // Conservative: the speed the forward acceleration still adds, held over the
+  // ramp to full deceleration, then braking at a_max; two periods of delay.
+  const double fwd = std::max(a0, 0.0);
+  const double v_peak = v + fwd * fwd / (2 * j_max);
+  return v_peak * ((fwd + a_max) / j_max + 2 * dt) + v_peak * v_peak / (2 * a_max);
+}
+
 void Otg::reset(const Eigen::Isometry3d& pose, const Vector3d& velocity_m_s,
                 const Vector3d& angular_velocity_rad_s) noexcept {
   state_ = HandState{};
@@ -70,42 +145,72 @@ void Otg::reset(const Eigen::Isometry3d& pose, const Vector3d& velocity_m_s,
   state_.rotation = pose.linear();
   state_.velocity_m_s = velocity_m_s;
   state_.angular_velocity_rad_s = angular_velocity_rad_s;
+  target_position_ = state_.position_m;
+  target_rotation_ = state_.rotation;
   // A moving start behaves like a segment already running at that velocity.
   active_ = !velocity_m_s.isZero() || !angular_velocity_rad_s.isZero();
-  if (active_) {
-    segment_cycle_s_ = config_.period_s;
-    segment_t_s_ = segment_cycle_s_;  // past T/2: constant velocity from here
-    p0_ = state_.position_m - velocity_m_s * segment_t_s_;
-    v0_ = v1_ = velocity_m_s;
-    w0_ = w1_ = angular_velocity_rad_s;
-    theta_ = angular_velocity_rad_s * segment_t_s_;
-  }
+  segment_cycle_s_ = config_.period_s;
+  segment_t_s_ = 2 * segment_cycle_s_;  // delivered: constant velocity from here
+  p0_ = state_.position_m - velocity_m_s * segment_t_s_;
+  v0_ = v1_ = velocity_m_s;
+  w0_ = w1_ = angular_velocity_rad_s;
+  theta_ = angular_velocity_rad_s * segment_t_s_;
   stopping_ = false;
-  v_goal_ = velocity_m_s;
-  w_goal_ = angular_velocity_rad_s;
   period_estimate_s_ = 0.0;
   last_packet_s_ = -1.0;
+  have_joints_ = false;
+  acceleration_scale_ = 1.0;
 }
 
 bool Otg::at_rest() const noexcept {
   return !active_ ||
-         (stopping_ && state_.velocity_m_s.isZero(1e-12) &&
+         ((stopping_ || !delivering()) && state_.velocity_m_s.isZero(1e-12) &&
           state_.angular_velocity_rad_s.isZero(1e-12) && state_.acceleration_m_s2.isZero(1e-12) &&
           state_.angular_acceleration_rad_s2.isZero(1e-12));
 }
 
-void Otg::command(const OtgPacket& pk, double now_s) noexcept {
+Vector3d Otg::remaining_position_m() const noexcept {
+  return target_position_ - state_.position_m;
+}
+
+Vector3d Otg::remaining_rotation_rad() const noexcept {
+  return log_so3(target_rotation_ * state_.rotation.transpose());
+}
+
+bool Otg::delivering() const noexcept {
+  if (!active_ || stopping_) return false;
+  if (config_.mode == OtgMode::paper) {
+    return segment_t_s_ < segment_cycle_s_ + config_.period_s - 1e-9;
+  }
+  return !state_.velocity_m_s.isZero(0) || !state_.angular_velocity_rad_s.isZero(0) ||
+         !remaining_position_m().isZero(0) || !remaining_rotation_rad().isZero(0);
+}
+
+void Otg::command(const OtgPacket& pk, double now_s, const JointRates* joints) noexcept {
   const double dt = config_.period_s;
+  if (stopping_ || !active_) {
+    // A new stream: it adds up from where the hand is now.
+    target_position_ = state_.position_m;
+    target_rotation_ = state_.rotation;
+  }
+  target_position_ += pk.delta_position_m;
+  target_rotation_ = exp_so3(pk.delta_rotation_rad) * target_rotation_;
   stopping_ = false;
   active_ = true;
+  have_joints_ = joints != nullptr;
+  if (have_joints_) joints_ = *joints;
+  acceleration_scale_ = have_joints_ ? joint_acceleration_scale(joints_, config_.limits) : 1.0;
   if (config_.mode == OtgMode::paper) {
+    const Vector3d dp = remaining_position_m(), dof = remaining_rotation_rad();
     segment_t_s_ = 0.0;
-    segment_cycle_s_ = pk.image_cycle_s;
+    segment_cycle_s_ =
+        paper_stretched_cycle(dp, dof, state_.velocity_m_s, state_.angular_velocity_rad_s,
+                              pk.image_cycle_s, config_, joints);
     p0_ = state_.position_m;
     v0_ = state_.velocity_m_s;
     w0_ = state_.angular_velocity_rad_s;
-    v1_ = paper_end_velocity(pk.delta_position_m, v0_, pk.image_cycle_s, dt);
-    w1_ = paper_end_velocity(pk.delta_rotation_rad, w0_, pk.image_cycle_s, dt);
+    v1_ = paper_end_velocity(dp, v0_, segment_cycle_s_, dt);
+    w1_ = paper_end_velocity(dof, w0_, segment_cycle_s_, dt);
     theta_.setZero();
     return;
   }
@@ -119,29 +224,33 @@ void Otg::command(const OtgPacket& pk, double now_s) noexcept {
     period_estimate_s_ += config_.period_smoothing * (measured - period_estimate_s_);
   }
   last_packet_s_ = now_s;
-  // Δp over the next (estimated) cycle, one period of which this tick already uses.
-  const double span = std::max(period_estimate_s_, dt);
-  v_goal_ = pk.delta_position_m / span;
-  w_goal_ = pk.delta_rotation_rad / span;
+  v_ff_ = pk.delta_position_m / period_estimate_s_;
+  w_ff_ = pk.delta_rotation_rad / period_estimate_s_;
 }
 
 void Otg::stop() noexcept {
-  if (!active_) return;
+  if (!active_ || stopping_) return;
   stopping_ = true;
+  if (config_.mode == OtgMode::paper) {
+    // Only the acceleration along the motion is kept: the brake stays on the line.
+    auto along = [](const Vector3d& v, Vector3d& a) noexcept {
+      const double n = v.norm();
+      a = n > 0 ? Vector3d(v * (a.dot(v) / (n * n))) : Vector3d::Zero();
+    };
+    along(state_.velocity_m_s, state_.acceleration_m_s2);
+    along(state_.angular_velocity_rad_s, state_.angular_acceleration_rad_s2);
+  }
 }
 
 const HandState& Otg::step() noexcept {
   time_s_ += config_.period_s;
   if (!active_) return state_;
   if (stopping_) {
-    step_tracking(Vector3d::Zero(), Vector3d::Zero());
+    step_stop();
   } else if (config_.mode == OtgMode::paper) {
     step_paper();
   } else {
-    const bool overdue = last_packet_s_ >= 0 &&
-                         time_s_ - last_packet_s_ > config_.timeout_cycles * period_estimate_s_;
-    if (overdue) stopping_ = true;
-    step_tracking(overdue ? Vector3d::Zero() : v_goal_, overdue ? Vector3d::Zero() : w_goal_);
+    step_project();
   }
   return state_;
 }
@@ -161,21 +270,82 @@ void Otg::step_paper() noexcept {
   state_.angular_acceleration_rad_s2 = (state_.angular_velocity_rad_s - w_before) / dt;
 }
 
-void Otg::step_tracking(const Vector3d& v_goal, const Vector3d& w_goal) noexcept {
+void Otg::step_project() noexcept {
   const double dt = config_.period_s;
   const auto& l = config_.limits;
+  const double a_max = l.max_acceleration_m_s2 * acceleration_scale_;
+  const double al_max = l.max_angular_acceleration_rad_s2 * acceleration_scale_;
+  // Feed-forward of the packet's velocity Δ/T̂ until the next packet is due, and
+  // feedback (gain 1/T̂) on the remaining displacement against what the
+  // feed-forward still delivers: a steady stream moves at a steady speed, and
+  // when packets stop the hand settles on their sum.
+  const double T = std::max(period_estimate_s_, dt);
+  const double since = time_s_ - last_packet_s_ - dt;
+  const bool due = last_packet_s_ >= 0 && since < T;
+  const Vector3d v_ff = due ? v_ff_ : Vector3d::Zero(), w_ff = due ? w_ff_ : Vector3d::Zero();
+  const Vector3d r = remaining_position_m(), ro = remaining_rotation_rad();
+  const double left = due ? T - since : 0.0;
+  // Once the next packet is overdue, never faster than a stop at half the
+  // acceleration limit could end on the target (the other half leaves the
+  // jerk-limited tracking room to follow): the hand settles there.
+  const double v_cap =
+      due ? l.max_velocity_m_s
+          : std::min(l.max_velocity_m_s, stoppable_speed(r.norm(), 0.5 * a_max, l.max_jerk_m_s3));
+  const double w_cap =
+      due ? l.max_angular_velocity_rad_s
+          : std::min(l.max_angular_velocity_rad_s,
+                     stoppable_speed(ro.norm(), 0.5 * al_max, l.max_angular_jerk_rad_s3));
+  Vector3d v_goal = clamp_norm(v_ff + (r - v_ff * left) / T, v_cap);
+  Vector3d w_goal = clamp_norm(w_ff + (ro - w_ff * left) / T, w_cap);
+  if (have_joints_) {
+    // The joints' speeds: the whole twist slows down, its direction kept.
+    const JointVector qd = joints_.rates * twist(v_goal, w_goal);
+    double s = 1.0;
+    for (int i = 0; i < 7; ++i) {
+      if (std::abs(qd[i]) > joints_.max_velocity[i])
+        s = std::min(s, joints_.max_velocity[i] / std::abs(qd[i]));
+    }
+    v_goal *= s;
+    w_goal *= s;
+  }
   const Vector3d v_before = state_.velocity_m_s, w_before = state_.angular_velocity_rad_s;
-  track_velocity(state_.velocity_m_s, state_.acceleration_m_s2, v_goal, l.max_velocity_m_s,
-                 l.max_acceleration_m_s2, l.max_jerk_m_s3, dt);
+  track_velocity(state_.velocity_m_s, state_.acceleration_m_s2, v_goal, l.max_velocity_m_s, a_max,
+                 l.max_jerk_m_s3, dt);
   track_velocity(state_.angular_velocity_rad_s, state_.angular_acceleration_rad_s2, w_goal,
-                 l.max_angular_velocity_rad_s, l.max_angular_acceleration_rad_s2,
-                 l.max_angular_jerk_rad_s3, dt);
+                 l.max_angular_velocity_rad_s, al_max, l.max_angular_jerk_rad_s3, dt);
   // Trapezoidal integration of the velocity over the period.
   state_.position_m += 0.5 * (v_before + state_.velocity_m_s) * dt;
   state_.rotation =
       exp_so3(0.5 * (w_before + state_.angular_velocity_rad_s) * dt) * state_.rotation;
-  if (stopping_ && v_goal.isZero() && w_goal.isZero() && state_.velocity_m_s.norm() < 1e-9 &&
-      state_.angular_velocity_rad_s.norm() < 1e-9 &&
+  // Settled: on the target to rounding, nothing left to move.
+  if (remaining_position_m().norm() < 1e-9 && remaining_rotation_rad().norm() < 1e-9 &&
+      state_.velocity_m_s.norm() < 1e-7 && state_.angular_velocity_rad_s.norm() < 1e-7 &&
+      state_.acceleration_m_s2.norm() < l.max_jerk_m_s3 * dt &&
+      state_.angular_acceleration_rad_s2.norm() < l.max_angular_jerk_rad_s3 * dt) {
+    state_.position_m = target_position_;
+    state_.rotation = target_rotation_;
+    state_.velocity_m_s.setZero();
+    state_.angular_velocity_rad_s.setZero();
+    state_.acceleration_m_s2.setZero();
+    state_.angular_acceleration_rad_s2.setZero();
+  }
+}
+
+void Otg::step_stop() noexcept {
+  const double dt = config_.period_s;
+  const auto& l = config_.limits;
+  const Vector3d v_before = state_.velocity_m_s, w_before = state_.angular_velocity_rad_s;
+  track_velocity(state_.velocity_m_s, state_.acceleration_m_s2, Vector3d::Zero(),
+                 l.max_velocity_m_s, l.max_acceleration_m_s2 * acceleration_scale_, l.max_jerk_m_s3,
+                 dt);
+  track_velocity(state_.angular_velocity_rad_s, state_.angular_acceleration_rad_s2,
+                 Vector3d::Zero(), l.max_angular_velocity_rad_s,
+                 l.max_angular_acceleration_rad_s2 * acceleration_scale_, l.max_angular_jerk_rad_s3,
+                 dt);
+  state_.position_m += 0.5 * (v_before + state_.velocity_m_s) * dt;
+  state_.rotation =
+      exp_so3(0.5 * (w_before + state_.angular_velocity_rad_s) * dt) * state_.rotation;
+  if (state_.velocity_m_s.norm() < 1e-9 && state_.angular_velocity_rad_s.norm() < 1e-9 &&
       state_.acceleration_m_s2.norm() < l.max_jerk_m_s3 * dt &&
       state_.angular_acceleration_rad_s2.norm() < l.max_angular_jerk_rad_s3 * dt) {
     state_.velocity_m_s.setZero();

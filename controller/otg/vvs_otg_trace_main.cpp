@@ -55,6 +55,15 @@ int main(int argc, char** argv) {
   app.add_option("--packets-mm", packets, "per-packet displacements 'x,y,z;x,y,z;...'");
   app.add_option("--packets-deg", packet_rotations, "per-packet rotation vectors 'x,y,z;...'");
   app.add_option("--duration-ms", duration_ms, "trace length (default: last arrival + 3 T)");
+  // servo-controller's defaults (its otg: section)
+  double v_max = 250, a_max = 5000, j_max = 50'000, w_max = 60, al_max = 450, jw_max = 11'000;
+  app.add_option("--max-velocity-mm-s", v_max, "Cartesian limits, as otg: in the controller")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--max-acceleration-mm-s2", a_max)->check(CLI::PositiveNumber);
+  app.add_option("--max-jerk-mm-s3", j_max)->check(CLI::PositiveNumber);
+  app.add_option("--max-angular-velocity-deg-s", w_max)->check(CLI::PositiveNumber);
+  app.add_option("--max-angular-acceleration-deg-s2", al_max)->check(CLI::PositiveNumber);
+  app.add_option("--max-angular-jerk-deg-s3", jw_max)->check(CLI::PositiveNumber);
   CLI11_PARSE(app, argc, argv);
 
   try {
@@ -74,6 +83,8 @@ int main(int argc, char** argv) {
     vvs::otg::OtgConfig cfg;
     cfg.mode = mode == "paper" ? vvs::otg::OtgMode::paper : vvs::otg::OtgMode::project;
     cfg.period_s = dt_ms * 1e-3;
+    cfg.limits = {v_max * 1e-3, a_max * 1e-3,  j_max * 1e-3,
+                  w_max * kDeg, al_max * kDeg, jw_max * kDeg};
     vvs::otg::Otg otg(cfg);
     otg.reset(Eigen::Isometry3d::Identity(), parse3(v0, "--v0-mm-s") * 1e-3,
               parse3(w0, "--w0-deg-s") * kDeg);

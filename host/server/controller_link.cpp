@@ -1,6 +1,7 @@
 #include "host/server/controller_link.hpp"
 
 #include <cmath>
+#include <cstdio>
 
 #include <spdlog/spdlog.h>
 
@@ -8,6 +9,22 @@
 #include "proto/link_summary.hpp"
 
 namespace vvs::server {
+
+std::string new_fault_text(const vvs::v1::Telemetry& t, const vvs::v1::Telemetry* previous) {
+  for (int i = t.faults_size() - 1; i >= 0; --i)
+    if (!t.faults(i).reason().empty()) return t.faults(i).reason();
+  if (t.state() != vvs::v1::SUPERVISOR_STATE_FAULT) return {};
+  const std::string& active = t.active_fault().reason();
+  if (previous && previous->state() == vvs::v1::SUPERVISOR_STATE_FAULT &&
+      previous->active_fault().reason() == active)
+    return {};
+  return active;
+}
+
+bool enabled_state(vvs::v1::SupervisorState s) {
+  return s == vvs::v1::SUPERVISOR_STATE_HOLDING || s == vvs::v1::SUPERVISOR_STATE_SERVOING ||
+         s == vvs::v1::SUPERVISOR_STATE_ENABLING;
+}
 
 ControllerLink::ControllerLink(const proto::Link& link, const std::filesystem::path& csv,
                                double silence_s)
@@ -115,6 +132,9 @@ void ControllerLink::receive_loop() {
       status_.faulted = true;
       if (status_.fault.empty()) status_.fault = t.active_fault().reason();
     }
+    if (std::string text = new_fault_text(t, status_.seen ? &status_.latest : nullptr);
+        !text.empty())
+      status_.newest_fault = std::move(text);
     if (t.last_command_latency_ns() > 0 &&
         (!status_.seen || t.last_command_sequence() > status_.latest.last_command_sequence()))
       applied_.push_back({t.last_command_sequence(), t.last_command_latency_ns()});
@@ -152,6 +172,30 @@ bool ControllerLink::wait(const std::function<bool(const ControllerStatus&)>& do
   std::unique_lock lock(mutex_);
   return changed_.wait_for(lock, std::chrono::duration<double>(timeout_s),
                            [&] { return done(status_); });
+}
+
+std::string ControllerLink::enable(const vvs::v1::Envelope& enable, double timeout_s) {
+  const std::uint64_t sequence = enable.command().sequence();
+  {
+    std::lock_guard lock(mutex_);
+    status_.newest_fault.clear();  // what telemetry said before is not this ENABLE's answer
+  }
+  send(enable);
+  if (wait(
+          [sequence](const ControllerStatus& s) {
+            return s.seen && s.latest.last_command_sequence() >= sequence &&
+                   enabled_state(s.latest.state());
+          },
+          timeout_s))
+    return {};
+  const std::string peer = link_.peer.to_string();
+  const std::string why = status().newest_fault;
+  if (!why.empty()) return "the controller at " + peer + " did not enable: " + why;
+  char text[160];
+  std::snprintf(text, sizeof text,
+                "the controller at %s did not report itself enabled within %.0f ms", peer.c_str(),
+                timeout_s * 1e3);
+  return text;
 }
 
 void ControllerLink::clear_fault() {

@@ -29,6 +29,7 @@ struct ControllerStatus {
   bool seen = false;                   // any telemetry yet
   bool faulted = false;                // a fault reported since the last clear_fault()
   std::string fault;                   // its reason, as the controller words it
+  std::string newest_fault;            // the newest fault text since enable() (new_fault_text)
   vvs::v1::Telemetry first, latest;    // the first and the newest telemetry
   std::uint64_t telemetry = 0;         // messages received
   std::int64_t last_telemetry_ns = 0;  // monotonic time of the newest
@@ -39,6 +40,14 @@ struct AppliedCommand {
   std::uint64_t sequence = 0;
   std::int64_t latency_ns = 0;
 };
+
+// The fault text `t` carries that `previous` (the telemetry before it; null for
+// the first) did not: its last fault event's reason, else, in FAULT, the active
+// fault's reason where it changed. Empty: none.
+std::string new_fault_text(const vvs::v1::Telemetry& t, const vvs::v1::Telemetry* previous);
+
+// HOLDING, SERVOING or ENABLING: the controller takes commands.
+bool enabled_state(vvs::v1::SupervisorState s);
 
 class ControllerLink {
  public:
@@ -54,6 +63,12 @@ class ControllerLink {
   // Queues a command; the sender stamps send_time_ns just before sealing it.
   void send(const vvs::v1::Envelope& envelope);
   ControllerStatus status() const;
+  // Sends `enable` (an ENABLE command) and waits until telemetry reports a command
+  // of at least its sequence applied in an enabled state. Returns "" then, else why
+  // not: the newest fault text telemetry carried since (a refusal names its reason:
+  // drives not ready, arm outside the joint limits), or that it did not report
+  // itself enabled within the timeout.
+  std::string enable(const vvs::v1::Envelope& enable, double timeout_s);
   // Waits until `done(status)` or the timeout; true if done.
   bool wait(const std::function<bool(const ControllerStatus&)>& done, double timeout_s) const;
   // Forgets a fault reported so far (the one an ENABLE is about to clear).

@@ -24,6 +24,8 @@ const char* to_string(HoldReason reason) {
       return "starting";
     case HoldReason::kHandDisagrees:
       return "ObjectM disagrees with the hand";
+    case HoldReason::kCycleTooLong:
+      return "image cycle too long";
   }
   return "?";
 }
@@ -42,6 +44,12 @@ HoldReason gate(const estimate::PartEstimate& m, const estimate::PartEstimate& f
   if (!f.tracked || !f.camera_T_part.matrix().allFinite()) return HoldReason::kLostF;
   if (uncertain(m, limits)) return HoldReason::kUncertainM;
   if (uncertain(f, limits)) return HoldReason::kUncertainF;
+  return HoldReason::kNone;
+}
+
+HoldReason cycle_gate(double& cycle_s, const CycleLimits& limits) {
+  if (!(cycle_s <= limits.max_s)) return HoldReason::kCycleTooLong;  // NaN included
+  cycle_s = std::max(cycle_s, limits.min_s);
   return HoldReason::kNone;
 }
 

@@ -21,6 +21,7 @@ enum class HoldReason {
   kCameraLost,     // no stereo pair within the camera timeout
   kStarting,       // before the first estimate
   kHandDisagrees,  // ObjectM's estimate does not move as the hand holding it does
+  kCycleTooLong,   // T above the controller's limit: it would refuse the SERVO
 };
 const char* to_string(HoldReason reason);
 
@@ -33,6 +34,19 @@ struct GateLimits {
 // no covariance (all zeros) are gated on tracking alone.
 HoldReason gate(const estimate::PartEstimate& m, const estimate::PartEstimate& f,
                 const GateLimits& limits);
+
+// The controller's limits on a SERVO command's T (its control.min_image_cycle_ms
+// and max_image_cycle_ms): it refuses one outside them. A HOLD's T is not checked.
+struct CycleLimits {
+  double min_s = 0.001;
+  double max_s = 0.200;
+};
+
+// Makes `cycle_s` (T) one the controller takes: below the minimum it is raised to
+// it (the displacement then spans a longer cycle: the hand moves slower, never
+// faster); above the maximum (or not finite) the frame holds, kCycleTooLong, and T
+// stays as measured. kNone otherwise. Frames whose T is back within the limit servo.
+HoldReason cycle_gate(double& cycle_s, const CycleLimits& limits);
 
 // Scales dp and dw by one factor so that |dp| <= max_m and |dw| <= max_rad,
 // keeping the twist's direction (the hand still heads straight for the goal).

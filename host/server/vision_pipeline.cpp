@@ -66,11 +66,6 @@ vvs::v1::Envelope still_command(std::uint64_t sequence, vvs::v1::CommandMode mod
   return make_command(sequence, mode, wall_time_ns(), cycle_s, zero, zero, false, 0);
 }
 
-bool enabled_state(vvs::v1::SupervisorState s) {
-  return s == vvs::v1::SUPERVISOR_STATE_HOLDING || s == vvs::v1::SUPERVISOR_STATE_SERVOING ||
-         s == vvs::v1::SUPERVISOR_STATE_ENABLING;
-}
-
 double median(std::vector<double> v) {
   if (v.empty()) return 0;
   std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
@@ -114,17 +109,11 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
   // T before the first measured cycle: the source's nominal rate.
   const double nominal_cycle_s =
       1.0 / (setup.sequence ? setup.sequence->info().fps : std::max(1.0, v.cameras.fps));
-  ctl.send(still_command(sequence, vvs::v1::COMMAND_MODE_ENABLE, nominal_cycle_s));
-  if (!ctl.wait(
-          [](const ControllerStatus& s) {
-            return s.seen && s.latest.last_command_sequence() >= 1 &&
-                   enabled_state(s.latest.state());
-          },
-          options.ack_timeout_s)) {
-    std::fprintf(
-        stderr,
-        "vision-server: the controller at %s did not report itself enabled within %.0f ms\n",
-        link.peer.to_string().c_str(), options.ack_timeout_s * 1e3);
+  if (const std::string why =
+          ctl.enable(still_command(sequence, vvs::v1::COMMAND_MODE_ENABLE, nominal_cycle_s),
+                     options.ack_timeout_s);
+      !why.empty()) {
+    std::fprintf(stderr, "vision-server: %s\n", why.c_str());
     return 1;
   }
   ctl.clear_fault();
@@ -159,6 +148,10 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
   });
 
   const GateLimits limits{v.pbvs.max_position_std_m, v.pbvs.max_rotation_std_rad};
+  // The controller refuses a SERVO whose T is outside its limits (a slow machine
+  // reached 201 ms): such a frame holds instead, until T is back within them.
+  const CycleLimits cycle_limits{v.pbvs.min_image_cycle_s, v.pbvs.max_image_cycle_s};
+  bool cycle_holding = false;
   HandAgreement hand_agreement;
   host::CycleAverage cycle(static_cast<std::size_t>(v.pbvs.cycle_window), nominal_cycle_s);
   // A paced source's images cannot come faster than its frame rate: T is at
@@ -254,6 +247,17 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
       rec.sequence_frame = frame.sequence_frame;
       rec.capture_time_ns = frame.capture_time_ns();
       rec.cycle_s = image_cycle_s();
+      const HoldReason cycle_hold = cycle_gate(rec.cycle_s, cycle_limits);
+      if ((cycle_hold != HoldReason::kNone) != cycle_holding) {
+        cycle_holding = !cycle_holding;
+        if (cycle_holding) {
+          spdlog::warn("image cycle T {:.1f} ms above pbvs.max_image_cycle_ms ({:.0f} ms): holding",
+                       rec.cycle_s * 1e3, cycle_limits.max_s * 1e3);
+        } else {
+          spdlog::info("image cycle T {:.1f} ms within pbvs.max_image_cycle_ms again",
+                       rec.cycle_s * 1e3);
+        }
+      }
       rec.estimate_s = est_s;
       rec.parts[0] = &est[0];
       rec.parts[1] = &est[1];
@@ -281,6 +285,7 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
       rec.error = out.error;
       if (rec.hold == HoldReason::kNone && !(out.dp.allFinite() && out.dw.allFinite()))
         rec.hold = HoldReason::kNotFinite;
+      if (rec.hold == HoldReason::kNone) rec.hold = cycle_hold;
       if (est[1].tracked) {
         f_velocity.update(rec.capture_time_ns, est[1].camera_T_part);
       } else {

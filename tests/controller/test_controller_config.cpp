@@ -95,11 +95,12 @@ TEST(ControllerConfig, ShippedExampleIsValid) {
 }  // namespace
 
 namespace {
-TEST(ControllerConfig, TheJointAccelerationGuardFollowsTheOtgMode) {
+TEST(ControllerConfig, TheJointAccelerationLimitHoldsInBothOtgModes) {
   vvs::test::TempDir dir;
   vvs::test::write_key(dir.path());
   const auto paper = vvs::controller::load_controller_config(dir.write("a.yaml", kGood));
-  EXPECT_EQ(paper.core.max_joint_acceleration_rad_s2, 0.0) << "the paper's OTG steps the speed";
+  EXPECT_NEAR(paper.core.max_joint_acceleration_rad_s2, 3000 * M_PI / 180, 1e-9);
+  EXPECT_NEAR(paper.core.max_image_cycle_s, paper.limits.max_image_cycle_s, 0.0);
   const auto project = vvs::controller::load_controller_config(
       dir.write("b.yaml", kGood + "otg: {mode: project}\n"));
   EXPECT_NEAR(project.core.max_joint_acceleration_rad_s2, 3000 * M_PI / 180, 1e-9);

@@ -17,6 +17,14 @@ OtgPacket packet(const Vector3d& dp, const Vector3d& dtheta, double T) {
   return p;
 }
 
+// Limits no packet here reaches: the paper's profile exactly.
+OtgLimits unlimited() {
+  OtgLimits l;
+  l.max_velocity_m_s = l.max_acceleration_m_s2 = l.max_angular_velocity_rad_s =
+      l.max_angular_acceleration_rad_s2 = 1e9;
+  return l;
+}
+
 double rotation_angle(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
   return Eigen::AngleAxisd(a.transpose() * b).angle();
 }
@@ -29,6 +37,7 @@ TEST(OtgPaper, SinglePacketReachesItsDisplacementAtTPlusDt) {
   for (int trial = 0; trial < 200; ++trial) {
     OtgConfig cfg;
     cfg.period_s = 0.001;
+    cfg.limits = unlimited();
     Otg otg(cfg);
     const Vector3d v0(u(rng) * 0.05, u(rng) * 0.05, u(rng) * 0.05);
     const Vector3d dp(u(rng) * 0.01, u(rng) * 0.01, u(rng) * 0.01);
@@ -73,6 +82,7 @@ TEST(OtgPaper, ContinuousAcrossRandomPacketTimings) {
   std::mt19937 rng(2);
   std::uniform_real_distribution<double> u(-1, 1);
   OtgConfig cfg;
+  cfg.limits = unlimited();
   Otg otg(cfg);
   otg.reset(Eigen::Isometry3d::Identity());
   double next = 0.0, t = 0.0, bound = 0.0;
@@ -82,8 +92,11 @@ TEST(OtgPaper, ContinuousAcrossRandomPacketTimings) {
       const double T = 0.010;
       const Vector3d dp(u(rng) * 0.003, u(rng) * 0.003, u(rng) * 0.003);
       const Vector3d v0 = otg.state().velocity_m_s;
-      bound = 4 * (paper_end_velocity(dp, v0, T, cfg.period_s) - v0).norm() / T * cfg.period_s;
       otg.command(packet(dp, Vector3d(0, 0, u(rng) * 0.01), T), t);
+      // The segment runs on what is still to go (this packet and what the last
+      // one had not delivered).
+      const Vector3d v1 = paper_end_velocity(otg.remaining_position_m(), v0, T, cfg.period_s);
+      bound = 4 * (v1 - v0).norm() / T * cfg.period_s;
       // ±50 % jitter, and now and then a missing packet (twice the gap).
       next = t + T * (1 + 0.5 * u(rng)) * (rng() % 20 == 0 ? 2 : 1);
     }
@@ -162,11 +175,11 @@ TEST(OtgProject, SteadyPacketsGiveSteadyVelocity) {
   EXPECT_NEAR(otg.estimated_period_s(), 0.015, 1e-3);
 }
 
-// Packets stop coming: a smooth stop within the limits, over a bounded distance.
-TEST(OtgProject, FallBackStopWhenPacketsStop) {
+// Packets stop coming: the hand settles on the sum of the packets, passing it by
+// no more than a stop from the stream's speed would.
+TEST(OtgProject, SettlesOnTheSumWhenPacketsStop) {
   OtgConfig cfg;
   cfg.mode = OtgMode::project;
-  const auto& l = cfg.limits;
   Otg otg(cfg);
   otg.reset(Eigen::Isometry3d::Identity());
   double t = 0;
@@ -176,20 +189,19 @@ TEST(OtgProject, FallBackStopWhenPacketsStop) {
     t += cfg.period_s;
   }
   const double v = otg.state().velocity_m_s.norm();
-  const double x0 = otg.state().position_m.x();
+  double x_max = 0;
   int ticks = 0;
   while (!otg.at_rest() && ticks < 5000) {
     otg.step();
+    x_max = std::max(x_max, otg.state().position_m.x());
     ++ticks;
   }
   EXPECT_TRUE(otg.at_rest());
-  EXPECT_TRUE(otg.stopping());
-  // Bound: coasting until the timeout, then braking at a_max with the jerk ramps.
-  const double coast = cfg.timeout_cycles * 0.010 * v;
-  const double brake =
-      v * v / (2 * l.max_acceleration_m_s2) + v * l.max_acceleration_m_s2 / l.max_jerk_m_s3;
-  EXPECT_LE(otg.state().position_m.x() - x0, coast + brake + 1e-6);
-  EXPECT_GT(otg.state().position_m.x() - x0, 0.0);
+  EXPECT_FALSE(otg.delivering());
+  EXPECT_NEAR(otg.state().position_m.x(), 50 * 0.002, 1e-9);
+  const auto& l = cfg.limits;
+  EXPECT_LE(x_max, 50 * 0.002 + braking_distance(v, 0, l.max_acceleration_m_s2, l.max_jerk_m_s3,
+                                                 cfg.period_s));
 }
 
 TEST(OtgPaper, StopIsSmoothAndBounded) {

@@ -80,20 +80,22 @@ TEST(ServoCore, EveryStateChangeIsQueuedInOrder) {
 }
 
 TEST(ServoCore, ServoCommandsMoveTheHandByTheirDisplacement) {
-  vvs::test::CoreRig rig;
+  // Limits the stream does not reach: the paper's profile exactly.
+  vvs::controller::CoreConfig c;
+  c.otg.limits.max_acceleration_m_s2 = 50;
+  vvs::test::CoreRig rig(c);
   rig.send(Mode::enable);
   const Vector3d p0 = rig.core.state().hand_position_m;
   auto prev = rig.core.state().q_command;
-  Vector3d before_last = p0;
   for (int k = 0; k < 1000; ++k) {
     const bool packet = k % 10 == 0 && k < 500;  // 50 packets of 1 mm in x
-    if (k == 490) before_last = rig.core.state().hand_position_m;
     const auto& s = packet ? rig.send(Mode::servo, Vector3d(0.001, 0, 0)) : rig.tick();
     expect_safe(rig.core.model(), s.q_command, prev, rig.config.otg.period_s, k);
     prev = s.q_command;
     if (k == 500) {
-      // Paper mode: the last packet's displacement is reached at T + Δt, through IK.
-      EXPECT_LT((s.hand_position_m - before_last - Vector3d(0.001, 0, 0)).norm(), 1e-9);
+      // Paper mode: the stream's sum is reached at T + Δt after the last packet,
+      // through IK (what each segment had not delivered was carried to the next).
+      EXPECT_LT((s.hand_position_m - p0 - Vector3d(0.050, 0, 0)).norm(), 1e-9);
     }
   }
   EXPECT_GT(rig.core.state().hand_position_m.x() - p0.x(), 0.045);
@@ -314,7 +316,36 @@ TEST(ServoCoreReview, EnableOutsideTheLimitsIsRefused) {
   vvs::test::CoreRig rig({}, start);
   rig.send(Mode::enable);
   EXPECT_EQ(rig.core.state().state, State::disabled);
-  EXPECT_STREQ(rig.core.state().fault_detail, "enable refused: arm outside the joint limits");
+  EXPECT_EQ(rig.core.state().refusals, 1u);
+  EXPECT_EQ(rig.core.state().refusal, Fault::joint_limit);
+  EXPECT_EQ(rig.core.state().refusal_sequence, rig.sequence);
+  EXPECT_STREQ(rig.core.state().refusal_detail,
+               "enable refused: the arm stands outside the joint limits");
+}
+
+// A HOLD or SERVO needs an enabled controller: refused once each, with the reason
+// and a code for telemetry; a STOP changes nothing and is not an error.
+TEST(ServoCoreReview, HoldOrServoWhileFaultedIsRefusedWithItsReason) {
+  vvs::test::CoreRig rig;
+  rig.send(Mode::enable);
+  rig.send(Mode::servo, Vector3d(std::nan(""), 0, 0));
+  for (int k = 0; k < 2000 && rig.core.state().state != State::fault; ++k) rig.tick();
+  ASSERT_EQ(rig.core.state().state, State::fault);
+  const auto refused_before = rig.core.state().commands_refused;
+  rig.send(Mode::hold);
+  EXPECT_EQ(rig.core.state().refusals, 1u);
+  EXPECT_EQ(rig.core.state().refusal, Fault::not_enabled);
+  EXPECT_EQ(rig.core.state().refusal_sequence, rig.sequence);
+  EXPECT_STREQ(rig.core.state().refusal_detail, "refused: the controller is faulted; send ENABLE");
+  rig.send(Mode::servo, Vector3d(0.001, 0, 0));
+  EXPECT_EQ(rig.core.state().refusals, 2u);
+  EXPECT_EQ(rig.core.state().commands_refused, refused_before + 2);
+  EXPECT_EQ(rig.core.state().fault, Fault::invalid_command) << "the fault stays the first cause";
+  const auto applied = rig.core.state().commands_applied;
+  rig.send(Mode::stop);
+  EXPECT_EQ(rig.core.state().refusals, 2u);
+  EXPECT_EQ(rig.core.state().commands_applied, applied + 1);
+  EXPECT_EQ(rig.core.state().state, State::fault);
 }
 
 TEST(ServoCoreReview, PaperStopFromAboveTheSpeedLimitBrakesSmoothly) {
@@ -341,6 +372,7 @@ TEST(ServoCore, AJointAcceleratingPastItsLimitEndsInAJointSpaceStopNamingIt) {
   // stops the arm, and the stop itself only decelerates (no set-point jump).
   vvs::controller::CoreConfig c;
   c.max_joint_acceleration_rad_s2 = 0.05;
+  c.joint_limit_share = 1e6;  // the generator plans past it: only the tick's guard holds
   vvs::test::CoreRig rig(c);
   rig.send(Mode::enable);
   for (int k = 0; k < 100; ++k) rig.tick();

@@ -145,8 +145,11 @@ echo "ok: cell-sim's drives ($backend) enabled by servo-controller; frames in $s
   grep '^grasp:' cell.yaml | sed 's/^grasp:/       hand_T_m:/; s/$/,/'
   # Settled: the mean of the last 10 frames within the tolerance as the
   # estimates see it.
-  printf '       settle_mm: %s, settle_deg: %s, feed_forward_tau_ms: %s}\n' "$settle_mm" "$settle_deg" \
-    "${VVS_HIL_FEED_FORWARD_MS:-$([ "$task" = tracking ] && echo 250 || echo 0)}"
+  # T's limit: the controller's (cell_common.sh).
+  printf '       settle_mm: %s, settle_deg: %s, feed_forward_tau_ms: %s, max_image_cycle_ms: %s}\n' \
+    "$settle_mm" "$settle_deg" \
+    "${VVS_HIL_FEED_FORWARD_MS:-$([ "$task" = tracking ] && echo 250 || echo 0)}" \
+    "${VVS_MAX_IMAGE_CYCLE_MS:-200}"
   printf 'telemetry: {frames_csv: frames.csv, controller_csv: controller.csv}\n'
   # VVS_HIL_OVERLAY=N: every N-th frame's outlines as PNGs in the work folder's overlay/.
   [ -z "${VVS_HIL_OVERLAY:-}" ] || printf 'overlay: {mode: images, path: overlay, every: %s}\n' "$VVS_HIL_OVERLAY"

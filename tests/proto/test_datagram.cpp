@@ -44,6 +44,28 @@ TEST(Datagram, RoundTripKeepsHeaderAndPayload) {
   EXPECT_EQ(std::string(o.payload.begin(), o.payload.end()), "payload");
 }
 
+// The wire format of docs/protocol.md, byte for byte, as an independent
+// implementation (Python's hashlib and hmac) made it: key bytes 00 01 .. 1f,
+// host, session 0x0123456789abcdef, sequence 1, payload "hello".
+TEST(Datagram, BytesOnTheWireAreTheDocumentedOnes) {
+  const auto key = vvs::test::key_of(0);
+  DatagramHeader h;
+  h.sender = PeerRole::host;
+  h.session_id = 0x0123456789abcdefULL;
+  h.sequence = 1;
+  const auto d = seal_text(key, "hello", h);
+  std::string hex;
+  for (const auto byte : d) {
+    static constexpr char kDigits[] = "0123456789abcdef";
+    hex += kDigits[byte >> 4];
+    hex += kDigits[byte & 0xf];
+  }
+  EXPECT_EQ(hex,
+            "56560101a474bb8b0123456789abcdef00000000000000010005"                // header
+            "68656c6c6f"                                                          // payload
+            "8e7979095eb03655108f894f86c770bda6369bc52f6904e175507fd06d386d0c");  // MAC
+}
+
 TEST(Datagram, EmptyPayloadIsFine) {
   EXPECT_EQ(verdict_of(seal_text(vvs::test::key_of(1), "")), Verdict::ok);
 }

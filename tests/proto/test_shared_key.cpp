@@ -84,6 +84,15 @@ TEST(SharedKey, RefusesLinksForeignOwnersAndHugeFiles) {
   EXPECT_NE(error_loading(bad).find("some not hexadecimal"), std::string::npos);
 }
 
+// The key id as docs/protocol.md specifies it, for an independent implementation:
+// the first 4 bytes of the 16-byte BLAKE2b of "vvs-key-id" and the 32 key bytes,
+// big-endian. (Python: hashlib.blake2b(b"vvs-key-id" + key, digest_size=16).)
+TEST(SharedKey, IdIsTheDocumentedDigest) {
+  SharedKey::Bytes b{};
+  for (std::size_t i = 0; i < b.size(); ++i) b[i] = static_cast<std::uint8_t>(i);
+  EXPECT_EQ(SharedKey(b).id(), 0xa474bb8bu);
+}
+
 TEST(SharedKey, IdsNameKeysWithoutRevealingThem) {
   const auto a = SharedKey::generate();
   const auto b = SharedKey::generate();

@@ -103,6 +103,9 @@ TEST(HostConfig, CameraPipelineInSIUnits) {
   EXPECT_DOUBLE_EQ(v.pbvs.feed_forward_tau_s, 0.0);  // so is the feed-forward
   EXPECT_EQ(v.pbvs.law.orientation, vvs::pbvs::OrientationError::kPaper);
   EXPECT_DOUBLE_EQ(v.pbvs.max_step_m, 0.002);
+  // T's limits default to the controller's defaults, computed as it does.
+  EXPECT_EQ(v.pbvs.min_image_cycle_s, 1.0 * 1e-3);
+  EXPECT_EQ(v.pbvs.max_image_cycle_s, 200.0 * 1e-3);
   EXPECT_NEAR(v.pbvs.max_rotation_std_rad, 0.2 * M_PI / 180, 1e-15);
   EXPECT_NEAR(v.pbvs.hand_T_m.translation().z(), 0.1, 1e-15);
   // R_L maps base-frame vectors into Σ_L: the camera's z (down) is the base's -z.
@@ -158,6 +161,13 @@ TEST(HostConfig, CameraPipelineErrorsNameTheKey) {
        "pbvs.fine_gain: must not exceed gain"},
       {variant("gain: 0.25", "gain: 0.25\n  feed_forward_tau_ms: -5"), "pbvs.feed_forward_tau_ms"},
       {variant("max_step_mm: 2", "max_step_mm: 2\n  step: 1"), "pbvs.step"},
+      {variant("max_step_mm: 2", "max_step_mm: 2\n  max_image_cycle_ms: 6000"),
+       "pbvs.max_image_cycle_ms: expected a number in [1, 5000]"},
+      {variant("max_step_mm: 2", "max_step_mm: 2\n  min_image_cycle_ms: 0.01"),
+       "pbvs.min_image_cycle_ms: expected a number in [0.1, 1000]"},
+      {variant("max_step_mm: 2",
+               "max_step_mm: 2\n  min_image_cycle_ms: 50\n  max_image_cycle_ms: 40"),
+       "pbvs.min_image_cycle_ms: must be below pbvs.max_image_cycle_ms"},
       {variant("mode: video, path: out.avi,", "mode: auto,"), "overlay.path: auto needs a path"},
       {variant("timeout_ms: 500", "timeout_ms: 500, max_skew_ms: 4"),
        "cameras.max_skew_ms: applies to source: video (live devices) only"},

@@ -1,7 +1,10 @@
 #include <cmath>
+#include <map>
+#include <string>
 
 #include <gtest/gtest.h>
 
+#include "host/cycle_average.hpp"
 #include "host/server/servo_gate.hpp"
 
 namespace {
@@ -79,6 +82,64 @@ TEST(ServoGate, SettledNeedsBothPositionAndOrientation) {
   e[0] = 0;
   e[5] = 0.002;
   EXPECT_FALSE(vvs::server::settled(e, 0.0001, 0.001));
+}
+
+TEST(CycleGate, TheControllersLimitsOnT) {
+  const vvs::server::CycleLimits limits{0.001, 0.200};
+  double t = 0.040;
+  EXPECT_EQ(vvs::server::cycle_gate(t, limits), HoldReason::kNone);
+  EXPECT_DOUBLE_EQ(t, 0.040);
+  t = 0.200;  // the limit itself is taken (the controller refuses above it)
+  EXPECT_EQ(vvs::server::cycle_gate(t, limits), HoldReason::kNone);
+  t = 0.201;  // a slow machine's T: the controller would refuse the SERVO
+  EXPECT_EQ(vvs::server::cycle_gate(t, limits), HoldReason::kCycleTooLong);
+  EXPECT_DOUBLE_EQ(t, 0.201) << "a held frame's T stays as measured";
+  t = 0.0004;  // faster than the minimum: sent as the minimum
+  EXPECT_EQ(vvs::server::cycle_gate(t, limits), HoldReason::kNone);
+  EXPECT_DOUBLE_EQ(t, 0.001);
+  t = std::nan("");
+  EXPECT_EQ(vvs::server::cycle_gate(t, limits), HoldReason::kCycleTooLong);
+  EXPECT_STREQ(vvs::server::to_string(HoldReason::kCycleTooLong), "image cycle too long");
+}
+
+// Frame by frame as the pipeline does it: T the moving average of the cycles,
+// the gate per frame, holds counted per reason. The machine slows down past the
+// limit and recovers: SERVO, then HOLD while T is too long, then SERVO again, and
+// no SERVO ever carries a T the controller would refuse.
+TEST(CycleGate, FramesHoldWhileTIsTooLongAndServoOnceItIsBack) {
+  const vvs::server::CycleLimits limits{0.001, 0.200};
+  vvs::host::CycleAverage cycle(4, 0.040);
+  std::map<HoldReason, int> holds;
+  std::string modes;  // S: SERVO, H: HOLD, per frame
+  std::int64_t now_ns = 0;
+  const auto frame = [&](double dt_s) {
+    now_ns += static_cast<std::int64_t>(dt_s * 1e9);
+    cycle.tick(now_ns);
+    double t = cycle.seconds();
+    const HoldReason hold = vvs::server::cycle_gate(t, limits);
+    if (hold == HoldReason::kNone) {
+      EXPECT_GE(t, limits.min_s);
+      EXPECT_LE(t, limits.max_s);
+      modes += 'S';
+    } else {
+      ++holds[hold];
+      modes += 'H';
+    }
+  };
+  for (int i = 0; i < 5; ++i) frame(0.040);
+  modes += '|';
+  for (int i = 0; i < 6; ++i) frame(0.400);  // the average climbs past 200 ms
+  modes += '|';
+  for (int i = 0; i < 6; ++i) frame(0.040);  // and comes back
+  // T: 40 | 130 220 310 400 400 400 | 310 220 130 40 40 40 ms.
+  EXPECT_EQ(modes, "SSSSS|SHHHHH|HHSSSS");
+  EXPECT_EQ(holds[HoldReason::kCycleTooLong], 7);
+  // Faster than the minimum: still servoing, at the minimum.
+  vvs::host::CycleAverage fast(4, 0.040);
+  for (int i = 0; i < 5; ++i) fast.tick(i * 200'000);  // 0.2 ms cycles
+  double t = fast.seconds();
+  EXPECT_EQ(vvs::server::cycle_gate(t, limits), HoldReason::kNone);
+  EXPECT_DOUBLE_EQ(t, 0.001);
 }
 
 }  // namespace
