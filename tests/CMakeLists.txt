@@ -24,7 +24,7 @@ vvs_add_gtest(test_proto LABEL proto
 if(VVS_BUILD_CONTROLLER)
   vvs_add_gtest(test_controller LABEL controller
     SOURCES controller/test_controller_config.cpp controller/test_command_check.cpp
-            controller/test_otg.cpp
+            controller/test_otg.cpp controller/test_command_semantics.cpp
             controller/test_servo_core.cpp controller/test_rt.cpp
     LIBS vvs_controller_config vvs_otg)
   add_test(NAME vvs_otg_trace_cli

@@ -91,43 +91,28 @@ Vector3d paper_velocity(const Vector3d& v0, const Vector3d& v1, double T, double
   return v1;
 }
 
-double paper_stretched_cycle(const Vector3d& dp, const Vector3d& dof, const Vector3d& v0,
-                             const Vector3d& w0, double T, const OtgConfig& c,
-                             const JointRates* joints) noexcept {
+bool paper_segment_fits(const Vector3d& dp, const Vector3d& dof, const Vector3d& v0,
+                        const Vector3d& w0, double T, const OtgConfig& c,
+                        const JointRates* joints) noexcept {
   const auto& l = c.limits;
-  const double dt = c.period_s;
   constexpr double kTol = 1 + 1e-9;
   // The blend's speed is a convex combination of v0 and v1 and its acceleration
   // (v1 - v0)·β'(t) peaks at 4|v1 - v0|/T: the end points bound the whole segment.
-  auto feasible = [&](double cycle) noexcept {
-    const Vector3d v1 = paper_end_velocity(dp, v0, cycle, dt);
-    const Vector3d w1 = paper_end_velocity(dof, w0, cycle, dt);
-    if (v1.norm() > l.max_velocity_m_s * kTol) return false;
-    if (w1.norm() > l.max_angular_velocity_rad_s * kTol) return false;
-    if (4 * (v1 - v0).norm() / cycle > l.max_acceleration_m_s2 * kTol) return false;
-    if (4 * (w1 - w0).norm() / cycle > l.max_angular_acceleration_rad_s2 * kTol) return false;
-    if (joints != nullptr) {
-      const JointVector qd = joints->rates * twist(v1, w1);
-      const JointVector qdd = joints->rates * twist(v1 - v0, w1 - w0) * (4 / cycle);
-      for (int i = 0; i < 7; ++i) {
-        if (std::abs(qd[i]) > joints->max_velocity[i] * kTol) return false;
-        if (std::abs(qdd[i]) > joints->max_acceleration[i] * kTol) return false;
-      }
+  const Vector3d v1 = paper_end_velocity(dp, v0, T, c.period_s);
+  const Vector3d w1 = paper_end_velocity(dof, w0, T, c.period_s);
+  if (v1.norm() > l.max_velocity_m_s * kTol) return false;
+  if (w1.norm() > l.max_angular_velocity_rad_s * kTol) return false;
+  if (4 * (v1 - v0).norm() / T > l.max_acceleration_m_s2 * kTol) return false;
+  if (4 * (w1 - w0).norm() / T > l.max_angular_acceleration_rad_s2 * kTol) return false;
+  if (joints != nullptr) {
+    const JointVector qd = joints->rates * twist(v1, w1);
+    const JointVector qdd = joints->rates * twist(v1 - v0, w1 - w0) * (4 / T);
+    for (int i = 0; i < 7; ++i) {
+      if (std::abs(qd[i]) > joints->max_velocity[i] * kTol) return false;
+      if (std::abs(qdd[i]) > joints->max_acceleration[i] * kTol) return false;
     }
-    return true;
-  };
-  if (feasible(T)) return T;
-  double lo = T, hi = 2 * T;
-  while (!feasible(hi)) {
-    if (hi >= c.max_segment_s) return c.max_segment_s;
-    lo = hi;
-    hi = std::min(2 * hi, c.max_segment_s);
   }
-  for (int k = 0; k < 40 && hi - lo > 1e-7 * hi; ++k) {
-    const double mid = 0.5 * (lo + hi);
-    (feasible(mid) ? hi : lo) = mid;
-  }
-  return hi;
+  return true;
 }
 
 double braking_distance(double v, double a0, double a_max, double j_max, double dt) noexcept {
@@ -160,6 +145,7 @@ void Otg::reset(const Eigen::Isometry3d& pose, const Vector3d& velocity_m_s,
   last_packet_s_ = -1.0;
   have_joints_ = false;
   acceleration_scale_ = 1.0;
+  limited_ = config_.mode == OtgMode::project;
 }
 
 bool Otg::at_rest() const noexcept {
@@ -179,9 +165,7 @@ Vector3d Otg::remaining_rotation_rad() const noexcept {
 
 bool Otg::delivering() const noexcept {
   if (!active_ || stopping_) return false;
-  if (config_.mode == OtgMode::paper) {
-    return segment_t_s_ < segment_cycle_s_ + config_.period_s - 1e-9;
-  }
+  if (!limited_) return segment_t_s_ < segment_cycle_s_ + config_.period_s - 1e-9;
   return !state_.velocity_m_s.isZero(0) || !state_.angular_velocity_rad_s.isZero(0) ||
          !remaining_position_m().isZero(0) || !remaining_rotation_rad().isZero(0);
 }
@@ -200,22 +184,8 @@ void Otg::command(const OtgPacket& pk, double now_s, const JointRates* joints) n
   have_joints_ = joints != nullptr;
   if (have_joints_) joints_ = *joints;
   acceleration_scale_ = have_joints_ ? joint_acceleration_scale(joints_, config_.limits) : 1.0;
-  if (config_.mode == OtgMode::paper) {
-    const Vector3d dp = remaining_position_m(), dof = remaining_rotation_rad();
-    segment_t_s_ = 0.0;
-    segment_cycle_s_ =
-        paper_stretched_cycle(dp, dof, state_.velocity_m_s, state_.angular_velocity_rad_s,
-                              pk.image_cycle_s, config_, joints);
-    p0_ = state_.position_m;
-    v0_ = state_.velocity_m_s;
-    w0_ = state_.angular_velocity_rad_s;
-    v1_ = paper_end_velocity(dp, v0_, segment_cycle_s_, dt);
-    w1_ = paper_end_velocity(dof, w0_, segment_cycle_s_, dt);
-    theta_.setZero();
-    return;
-  }
-  // Project mode: the period estimate follows the real arrivals, bounded to
-  // ±50 % of the sender's own T so one outlier cannot swing it.
+  // The period estimate follows the real arrivals, bounded to ±50 % of the
+  // sender's own T so one outlier cannot swing it.
   const double T = pk.image_cycle_s;
   if (last_packet_s_ < 0 || period_estimate_s_ <= 0) {
     period_estimate_s_ = T;
@@ -226,20 +196,47 @@ void Otg::command(const OtgPacket& pk, double now_s, const JointRates* joints) n
   last_packet_s_ = now_s;
   v_ff_ = pk.delta_position_m / period_estimate_s_;
   w_ff_ = pk.delta_rotation_rad / period_estimate_s_;
+  limited_ = config_.mode == OtgMode::project;
+  if (config_.mode == OtgMode::paper) {
+    const Vector3d dp = remaining_position_m(), dof = remaining_rotation_rad();
+    if (!paper_segment_fits(dp, dof, state_.velocity_m_s, state_.angular_velocity_rad_s, T, config_,
+                            joints)) {
+      limited_ = true;  // this segment is the limited generator's
+      return;
+    }
+    segment_t_s_ = 0.0;
+    segment_cycle_s_ = T;
+    p0_ = state_.position_m;
+    v0_ = state_.velocity_m_s;
+    w0_ = state_.angular_velocity_rad_s;
+    v1_ = paper_end_velocity(dp, v0_, T, dt);
+    w1_ = paper_end_velocity(dof, w0_, T, dt);
+    theta_.setZero();
+  }
 }
 
 void Otg::stop() noexcept {
   if (!active_ || stopping_) return;
   stopping_ = true;
-  if (config_.mode == OtgMode::paper) {
-    // Only the acceleration along the motion is kept: the brake stays on the line.
-    auto along = [](const Vector3d& v, Vector3d& a) noexcept {
-      const double n = v.norm();
-      a = n > 0 ? Vector3d(v * (a.dot(v) / (n * n))) : Vector3d::Zero();
-    };
-    along(state_.velocity_m_s, state_.acceleration_m_s2);
-    along(state_.angular_velocity_rad_s, state_.angular_acceleration_rad_s2);
-  }
+  // Path-maintaining braking: only the acceleration along the motion is kept, so
+  // the brake stays on the straight continuation of the motion. In project mode
+  // this is the one place the acceleration may step (by at most its limit): at
+  // the jerk limit alone, a stop begun in a turn would leave the line by about
+  // a⊥³/j², millimetres with low jerk limits.
+  // A deceleration the jerk limit could not ramp out before the speed reaches zero
+  // is cut to the one that ends exactly there: a stop never reverses the motion.
+  auto along = [](const Vector3d& v, Vector3d& a, double j_max) noexcept {
+    const double n = v.norm();
+    if (!(n > 0)) {
+      a.setZero();
+      return;
+    }
+    const Vector3d u = v / n;
+    a = u * std::max(a.dot(u), -std::sqrt(2 * j_max * n));
+  };
+  along(state_.velocity_m_s, state_.acceleration_m_s2, config_.limits.max_jerk_m_s3);
+  along(state_.angular_velocity_rad_s, state_.angular_acceleration_rad_s2,
+        config_.limits.max_angular_jerk_rad_s3);
 }
 
 const HandState& Otg::step() noexcept {
@@ -247,7 +244,7 @@ const HandState& Otg::step() noexcept {
   if (!active_) return state_;
   if (stopping_) {
     step_stop();
-  } else if (config_.mode == OtgMode::paper) {
+  } else if (!limited_) {
     step_paper();
   } else {
     step_project();
@@ -295,19 +292,25 @@ void Otg::step_project() noexcept {
       due ? l.max_angular_velocity_rad_s
           : std::min(l.max_angular_velocity_rad_s,
                      stoppable_speed(ro.norm(), 0.5 * al_max, l.max_angular_jerk_rad_s3));
-  Vector3d v_goal = clamp_norm(v_ff + (r - v_ff * left) / T, v_cap);
-  Vector3d w_goal = clamp_norm(w_ff + (ro - w_ff * left) / T, w_cap);
+  // Overdue, the feedback's time constant is short (a slow sender's T would make
+  // the settling slow too); the cap keeps it smooth.
+  const double tau = due ? T : std::min(T, 10 * dt);
+  Vector3d v_goal = v_ff + (r - v_ff * left) / tau;
+  Vector3d w_goal = w_ff + (ro - w_ff * left) / tau;
+  // One scale for the whole twist (its direction kept, linear and angular
+  // synchronised): the speed caps and the joints' speeds.
+  double s = 1.0;
+  if (v_goal.norm() > v_cap) s = v_cap / v_goal.norm();
+  if (w_goal.norm() > w_cap) s = std::min(s, w_cap / w_goal.norm());
   if (have_joints_) {
-    // The joints' speeds: the whole twist slows down, its direction kept.
     const JointVector qd = joints_.rates * twist(v_goal, w_goal);
-    double s = 1.0;
     for (int i = 0; i < 7; ++i) {
       if (std::abs(qd[i]) > joints_.max_velocity[i])
         s = std::min(s, joints_.max_velocity[i] / std::abs(qd[i]));
     }
-    v_goal *= s;
-    w_goal *= s;
   }
+  v_goal *= s;
+  w_goal *= s;
   const Vector3d v_before = state_.velocity_m_s, w_before = state_.angular_velocity_rad_s;
   track_velocity(state_.velocity_m_s, state_.acceleration_m_s2, v_goal, l.max_velocity_m_s, a_max,
                  l.max_jerk_m_s3, dt);

@@ -9,20 +9,21 @@
 // the next one, never dropped).
 //   paper   equations (15)-(16) of Nammoto et al. for the displacement still to
 //           go: a cosine blend from the current velocity v0 to v1 over T/2, then
-//           constant v1, so that p(T + Δt) - p0 = Δ. Where a segment would leave
-//           the limits (Cartesian speed and acceleration, the joints' speed and
-//           acceleration through `JointRates`), T is stretched to the shortest
-//           T' ≥ T that keeps them: the same profile, slower. Where no limit is
-//           reached it is eq. (15)-(16) exactly.
+//           constant v1, so that p(T + Δt) - p0 = Δ. Where that segment would
+//           leave a limit (Cartesian speed and acceleration, the joints' speed and
+//           acceleration through `JointRates`), the project generator below takes
+//           it instead: slower, straight at the target. Where no limit is reached
+//           it is eq. (15)-(16) exactly.
 //   project jerk-limited tracking of the packet's velocity Δp / T̂ (T̂ an online
 //           estimate of the real packet period) until the next packet is due,
 //           plus feedback on what is still to go, capped where braking at the
 //           limits could no longer stop on the target: steady packets give a
 //           steady speed, and the hand settles on the target when they stop.
 // Stops (watchdog, hold, supervisor) brake along the present direction of motion
-// within the acceleration and jerk limits: paper mode drops the acceleration
-// across the motion at once (its profile already steps the acceleration at each
-// packet), project mode ramps it out at the jerk limit.
+// within the acceleration and jerk limits: the acceleration across the motion is
+// dropped at once (path-maintaining braking; the paper's profile steps the
+// acceleration at each packet anyway), so the hand stays on the straight
+// continuation of its motion.
 // Rotation uses the same profiles on the rotation vector; each tick's increment
 // is composed on SO(3) (R ← exp(Δθ)·R), never added as Euler angles.
 // Real-time safe: no allocation, no exceptions, noexcept.
@@ -47,7 +48,6 @@ struct OtgConfig {
   double period_s = 0.001;        // Δt, the control cycle
   OtgLimits limits;               // both modes, and every stop
   double period_smoothing = 0.2;  // project: weight of a new inter-arrival in T̂
-  double max_segment_s = 10.0;    // paper: T is never stretched beyond this
 };
 
 // The commanded hand state: base_T_hand and its velocities (base frame).
@@ -104,8 +104,8 @@ class Otg {
   const HandState& state() const noexcept { return state_; }
   double time_s() const noexcept { return time_s_; }
   double estimated_period_s() const noexcept { return period_estimate_s_; }
-  // Paper: the T' the present segment runs with (≥ its packet's T).
-  double segment_cycle_s() const noexcept { return segment_cycle_s_; }
+  // Paper mode: the present segment is the limited generator's, not eq. (15)-(16).
+  bool limited() const noexcept { return limited_; }
   // The share of the acceleration limits the joints leave this segment (≤ 1).
   double acceleration_scale() const noexcept { return acceleration_scale_; }
   // The hand's displacement still to go to the target: position, rotation vector.
@@ -126,7 +126,7 @@ class Otg {
   // The pose the packets add up to.
   Eigen::Vector3d target_position_ = Eigen::Vector3d::Zero();
   Eigen::Matrix3d target_rotation_ = Eigen::Matrix3d::Identity();
-  // Paper segment: start, T', velocities at the start and the end.
+  // Paper segment: start, T, velocities at the start and the end.
   double segment_t_s_ = 0.0;
   double segment_cycle_s_ = 0.01;
   Eigen::Vector3d p0_ = Eigen::Vector3d::Zero(), v0_ = Eigen::Vector3d::Zero(),
@@ -140,6 +140,7 @@ class Otg {
   Eigen::Vector3d v_ff_ = Eigen::Vector3d::Zero(), w_ff_ = Eigen::Vector3d::Zero();
   JointRates joints_;
   bool have_joints_ = false;
+  bool limited_ = false;  // project mode, or a paper segment that would leave a limit
   double acceleration_scale_ = 1.0;
 };
 
@@ -152,11 +153,11 @@ Eigen::Vector3d paper_displacement(const Eigen::Vector3d& v0, const Eigen::Vecto
                                    double cycle_s, double t) noexcept;
 Eigen::Vector3d paper_velocity(const Eigen::Vector3d& v0, const Eigen::Vector3d& v1, double cycle_s,
                                double t) noexcept;
-// The shortest T' ≥ T for which the paper segment (Δ, v0) stays within the limits
-// (and the joints', if given); T itself where it already does.
-double paper_stretched_cycle(const Eigen::Vector3d& delta_p, const Eigen::Vector3d& delta_o,
-                             const Eigen::Vector3d& v0, const Eigen::Vector3d& w0, double cycle_s,
-                             const OtgConfig& config, const JointRates* joints) noexcept;
+// Whether the paper segment (Δ, v0, T) stays within the limits (and the joints',
+// if given) all along.
+bool paper_segment_fits(const Eigen::Vector3d& delta_p, const Eigen::Vector3d& delta_o,
+                        const Eigen::Vector3d& v0, const Eigen::Vector3d& w0, double cycle_s,
+                        const OtgConfig& config, const JointRates* joints) noexcept;
 // How far a stop from speed v (acceleration a0 along the motion) travels at
 // deceleration a_max and jerk j_max, with the period's discretisation: the bound
 // every stop keeps. Units as given (m or rad).
