@@ -292,10 +292,11 @@ int run(const ControllerConfig& cfg, const vvs::proto::Link& link,
     hand.translation() = s.hand_position_m;
     vvs::proto::to_proto(hand, *t.mutable_hand());
     t.set_last_command_sequence(s.last_sequence);
-    t.set_last_command_applied_time_ns(s.last_applied_time_ns);
+    // The tick's time is CLOCK_MONOTONIC; the protocol's times CLOCK_REALTIME.
+    const std::int64_t wall_minus_mono = vvs::wall_time_ns() - vvs::monotonic_ns();
+    if (s.last_applied_time_ns > 0)
+      t.set_last_command_applied_time_ns(s.last_applied_time_ns + wall_minus_mono);
     if (s.last_sequence > 0 && s.last_capture_time_ns > 0) {
-      // The tick's time is CLOCK_MONOTONIC; the capture time CLOCK_REALTIME.
-      const std::int64_t wall_minus_mono = vvs::wall_time_ns() - vvs::monotonic_ns();
       t.set_last_command_latency_ns(s.last_applied_time_ns + wall_minus_mono -
                                     s.last_capture_time_ns);
     }
@@ -321,7 +322,8 @@ int run(const ControllerConfig& cfg, const vvs::proto::Link& link,
       sc.set_to(to_proto(e.to));
       sc.set_time_ns(e.time_ns);
       sc.set_fault(to_proto(e.fault));
-      spdlog::info("state {} -> {}", to_string(e.from), to_string(e.to));
+      sc.set_reason(e.reason);
+      spdlog::info("state {} -> {}: {}", to_string(e.from), to_string(e.to), e.reason);
     }
     t.set_state_changes_dropped(s.state_events_dropped);
     const auto dc = drives.drive_counters();

@@ -53,9 +53,11 @@ const char* to_string(Fault f) noexcept {
 ServoCore::ServoCore(const kin::RobotModel& model, const CoreConfig& config) noexcept
     : model_(model), config_(config), otg_(config.otg) {}
 
-void ServoCore::set_state(State s) noexcept {
+void ServoCore::set_state(State s, const char* reason) noexcept {
   if (s == out_.state) return;
-  if (!events_.push({out_.state, s, out_.fault, now_ns_})) ++out_.state_events_dropped;
+  StateEvent e{out_.state, s, out_.fault, now_ns_, {}};
+  std::snprintf(e.reason, sizeof e.reason, "%s", reason);
+  if (!events_.push(e)) ++out_.state_events_dropped;
   out_.state = s;
   ++out_.state_changes;
 }
@@ -69,9 +71,9 @@ void ServoCore::raise(Fault f, std::uint64_t sequence, const char* detail) noexc
   if (out_.state == State::servoing || out_.state == State::holding ||
       out_.state == State::stopping) {
     otg_.stop();  // a Cartesian stop within the limits while IK can follow it
-    set_state(State::stopping);
+    set_state(State::stopping, detail);
   } else {
-    set_state(State::fault);
+    set_state(State::fault, detail);
   }
 }
 
@@ -125,7 +127,7 @@ void ServoCore::enable_from(const kin::Joints& measured) noexcept {
   out_.fault_sequence = 0;
   out_.fault_detail[0] = '\0';
   after_stop_ = State::holding;
-  set_state(State::holding);
+  set_state(State::holding, "enabled at the measured pose");
 }
 
 void ServoCore::apply(const Command& c, std::int64_t now_ns,
@@ -143,7 +145,7 @@ void ServoCore::apply(const Command& c, std::int64_t now_ns,
                          : "enable refused: the drives are not ready");
         return;
       }
-      set_state(State::enabling);
+      set_state(State::enabling, "ENABLE");
       enable_from(fb.position_rad);
     }
     out_.last_sequence = c.sequence;
@@ -202,18 +204,18 @@ void ServoCore::apply(const Command& c, std::int64_t now_ns,
       otg_.command(p, otg_.time_s(), have_rates ? &rates : nullptr);
       last_packet_ns_ = now_ns;
       last_cycle_s_ = c.image_cycle_s;
-      set_state(State::servoing);
+      set_state(State::servoing, "SERVO");
       break;
     }
     case Mode::hold:
       otg_.stop();
       after_stop_ = State::holding;
-      set_state(State::stopping);
+      set_state(State::stopping, "HOLD");
       break;
     case Mode::stop:
       otg_.stop();
       if (!fault_stop) after_stop_ = State::disabled;  // a fault stop still ends in fault
-      set_state(State::stopping);
+      set_state(State::stopping, "STOP");
       break;
     case Mode::enable:
       break;
@@ -258,7 +260,8 @@ const kin::Joints& ServoCore::tick(std::int64_t now_ns, const drives::DriveFeedb
           : fb.status == drives::DriveStatus::fault    ? "a drive reported a fault"
           : fb.status == drives::DriveStatus::bus_lost ? "drive bus lost"
                                                        : "a drive left operation while enabled");
-    set_state(State::fault);  // the drives are not following: nothing to decelerate
+    set_state(State::fault,
+              out_.fault_detail);  // the drives are not following: nothing to decelerate
   }
   if (fresh != nullptr) apply(*fresh, now_ns, fb);
 
@@ -270,20 +273,21 @@ const kin::Joints& ServoCore::tick(std::int64_t now_ns, const drives::DriveFeedb
        silence_s > config_.watchdog_cycles * config_.max_image_cycle_s)) {
     otg_.stop();
     after_stop_ = State::holding;
-    set_state(State::stopping);
     ++out_.watchdog_stops;
+    char why[64];
+    std::snprintf(why, sizeof why, "watchdog: no command for %.0f ms while servoing",
+                  silence_s * 1e3);
     if (out_.fault == Fault::none) {
-      std::snprintf(out_.fault_detail, sizeof out_.fault_detail,
-                    "no command for %.0f ms while servoing: stopped, holding",
-                    static_cast<double>(now_ns - last_packet_ns_) * 1e-6);
+      std::snprintf(out_.fault_detail, sizeof out_.fault_detail, "%s: stopped, holding", why);
     }
+    set_state(State::stopping, why);
   }
 
   const bool moving = out_.state == State::holding || out_.state == State::servoing ||
                       out_.state == State::stopping;
   if (moving && joint_stopping_) {
     joint_stop_step();
-    if (out_.qd_command.isZero()) set_state(after_stop_);
+    if (out_.qd_command.isZero()) set_state(after_stop_, "at rest");
   } else if (moving) {
     const otg::HandState& h = otg_.step();
     Eigen::Isometry3d target = Eigen::Isometry3d::Identity();
@@ -366,7 +370,7 @@ const kin::Joints& ServoCore::tick(std::int64_t now_ns, const drives::DriveFeedb
     } else {
       out_.qd_command = (s.q - q_prev_) / config_.otg.period_s;
       out_.q_command = s.q;
-      if (out_.state == State::stopping && otg_.at_rest()) set_state(after_stop_);
+      if (out_.state == State::stopping && otg_.at_rest()) set_state(after_stop_, "at rest");
     }
   }
   if (out_.state == State::disabled || out_.state == State::fault) {

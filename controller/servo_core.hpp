@@ -42,6 +42,7 @@ struct StateEvent {
   State to = State::disabled;
   Fault fault = Fault::none;
   std::int64_t time_ns = 0;
+  char reason[80] = {};  // why: the command, the watchdog, the fault, at rest
 };
 
 // A command as the network thread hands it over (already authenticated and
@@ -129,7 +130,7 @@ class ServoCore {
   const kin::RobotModel& model() const noexcept { return model_; }
 
  private:
-  void set_state(State s) noexcept;
+  void set_state(State s, const char* reason) noexcept;
   void raise(Fault f, std::uint64_t sequence, const char* detail) noexcept;
   void apply(const Command& c, std::int64_t now_ns, const drives::DriveFeedback& fb) noexcept;
   void refuse(Fault f, std::uint64_t sequence, const char* detail) noexcept;

@@ -39,6 +39,13 @@ if(VVS_BUILD_CONTROLLER)
                    $<TARGET_FILE:servo-controller> ${CMAKE_BINARY_DIR}/CMakeCache.txt
                    ${VVS_BUILD_HOST})
   set_tests_properties(controller_links_no_host_libraries PROPERTIES LABELS controller)
+  # What a command does to the arm (docs/protocol.md), checked against servo-controller
+  # --dry-run in both OTG modes by a sender written from the docs alone (Python,
+  # python3-protobuf, protoc).
+  add_test(NAME command_semantics
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/command_semantics_test.sh
+                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
+  set_tests_properties(command_semantics PROPERTIES LABELS controller TIMEOUT 180)
 endif()
 
 if(VVS_BUILD_HOST)

@@ -32,10 +32,14 @@ Twist twist(const Vector3d& v, const Vector3d& w) noexcept {
   return t;
 }
 
-// The largest speed from which a stop at a_max and j_max ends within d.
+// The largest speed from which a stop at a_max and j_max, starting with no
+// acceleration, ends within d: below a_max²/j_max the deceleration never
+// saturates (d = v·sqrt(v/j)), above it d = v²/(2a) + v·a/(2j).
 double stoppable_speed(double d, double a_max, double j_max) noexcept {
-  const double ramp = a_max / j_max;
-  return a_max * (std::sqrt(ramp * ramp + 2 * d / a_max) - ramp);
+  const double v = std::cbrt(d * d * j_max);
+  if (v <= a_max * a_max / j_max) return v;
+  const double h = a_max / (2 * j_max);
+  return a_max * (std::sqrt(h * h + 2 * d / a_max) - h);
 }
 
 // One period of jerk-limited tracking of a goal velocity: the acceleration heads
@@ -176,7 +180,9 @@ void Otg::command(const OtgPacket& pk, double now_s, const JointRates* joints) n
     // A new stream: it adds up from where the hand is now.
     target_position_ = state_.position_m;
     target_rotation_ = state_.rotation;
+    stream_packets_ = 0;
   }
+  ++stream_packets_;
   target_position_ += pk.delta_position_m;
   target_rotation_ = exp_so3(pk.delta_rotation_rad) * target_rotation_;
   stopping_ = false;
@@ -272,31 +278,41 @@ void Otg::step_project() noexcept {
   const auto& l = config_.limits;
   const double a_max = l.max_acceleration_m_s2 * acceleration_scale_;
   const double al_max = l.max_angular_acceleration_rad_s2 * acceleration_scale_;
-  // Feed-forward of the packet's velocity Δ/T̂ until the next packet is due, and
-  // feedback (gain 1/T̂) on the remaining displacement against what the
-  // feed-forward still delivers: a steady stream moves at a steady speed, and
-  // when packets stop the hand settles on their sum.
+  // Feed-forward of the packet's velocity Δ/T̂, and feedback on the remaining
+  // displacement against what the feed-forward still delivers: a steady stream
+  // moves at a steady speed, and when packets stop the hand settles on their sum.
+  // In a stream, a command may come up to half a period late (the jitter the
+  // paper allows for; at most kLateS): until then the feed-forward goes on, the
+  // hand passing the target as planned, and only then settles on it. A single
+  // command settles on its target at once.
+  constexpr double kLateS = 0.05;
   const double T = std::max(period_estimate_s_, dt);
   const double since = time_s_ - last_packet_s_ - dt;
-  const bool due = last_packet_s_ >= 0 && since < T;
-  const Vector3d v_ff = due ? v_ff_ : Vector3d::Zero(), w_ff = due ? w_ff_ : Vector3d::Zero();
+  const double late = stream_packets_ > 1 ? std::min(0.5 * T, kLateS) : 0.0;
+  const bool due = last_packet_s_ >= 0 && since < T + late;
   const Vector3d r = remaining_position_m(), ro = remaining_rotation_rad();
-  const double left = due ? T - since : 0.0;
-  // Once the next packet is overdue, never faster than a stop at half the
-  // acceleration limit could end on the target (the other half leaves the
-  // jerk-limited tracking room to follow): the hand settles there.
-  const double v_cap =
-      due ? l.max_velocity_m_s
-          : std::min(l.max_velocity_m_s, stoppable_speed(r.norm(), 0.5 * a_max, l.max_jerk_m_s3));
-  const double w_cap =
-      due ? l.max_angular_velocity_rad_s
-          : std::min(l.max_angular_velocity_rad_s,
-                     stoppable_speed(ro.norm(), 0.5 * al_max, l.max_angular_jerk_rad_s3));
-  // Overdue, the feedback's time constant is short (a slow sender's T would make
-  // the settling slow too); the cap keeps it smooth.
-  const double tau = due ? T : std::min(T, 10 * dt);
-  Vector3d v_goal = v_ff + (r - v_ff * left) / tau;
-  Vector3d w_goal = w_ff + (ro - w_ff * left) / tau;
+  Vector3d v_goal = Vector3d::Zero(), w_goal = Vector3d::Zero();
+  if (due) {
+    // The feedback's time constant: the sender's period, but never shorter than
+    // the jerk-limited tracking can follow without overshooting (3 ramps to full
+    // acceleration).
+    const double tau = std::max({T, 3 * a_max / l.max_jerk_m_s3, 10 * dt});
+    const double left = T - since;
+    v_goal = v_ff_ + (r - v_ff_ * left) / tau;
+    w_goal = w_ff_ + (ro - w_ff_ * left) / tau;
+  } else {
+    // Overdue: straight at the target, at the speed from which a stop at half the
+    // acceleration limit still ends on it (the other half leaves the jerk-limited
+    // tracking room to follow), and close to it within two periods.
+    auto settle = [dt](const Vector3d& rem, double a, double j) noexcept {
+      const double d = rem.norm();
+      return d > 0 ? Vector3d(rem / d * std::min(stoppable_speed(d, 0.5 * a, j), d / (2 * dt)))
+                   : Vector3d::Zero();
+    };
+    v_goal = settle(r, a_max, l.max_jerk_m_s3);
+    w_goal = settle(ro, al_max, l.max_angular_jerk_rad_s3);
+  }
+  const double v_cap = l.max_velocity_m_s, w_cap = l.max_angular_velocity_rad_s;
   // One scale for the whole twist (its direction kept, linear and angular
   // synchronised): the speed caps and the joints' speeds.
   double s = 1.0;
@@ -320,9 +336,10 @@ void Otg::step_project() noexcept {
   state_.position_m += 0.5 * (v_before + state_.velocity_m_s) * dt;
   state_.rotation =
       exp_so3(0.5 * (w_before + state_.angular_velocity_rad_s) * dt) * state_.rotation;
-  // Settled: on the target to rounding, nothing left to move.
-  if (remaining_position_m().norm() < 1e-9 && remaining_rotation_rad().norm() < 1e-9 &&
-      state_.velocity_m_s.norm() < 1e-7 && state_.angular_velocity_rad_s.norm() < 1e-7 &&
+  // Settled: within 10 nm (nrad) of the target and all but still; the last step
+  // onto it is far below what any drive resolves, and within the jerk limit.
+  if (remaining_position_m().norm() < 1e-8 && remaining_rotation_rad().norm() < 1e-8 &&
+      state_.velocity_m_s.norm() < 1e-6 && state_.angular_velocity_rad_s.norm() < 1e-6 &&
       state_.acceleration_m_s2.norm() < l.max_jerk_m_s3 * dt &&
       state_.angular_acceleration_rad_s2.norm() < l.max_angular_jerk_rad_s3 * dt) {
     state_.position_m = target_position_;

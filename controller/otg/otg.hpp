@@ -15,10 +15,11 @@
 //           it instead: slower, straight at the target. Where no limit is reached
 //           it is eq. (15)-(16) exactly.
 //   project jerk-limited tracking of the packet's velocity Δp / T̂ (T̂ an online
-//           estimate of the real packet period) until the next packet is due,
-//           plus feedback on what is still to go, capped where braking at the
-//           limits could no longer stop on the target: steady packets give a
-//           steady speed, and the hand settles on the target when they stop.
+//           estimate of the real packet period) until the next packet is due
+//           (in a stream: up to half a period late), plus feedback on what is
+//           still to go, then capped where braking at the limits could no longer
+//           stop on the target: steady packets give a steady speed, late ones no
+//           stop-and-go, and the hand settles on the target when they stop.
 // Stops (watchdog, hold, supervisor) brake along the present direction of motion
 // within the acceleration and jerk limits: the acceleration across the motion is
 // dropped at once (path-maintaining braking; the paper's profile steps the
@@ -137,6 +138,7 @@ class Otg {
   // share of the Cartesian ones).
   double period_estimate_s_ = 0.0;
   double last_packet_s_ = -1.0;
+  long stream_packets_ = 0;
   Eigen::Vector3d v_ff_ = Eigen::Vector3d::Zero(), w_ff_ = Eigen::Vector3d::Zero();
   JointRates joints_;
   bool have_joints_ = false;

@@ -54,6 +54,7 @@ struct Figures {
   double stream_sum_error = 0;    // |closest approach - sum| / |sum|, streams ended by silence
   double overshoot_to_bound = 0;  // largest overshoot / its documented bound
   double single_overshoot = 0;    // silence after one command: passed the target by
+  int cut_by_watchdog = 0;        // settling cut short by the watchdog's hard limit
 };
 
 // Follows the session tick by tick: checks every limit, keeps the target the
@@ -124,6 +125,8 @@ class Observer {
     ASSERT_LE(w, l.max_angular_velocity_rad_s * 1.000001 + 1e-9);
     // A stop begins: its line is the present direction of motion.
     if (s.state == State::stopping && !stopping_) {
+      stop_tick_ = tick_;
+      stop_speed_ = v_prev.norm();
       stop_p_ = p_[2];
       stop_u_ = v_prev.norm() > 1e-9 ? Vector3d(v_prev.normalized()) : Vector3d::Zero();
       stopping_ = true;
@@ -158,6 +161,8 @@ class Observer {
   double closest_ = 1e9, closest_speed_ = 0;
   long closest_tick_ = 0;
   long tick_ = 0;
+  long stop_tick_ = -1;  // the last stop's first tick, and the speed it braked from
+  double stop_speed_ = 0;
 
  private:
   vvs::test::CoreRig& rig_;
@@ -232,8 +237,8 @@ Figures run_session(unsigned seed, OtgMode mode, bool trace = false) {
 
   std::size_t next = 0;
   long k = 0;
-  Vector3d hold_p = Vector3d::Zero(), hold_v = Vector3d::Zero(), hold_a = Vector3d::Zero();
-  Vector3d p1 = rig.core.state().hand_position_m, p2 = p1;
+  Vector3d hold_p = Vector3d::Zero(), hold_v = Vector3d::Zero();
+  Vector3d p1 = rig.core.state().hand_position_m;
   const long limit = plan.back().tick + 6000;
   for (; k < limit; ++k) {
     const vvs::controller::Command* last = nullptr;
@@ -245,12 +250,10 @@ Figures run_session(unsigned seed, OtgMode mode, bool trace = false) {
       if (cmd.mode != Mode::servo) {
         hold_p = rig.core.state().hand_position_m;
         hold_v = (hold_p - p1) / c.otg.period_s;
-        hold_a = (hold_v - (p1 - p2) / c.otg.period_s) / c.otg.period_s;
       }
       last = &cmd;
       ++next;
     }
-    p2 = p1;
     p1 = rig.core.state().hand_position_m;
     rig.tick(last);
     obs.after_tick();
@@ -293,16 +296,24 @@ Figures run_session(unsigned seed, OtgMode mode, bool trace = false) {
             : braking(c, l.max_velocity_m_s, l.max_acceleration_m_s2) + 1e-6;
     const double over = (end - obs.target_p_).norm();
     EXPECT_LE(over, bound) << "seed " << seed << " v " << v;
-    if (mode == OtgMode::project) {
+    // Project mode rests on the sum, unless the watchdog's hard limit (k times the
+    // longest image cycle after the last command) cut its settling short.
+    const bool cut = obs.stop_tick_ >= 0 && obs.stop_speed_ > 1e-6 &&
+                     static_cast<double>(obs.stop_tick_ - obs.last_servo_tick_) * dt >=
+                         c.watchdog_cycles * c.max_image_cycle_s - dt;
+    if (mode == OtgMode::project && !cut) {
       EXPECT_LT(over, 1e-6) << "seed " << seed << ": project mode rests on the sum";
     }
+    if (cut) ++f.cut_by_watchdog;
     f.overshoot_to_bound = over / bound;
     if (n == 1) f.single_overshoot = over;
   } else {
-    // Braking from the tick that took it, on the line of motion.
-    const double v = hold_v.norm();
-    const double a0 = v > 0 ? hold_a.dot(hold_v) / v : 0.0;
-    const double bound = braking(c, v, a0) + v * dt + 1e-6;
+    // Braking from the tick that took it, on the line of motion. The speed and the
+    // acceleration along the motion are those of the last tick, by finite
+    // differences: where the motion turns at low speed the acceleration along it
+    // is not seen that way, so the bound takes the largest, ā.
+    const double v = hold_v.norm() + l.max_acceleration_m_s2 * dt;
+    const double bound = braking(c, v, l.max_acceleration_m_s2) + v * dt + 1e-6;
     const double travel = (end - hold_p).norm();
     EXPECT_LE(travel, bound) << "seed " << seed;
     f.overshoot_to_bound = travel / bound;
@@ -329,15 +340,17 @@ TEST(CommandSemantics, TenThousandRandomValidSessionsKeepEveryPromise) {
     w.stream_sum_error = std::max(w.stream_sum_error, f.stream_sum_error);
     w.overshoot_to_bound = std::max(w.overshoot_to_bound, f.overshoot_to_bound);
     w.single_overshoot = std::max(w.single_overshoot, f.single_overshoot);
+    w.cut_by_watchdog += f.cut_by_watchdog;
     ++sessions;
   }
   for (int m = 0; m < 2; ++m) {
     std::printf(
         "%s: %d sessions; largest stop deviation %.4f mm, stream-sum error %.4f %%, "
-        "overshoot / bound %.3f, overshoot after one command %.3f mm\n",
+        "overshoot / bound %.3f, overshoot after one command %.3f mm, settling cut by the "
+        "watchdog's limit %d\n",
         m == 0 ? "paper" : "project", sessions / 2, worst[m].stop_deviation * 1e3,
         worst[m].stream_sum_error * 100, worst[m].overshoot_to_bound,
-        worst[m].single_overshoot * 1e3);
+        worst[m].single_overshoot * 1e3, worst[m].cut_by_watchdog);
   }
 }
 

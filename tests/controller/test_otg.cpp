@@ -176,7 +176,8 @@ TEST(OtgProject, SteadyPacketsGiveSteadyVelocity) {
 }
 
 // Packets stop coming: the hand settles on the sum of the packets, passing it by
-// no more than a stop from the stream's speed would.
+// no more than the half period a late packet may take at the stream's speed plus
+// a stop from that speed.
 TEST(OtgProject, SettlesOnTheSumWhenPacketsStop) {
   OtgConfig cfg;
   cfg.mode = OtgMode::project;
@@ -200,8 +201,9 @@ TEST(OtgProject, SettlesOnTheSumWhenPacketsStop) {
   EXPECT_FALSE(otg.delivering());
   EXPECT_NEAR(otg.state().position_m.x(), 50 * 0.002, 1e-9);
   const auto& l = cfg.limits;
-  EXPECT_LE(x_max, 50 * 0.002 + braking_distance(v, 0, l.max_acceleration_m_s2, l.max_jerk_m_s3,
-                                                 cfg.period_s));
+  EXPECT_LE(x_max, 50 * 0.002 + v * 0.005 +
+                       braking_distance(v, 0, l.max_acceleration_m_s2, l.max_jerk_m_s3,
+                                        cfg.period_s));
 }
 
 TEST(OtgPaper, StopIsSmoothAndBounded) {

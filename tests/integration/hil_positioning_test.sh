@@ -44,6 +44,7 @@
 # velocity feed-forward time constant (tracking: 250 ms; 0: off, the others). VVS_HIL_METHOD picks the estimator (ours);
 # VVS_HIL_START="x y z roll pitch yaw" (mm, deg) where the plug starts in the
 # jack's frame (the cell's start_m_in_f); VVS_HIL_FRAMES bounds each run (600);
+# VVS_HIL_OTG: the controller's trajectory generator, project (default) or paper.
 # VVS_HIL_OUT=DIR keeps the CSVs and outputs there with result.txt (one line:
 # task backend method start, the final error per axis, settled or unsettled,
 # and pass or FAIL), for
@@ -55,6 +56,7 @@ task=${2:-relative}
 trials=${3:-1}
 backend=${4:-canopen}
 step_mm=5 step_deg=2 settle_mm=0.1 settle_deg=0.1 fine_gain=0
+otg_mode=${VVS_HIL_OTG:-project}
 # table1 settles at a quarter of its target (0.1 mm, 0.05 deg): the run ends the
 # first frame the last 10 estimates' mean is within, and with the fine gain's
 # slow approach that mean is then still on the side it came from (at half the
@@ -68,13 +70,13 @@ cd "$work"
 
 if [ "$backend" = modbus ]; then
   gw_port=$((base + 2))
-  write_configs "$(printf 'otg: {mode: project}\ndrives:\n  backend: modbus\n  modbus:\n    uri: tcp://127.0.0.1:%s\n    cycle_ms: 2' "$gw_port")"
+  write_configs "$(printf 'otg: {mode: %s}\ndrives:\n  backend: modbus\n  modbus:\n    uri: tcp://127.0.0.1:%s\n    cycle_ms: 2' "$otg_mode" "$gw_port")"
 else
   "$bin/fakecan-hub" --port 0 > hub.out 2>&1 &
   pids+=($!)
   wait_for hub.out "listening on"
   hub_port=$(grep -o 'listening on [^,]*' hub.out | sed 's/.*://')
-  write_configs "otg: {mode: project}
+  write_configs "otg: {mode: $otg_mode}
 drives:
   backend: canopen
   canopen:
