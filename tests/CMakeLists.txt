@@ -114,6 +114,14 @@ if(VVS_BUILD_HOST AND VVS_BUILD_CONTROLLER)
   # A taught pose plus 3 mm, over CANopen and over Modbus.
   vvs_add_hil(hil_cell_relative_move - relative)
   vvs_add_hil(hil_cell_relative_move_modbus - relative 1 modbus)
+  # The paper's trajectory generator closes the loop too: the relative move, and the
+  # paper's Table I goal in both modes (within 0.1 mm / 0.05 deg).
+  vvs_add_hil(hil_cell_relative_move_paper_otg - relative)
+  vvs_add_hil(hil_cell_table1 - table1)
+  vvs_add_hil(hil_cell_table1_paper_otg - table1)
+  foreach(t hil_cell_relative_move_paper_otg hil_cell_table1_paper_otg)
+    set_property(TEST ${t} APPEND PROPERTY ENVIRONMENT "VVS_HIL_OTG=paper")
+  endforeach()
   # A drive fault while servoing: a controlled stop with its reason, then re-enabled.
   vvs_add_hil(hil_cell_drive_fault - fault)
   # can1 bus-off (fakecan-fault) while servoing: the same stop, reason and restart.

@@ -26,8 +26,11 @@ write_configs() {
   { link "$base" "$((base + 1))"
     printf 'robot: %s/hw/robots/iiwa14.yaml\n' "$src"
     # VVS_MAX_IMAGE_CYCLE_MS: a slower estimator's image cycle (the paper's on llvmpipe).
-    printf 'control: {period_ms: 1.0, max_step_mm: 20, max_step_deg: 5, max_image_cycle_ms: %s}\n' \
+    # The joints' acceleration limit is the simulated drives' (1000 deg/s²), as a
+    # cell's controller is set to what its drives can do.
+    printf 'control: {period_ms: 1.0, max_step_mm: 20, max_step_deg: 5, max_image_cycle_ms: %s,\n' \
       "${VVS_MAX_IMAGE_CYCLE_MS:-200}"
+    printf '          max_joint_acceleration_deg_s2: 1000}\n'
     printf 'telemetry: {rate_hz: 100}\n'
     printf 'realtime: {priority: %s, cpu: -1, lock_memory: true}\n' "${VVS_RT_PRIORITY:-50}"
     printf '%s\n' "$1"
