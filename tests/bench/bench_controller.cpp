@@ -2,9 +2,11 @@
 //   tick    compute time of ServoCore::tick (supervisor + OTG + tracking IK +
 //           limits) per 1 ms period, median and p99, both OTG modes;
 //   otg     both OTG modes under image-cycle jitter of ±50 % following a moving
-//           target through a PBVS-like loop (each packet asks for the remaining
-//           error, λ = 1): tracking error to the ideal continuous target, and the
-//           peak acceleration and jerk of the commanded hand.
+//           target: each packet asks for the target's motion since the last one
+//           (the displacement not yet sent: commands add up, so what is still
+//           in flight is not asked for twice); tracking error to the ideal
+//           continuous target, and the peak acceleration and jerk of the
+//           commanded hand.
 //   loop    (--loop-seconds S) wake-up latency of the real 1 ms loop with that
 //           tick at SCHED_FIFO --priority P (tests/bench/rt_latency.sh runs it
 //           beside cyclictest, idle and loaded).
@@ -48,6 +50,7 @@ OtgFigures run_session(vvs::otg::OtgMode mode, unsigned seed, double seconds) {
   vvs::test::CoreRig rig(cfg);
   rig.send(Mode::enable);
   const Vector3d origin = rig.core.state().hand_position_m;
+  Vector3d sent = origin;  // where the commands sent so far add up to
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> jitter(-0.5, 0.5);
   OtgFigures f;
@@ -59,9 +62,9 @@ OtgFigures run_session(vvs::otg::OtgMode mode, unsigned seed, double seconds) {
     vvs::controller::Command c;
     const bool packet = t >= next_packet;
     if (packet) {
-      // PBVS with λ = 1: ask for what is left to the target seen now.
-      const Vector3d error = origin + target_at(t) - rig.core.state().hand_position_m;
-      c = rig.make(Mode::servo, error, Vector3d::Zero(), 0.010);
+      const Vector3d step = origin + target_at(t) - sent;
+      c = rig.make(Mode::servo, step, Vector3d::Zero(), 0.010);
+      sent += step;
       next_packet = t + 0.010 * (1 + jitter(rng));
     }
     rig.drives.read(rig.feedback);
