@@ -7,6 +7,9 @@
 #include "controller/kinematics/srs_ik.hpp"
 
 namespace vvs::controller {
+namespace {
+constexpr double kSpeedAlarm = 0.9;  // of a joint's speed limit: brake on the path
+}  // namespace
 
 const char* to_string(State s) noexcept {
   switch (s) {
@@ -354,11 +357,21 @@ const kin::Joints& ServoCore::tick(std::int64_t now_ns, const drives::DriveFeedb
         const auto& l = model_.limits[static_cast<std::size_t>(i)];
         const double qd = (s.q[i] - q_prev_[i]) / dt;
         const double room = qd > 0 ? l.max_rad - s.q[i] : s.q[i] - l.min_rad;
+        char detail[96];
         if (std::abs(qd) * t_stop >= room) {
-          char detail[96];
           std::snprintf(detail, sizeof detail, "braking on the path before joint %d's limit",
                         i + 1);
           raise(Fault::joint_limit, out_.last_sequence, detail);
+          break;
+        }
+        // The generator keeps the joints within 0.8 of their speed limits at each
+        // command; faster than 0.9 means the rates change within a cycle (a
+        // singularity ahead): brake on the path while the IK can still follow.
+        if (std::abs(qd) > kSpeedAlarm * l.max_velocity_rad_s) {
+          std::snprintf(detail, sizeof detail,
+                        "braking on the path: joint %d near its speed limit (a singularity ahead)",
+                        i + 1);
+          raise(Fault::ik_failed, out_.last_sequence, detail);
           break;
         }
       }

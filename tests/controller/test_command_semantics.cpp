@@ -494,3 +494,60 @@ TEST(CommandSemantics, StreamsAddUpToTheirSum) {
 }
 
 }  // namespace
+
+namespace {
+
+// Streaming +x at 200 mm/s until the arm stretches out: the joints' rates grow
+// within a cycle faster than the generator's per-command planning follows. The
+// tick brakes on the path once a joint passes 0.9 of its speed limit (and only
+// where the IK then fails, in joint space, every joint coming to rest together):
+// no joint past a limit, the hand near its line (docs/benchmarks.md).
+TEST(CommandSemantics, StretchingOutBrakesOnThePath) {
+  for (auto mode : {OtgMode::paper, OtgMode::project}) {
+    const CoreConfig c = shipped(mode);
+    vvs::test::CoreRig rig(c);
+    rig.send(Mode::enable);
+    const double dt = c.otg.period_s;
+    Vector3d p_prev = rig.core.state().hand_position_m, line_p = p_prev, line_u = Vector3d::Zero();
+    vvs::kin::Joints qd_prev = vvs::kin::Joints::Zero();
+    bool stopping = false;
+    double deviation = 0, travel = 0;
+    for (int k = 0; k < 20'000; ++k) {
+      const bool packet = !stopping && k % 10 == 0;
+      const auto& s = packet ? rig.send(Mode::servo, Vector3d(0.002, 0, 0)) : rig.tick();
+      ASSERT_TRUE(rig.core.model().within_limits(s.q_command));
+      if (!stopping && s.fault != Fault::none) {
+        stopping = true;
+        line_p = p_prev;
+        line_u = (s.hand_position_m - p_prev).normalized();
+        SCOPED_TRACE(s.fault_detail);
+        EXPECT_TRUE(s.fault == Fault::ik_failed || s.fault == Fault::joint_limit) << s.fault_detail;
+      }
+      for (int i = 0; i < vvs::kin::kJoints; ++i) {
+        EXPECT_LE(
+            std::abs(s.qd_command[i]),
+            rig.core.model().limits[static_cast<std::size_t>(i)].max_velocity_rad_s * (1 + 1e-9));
+        EXPECT_LE(
+            std::abs(s.qd_command[i] - qd_prev[i]) / dt,
+            std::max(c.max_joint_acceleration_rad_s2, c.joint_deceleration_rad_s2) * (1 + 1e-9));
+      }
+      if (stopping) {
+        const Vector3d d = s.hand_position_m - line_p;
+        deviation = std::max(deviation, (d - d.dot(line_u) * line_u).norm());
+        travel = d.norm();
+        if (s.state == State::fault && s.qd_command.isZero()) break;
+      }
+      qd_prev = s.qd_command;
+      p_prev = s.hand_position_m;
+    }
+    ASSERT_TRUE(stopping) << "the arm never stretched out";
+    EXPECT_EQ(rig.core.state().state, State::fault);
+    EXPECT_LT(deviation, 0.5e-3);
+    std::printf(
+        "%s: stretched out: stopped %.3f mm on, largest deviation from the line %.4f mm (%s)\n",
+        mode == OtgMode::paper ? "paper" : "project", travel * 1e3, deviation * 1e3,
+        rig.core.state().fault_detail);
+  }
+}
+
+}  // namespace
