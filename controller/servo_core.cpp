@@ -143,9 +143,11 @@ void ServoCore::apply(const Command& c, std::int64_t now_ns,
       if (fb.status != drives::DriveStatus::ok || !fb.position_rad.allFinite() ||
           !model_.within_limits(fb.position_rad)) {
         const bool drives_ok = fb.status == drives::DriveStatus::ok;
-        refuse(drives_ok ? Fault::joint_limit : Fault::drive, c.sequence,
-               drives_ok ? "enable refused: the arm stands outside the joint limits"
-                         : "enable refused: the drives are not ready");
+        const bool finite = fb.position_rad.allFinite();
+        refuse(drives_ok && finite ? Fault::joint_limit : Fault::drive, c.sequence,
+               !drives_ok ? "enable refused: the drives are not ready"
+               : !finite  ? "enable refused: the drives report no valid position"
+                          : "enable refused: the arm stands outside the joint limits");
         return;
       }
       set_state(State::enabling, "ENABLE");
@@ -153,6 +155,19 @@ void ServoCore::apply(const Command& c, std::int64_t now_ns,
     }
     out_.last_sequence = c.sequence;
     ++out_.commands_applied;
+    return;
+  }
+  // Disabled or faulted: only an ENABLE helps, whatever else the command says; a
+  // STOP is already done.
+  if (out_.state == State::disabled || out_.state == State::fault) {
+    if (c.mode == Mode::stop) {
+      out_.last_sequence = c.sequence;
+      ++out_.commands_applied;
+    } else {
+      refuse(Fault::not_enabled, c.sequence,
+             out_.state == State::fault ? "refused: the controller is faulted; send ENABLE"
+                                        : "refused: the controller is disabled; send ENABLE");
+    }
     return;
   }
   const bool finite = c.delta_position_m.allFinite() && c.delta_rotation_rad.allFinite() &&
@@ -178,18 +193,7 @@ void ServoCore::apply(const Command& c, std::int64_t now_ns,
       out_.state == State::holding || out_.state == State::servoing ||
       (out_.state == State::stopping && (!(fault_stop || stop_requested) || c.mode == Mode::stop));
   if (!allowed) {
-    if (out_.state == State::disabled || out_.state == State::fault) {
-      if (c.mode == Mode::stop) {  // already at rest with the drives out: nothing to do
-        out_.last_sequence = c.sequence;
-        ++out_.commands_applied;
-        return;
-      }
-      refuse(Fault::not_enabled, c.sequence,
-             out_.state == State::fault ? "refused: the controller is faulted; send ENABLE"
-                                        : "refused: the controller is disabled; send ENABLE");
-    } else {
-      refuse(Fault::not_enabled, c.sequence, "refused: a stop is in progress");
-    }
+    refuse(Fault::not_enabled, c.sequence, "refused: a stop is in progress");
     return;
   }
   out_.last_sequence = c.sequence;
@@ -348,11 +352,20 @@ const kin::Joints& ServoCore::tick(std::int64_t now_ns, const drives::DriveFeedb
       // A joint heading for its limit: brake on the path while a Cartesian stop
       // (as long as the slower of the linear and angular ones, each joint held at
       // its speed throughout: conservative) still ends inside the limit.
+      // How long each stop takes: the ramp from the acceleration along the motion
+      // to full deceleration, then braking from the speed that ramp leaves.
       const double w = h.angular_velocity_rad_s.norm();
       const double al_stop = lim.max_angular_acceleration_rad_s2 * otg_.acceleration_scale();
-      const double t_stop = std::max(v / a_stop + a_stop / lim.max_jerk_m_s3,
-                                     w / al_stop + al_stop / lim.max_angular_jerk_rad_s3) +
-                            2 * dt;
+      auto stop_time = [dt](double speed, double a0, double a_max, double j_max) noexcept {
+        const double fwd = std::max(a0, 0.0);
+        return (fwd + a_max) / j_max + (speed + fwd * fwd / (2 * j_max)) / a_max + 2 * dt;
+      };
+      const double t_stop = std::max(
+          stop_time(v, v > 0 ? h.acceleration_m_s2.dot(h.velocity_m_s) / v : 0.0, a_stop,
+                    lim.max_jerk_m_s3),
+          stop_time(w,
+                    w > 0 ? h.angular_acceleration_rad_s2.dot(h.angular_velocity_rad_s) / w : 0.0,
+                    al_stop, lim.max_angular_jerk_rad_s3));
       for (int i = 0; i < kin::kJoints; ++i) {
         const auto& l = model_.limits[static_cast<std::size_t>(i)];
         const double qd = (s.q[i] - q_prev_[i]) / dt;

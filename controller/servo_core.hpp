@@ -42,7 +42,7 @@ struct StateEvent {
   State to = State::disabled;
   Fault fault = Fault::none;
   std::int64_t time_ns = 0;
-  char reason[80] = {};  // why: the command, the watchdog, the fault, at rest
+  char reason[96] = {};  // why: the command, the watchdog, the fault, at rest
 };
 
 // A command as the network thread hands it over (already authenticated and

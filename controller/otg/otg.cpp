@@ -147,6 +147,7 @@ void Otg::reset(const Eigen::Isometry3d& pose, const Vector3d& velocity_m_s,
   stopping_ = false;
   period_estimate_s_ = 0.0;
   last_packet_s_ = -1.0;
+  stream_packets_ = 0;
   have_joints_ = false;
   acceleration_scale_ = 1.0;
   limited_ = config_.mode == OtgMode::project;
@@ -181,6 +182,7 @@ void Otg::command(const OtgPacket& pk, double now_s, const JointRates* joints) n
     target_position_ = state_.position_m;
     target_rotation_ = state_.rotation;
     stream_packets_ = 0;
+    last_packet_s_ = -1.0;  // T̂ starts again from this stream's T
   }
   ++stream_packets_;
   target_position_ += pk.delta_position_m;
@@ -200,8 +202,8 @@ void Otg::command(const OtgPacket& pk, double now_s, const JointRates* joints) n
     period_estimate_s_ += config_.period_smoothing * (measured - period_estimate_s_);
   }
   last_packet_s_ = now_s;
-  v_ff_ = pk.delta_position_m / period_estimate_s_;
-  w_ff_ = pk.delta_rotation_rad / period_estimate_s_;
+  v_ff_ = pk.delta_position_m / std::max(period_estimate_s_, dt);
+  w_ff_ = pk.delta_rotation_rad / std::max(period_estimate_s_, dt);
   limited_ = config_.mode == OtgMode::project;
   if (config_.mode == OtgMode::paper) {
     const Vector3d dp = remaining_position_m(), dof = remaining_rotation_rad();
@@ -283,13 +285,12 @@ void Otg::step_project() noexcept {
   // moves at a steady speed, and when packets stop the hand settles on their sum.
   // In a stream, a command may come up to half a period late (the jitter the
   // paper allows for; at most kLateS): until then the feed-forward goes on, the
-  // hand passing the target as planned, and only then settles on it. A single
-  // command settles on its target at once.
+  // hand passing the target as planned, and only then settles on it. The first
+  // command of a stream (a single one) goes straight for its target.
   constexpr double kLateS = 0.05;
   const double T = std::max(period_estimate_s_, dt);
   const double since = time_s_ - last_packet_s_ - dt;
-  const double late = stream_packets_ > 1 ? std::min(0.5 * T, kLateS) : 0.0;
-  const bool due = last_packet_s_ >= 0 && since < T + late;
+  const bool due = stream_packets_ > 1 && since < T + std::min(0.5 * T, kLateS);
   const Vector3d r = remaining_position_m(), ro = remaining_rotation_rad();
   Vector3d v_goal = Vector3d::Zero(), w_goal = Vector3d::Zero();
   if (due) {
@@ -302,12 +303,14 @@ void Otg::step_project() noexcept {
     w_goal = w_ff_ + (ro - w_ff_ * left) / tau;
   } else {
     // Overdue: straight at the target, at the speed from which a stop at half the
-    // acceleration limit still ends on it (the other half leaves the jerk-limited
-    // tracking room to follow), and close to it within two periods.
+    // acceleration limit and a quarter of the jerk limit still ends on it (the rest
+    // leaves the jerk-limited tracking room to follow without passing it), and
+    // close to it within two periods.
     auto settle = [dt](const Vector3d& rem, double a, double j) noexcept {
       const double d = rem.norm();
-      return d > 0 ? Vector3d(rem / d * std::min(stoppable_speed(d, 0.5 * a, j), d / (2 * dt)))
-                   : Vector3d::Zero();
+      return d > 0
+                 ? Vector3d(rem / d * std::min(stoppable_speed(d, 0.5 * a, 0.25 * j), d / (2 * dt)))
+                 : Vector3d::Zero();
     };
     v_goal = settle(r, a_max, l.max_jerk_m_s3);
     w_goal = settle(ro, al_max, l.max_angular_jerk_rad_s3);

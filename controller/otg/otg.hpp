@@ -12,8 +12,8 @@
 //           constant v1, so that p(T + Δt) - p0 = Δ. Where that segment would
 //           leave a limit (Cartesian speed and acceleration, the joints' speed and
 //           acceleration through `JointRates`), the project generator below takes
-//           it instead: slower, straight at the target. Where no limit is reached
-//           it is eq. (15)-(16) exactly.
+//           it instead, within every limit. Where no limit is reached it is
+//           eq. (15)-(16) exactly.
 //   project jerk-limited tracking of the packet's velocity Δp / T̂ (T̂ an online
 //           estimate of the real packet period) until the next packet is due
 //           (in a stream: up to half a period late), plus feedback on what is
@@ -38,7 +38,7 @@ enum class OtgMode { paper, project };
 struct OtgLimits {
   double max_velocity_m_s = 0.25;
   double max_acceleration_m_s2 = 5.0;
-  double max_jerk_m_s3 = 1000.0;  // project mode, and every stop
+  double max_jerk_m_s3 = 1000.0;  // the project generator, and every stop
   double max_angular_velocity_rad_s = 1.0;
   double max_angular_acceleration_rad_s2 = 20.0;
   double max_angular_jerk_rad_s3 = 4000.0;
@@ -48,7 +48,7 @@ struct OtgConfig {
   OtgMode mode = OtgMode::paper;
   double period_s = 0.001;        // Δt, the control cycle
   OtgLimits limits;               // both modes, and every stop
-  double period_smoothing = 0.2;  // project: weight of a new inter-arrival in T̂
+  double period_smoothing = 0.2;  // weight of a new inter-arrival in T̂ (project generator)
 };
 
 // The commanded hand state: base_T_hand and its velocities (base frame).
@@ -87,17 +87,18 @@ class Otg {
   void reset(const Eigen::Isometry3d& pose,
              const Eigen::Vector3d& velocity_m_s = Eigen::Vector3d::Zero(),
              const Eigen::Vector3d& angular_velocity_rad_s = Eigen::Vector3d::Zero()) noexcept;
-  // A packet that arrived at time `now_s` (the caller's clock, s): its displacement
+  // A packet taken at `now_s`, the generator's own clock (time_s()): its displacement
   // joins the target; the segment starts from the current state. After a stop
   // the target starts again from the present pose. The caller validates packets.
   void command(const OtgPacket& packet, double now_s, const JointRates* joints = nullptr) noexcept;
   // Brake along the present direction of motion, within the limits.
   void stop() noexcept;
   bool stopping() const noexcept { return stopping_; }
-  // At rest: stopped, or never commanded.
+  // At rest: stopped, settled on the target, or never commanded.
   bool at_rest() const noexcept;
-  // Still on the way to the target: paper, before T' + Δt into the segment;
-  // project, until the hand has settled on it. False while stopping.
+  // Still on the way to the target: a paper segment, before T + Δt into it; a
+  // limited one and project mode, until the hand has settled on it. False while
+  // stopping.
   bool delivering() const noexcept;
   // Advance one control period.
   const HandState& step() noexcept;

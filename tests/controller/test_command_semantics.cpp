@@ -366,6 +366,7 @@ struct Outcome {
   bool fault = false;
   State end = State::disabled;
   double peak_speed = 0;
+  double furthest = 0;  // the largest progress along the commands' direction
 };
 
 Outcome script(OtgMode mode, const Vector3d& dp, double T, int count, int every_ticks,
@@ -389,6 +390,7 @@ Outcome script(OtgMode mode, const Vector3d& dp, double T, int count, int every_
     const auto& s = servo || final ? rig.tick(&cmd) : rig.tick();
     o.fault = o.fault || s.fault != Fault::none;
     o.peak_speed = std::max(o.peak_speed, (s.hand_position_m - p_prev).norm() / c.otg.period_s);
+    o.furthest = std::max(o.furthest, (s.hand_position_m - p0).dot(dp.normalized()));
     p_prev = s.hand_position_m;
     if (k > count * every_ticks && (s.state == State::holding || s.state == State::disabled) &&
         s.qd_command.isZero(0))
@@ -435,6 +437,7 @@ TEST(CommandSemantics, OneLargeCommandFromRestMovesByWhatItAsks) {
       EXPECT_LT(across(o.moved, k.dp), 1e-6) << "straight: nothing across the command";
       if (mode == OtgMode::project) {
         EXPECT_NEAR(along, k.dp.norm(), 1e-6);
+        EXPECT_LE(o.furthest, k.dp.norm() + 1e-6) << "a single command never passes its target";
       } else {
         EXPECT_LE(along - k.dp.norm(), paper_silence_bound(c, k.T));
       }

@@ -201,9 +201,9 @@ TEST(OtgProject, SettlesOnTheSumWhenPacketsStop) {
   EXPECT_FALSE(otg.delivering());
   EXPECT_NEAR(otg.state().position_m.x(), 50 * 0.002, 1e-9);
   const auto& l = cfg.limits;
-  EXPECT_LE(x_max, 50 * 0.002 + v * 0.005 +
-                       braking_distance(v, 0, l.max_acceleration_m_s2, l.max_jerk_m_s3,
-                                        cfg.period_s));
+  EXPECT_LE(x_max,
+            50 * 0.002 + v * 0.005 +
+                braking_distance(v, 0, l.max_acceleration_m_s2, l.max_jerk_m_s3, cfg.period_s));
 }
 
 TEST(OtgPaper, StopIsSmoothAndBounded) {

@@ -24,14 +24,23 @@ TEST(TickNoAllocation, AWholeSessionAllocatesNothing) {
     vvs::controller::CoreConfig cfg;
     cfg.otg.mode = otg_mode;
     vvs::test::CoreRig rig(cfg);
-    // Commands are made up front: building them is the network thread's work.
-    std::vector<vvs::controller::Command> script;
-    script.push_back(rig.make(Mode::enable));
-    for (int i = 0; i < 150; ++i)
-      script.push_back(rig.make(Mode::servo, Eigen::Vector3d(0.001, -0.0005, 0.0003)));
-    script.push_back(rig.make(Mode::servo, Eigen::Vector3d(std::nan(""), 0, 0)));  // -> fault
-    script.push_back(rig.make(Mode::enable));
-    script.push_back(rig.make(Mode::hold));
+    // Commands are made up front, with the tick each arrives at: building them is
+    // the network thread's work. A stream, a silence the watchdog ends, another
+    // stream, a NaN (fault and its stop), a SERVO refused while faulted, ENABLE,
+    // a stream brought to rest by HOLD.
+    std::vector<std::pair<std::uint64_t, vvs::controller::Command>> script;
+    const Eigen::Vector3d step(0.001, -0.0005, 0.0003);
+    script.push_back({0, rig.make(Mode::enable)});
+    for (std::uint64_t i = 0; i < 70; ++i)
+      script.push_back({10 + 10 * i, rig.make(Mode::servo, step)});
+    for (std::uint64_t i = 0; i < 70; ++i)
+      script.push_back({1200 + 10 * i, rig.make(Mode::servo, -step)});
+    script.push_back({1900, rig.make(Mode::servo, Eigen::Vector3d(std::nan(""), 0, 0))});
+    script.push_back({2400, rig.make(Mode::servo, step)});  // refused: faulted
+    script.push_back({2410, rig.make(Mode::enable)});
+    for (std::uint64_t i = 0; i < 20; ++i)
+      script.push_back({2420 + 10 * i, rig.make(Mode::servo, step)});
+    script.push_back({2620, rig.make(Mode::hold)});
 
     vvs::rt::SpscQueue<vvs::controller::Command, 64> queue;
     vvs::rt::TripleBuffer<Published> state;
@@ -45,10 +54,8 @@ TEST(TickNoAllocation, AWholeSessionAllocatesNothing) {
     alloc_count::armed = true;
     Eigen::internal::set_is_malloc_allowed(false);
     vvs::rt::run_loop(clock, 1'000'000, stop, stats, [&](std::int64_t deadline) noexcept {
-      // The "network": a command every 10 ms; after the NaN, a pause to finish the stop.
-      const bool after_fault = next > 151;
-      const std::uint64_t at = after_fault ? 2000 + (next - 152) * 10 : next * 10;
-      if (next < script.size() && stats.ticks >= at) queue.push(script[next++]);
+      while (next < script.size() && stats.ticks >= script[next].first)
+        queue.push(script[next++].second);
       rig.drives.read(fb);
       while (queue.pop(c)) rig.core.receive(c, deadline, fb);
       rig.drives.write(rig.core.tick(deadline, fb, nullptr));
@@ -60,8 +67,11 @@ TEST(TickNoAllocation, AWholeSessionAllocatesNothing) {
     Eigen::internal::set_is_malloc_allowed(true);
     alloc_count::armed = false;
     EXPECT_EQ(alloc_count::allocations.exchange(0), 0) << "allocations during the session";
-    // It did real work: moved, faulted on the NaN, re-enabled and held.
-    EXPECT_GE(rig.core.state().commands_applied, 140u);
+    // It did real work: moved, stopped on the watchdog, faulted on the NaN,
+    // refused a command, re-enabled and held.
+    EXPECT_GE(rig.core.state().commands_applied, 150u);
+    EXPECT_EQ(rig.core.state().watchdog_stops, 1u);
+    EXPECT_EQ(rig.core.state().refusals, 1u);
     EXPECT_EQ(rig.core.state().state, vvs::controller::State::holding);
     EXPECT_TRUE(state.update());
     EXPECT_EQ(stats.ticks, 3001u);
