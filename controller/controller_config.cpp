@@ -60,11 +60,14 @@ ControllerConfig load_controller_config(const std::filesystem::path& file) {
                                            Eigen::Vector3d(hi[0], hi[1], hi[2]) * 1e-3);
   }
 
+  // The generator's limits, with the same defaults whether or not the file has an
+  // otg: section (both modes and every stop keep them).
+  auto& l = c.core.otg.limits;
+  l = {0.250, 5.0, 50.0, 60 * kDeg, 450 * kDeg, 11'000 * kDeg};
   if (auto otg = root.optional_section("otg")) {
     c.core.otg.mode = otg->choice("mode", {"paper", "project"}, "paper") == "paper"
                           ? otg::OtgMode::paper
                           : otg::OtgMode::project;
-    auto& l = c.core.otg.limits;
     l.max_velocity_m_s = otg->number("max_velocity_mm_s", 1, 5000, 250) * 1e-3;
     l.max_acceleration_m_s2 = otg->number("max_acceleration_mm_s2", 1, 100'000, 5000) * 1e-3;
     l.max_jerk_m_s3 = otg->number("max_jerk_mm_s3", 1, 10'000'000, 50'000) * 1e-3;

@@ -18,15 +18,15 @@ control:
   watchdog_cycles: 3          # no command for this many T while servoing: stop, hold; [1, 100]
   joint_deceleration_deg_s2: 300  # joint-space stop when the Cartesian path is lost
   joint_limit_margin_deg: 1   # commands stay this far inside the robot's joint limits, [0, 10]
-  # max_joint_acceleration_deg_s2: 3000  # IK joints changing speed faster stop the arm
-  #                           #   (a singularity or joint limit ahead); [0, 100000], 0: off;
-  #                           #   default 3000 with otg.mode project, 0 with paper
+  # max_joint_acceleration_deg_s2: 3000  # what the drives can do: the generator plans
+  #                           #   within 0.8 of it; IK joints changing speed faster stop
+  #                           #   the arm (a singularity ahead); [0, 100000], 0: off
   workspace:                  # the hand must stay in this box (base frame)
     min_mm: [-1000, -1000, 0]
     max_mm: [1000, 1000, 1400]
 otg:
   mode: paper                 # paper: equations (15)-(16); project: jerk-bounded, period-estimating
-  max_velocity_mm_s: 250      # limits of project mode, and of every stop
+  max_velocity_mm_s: 250      # limits of both modes and of every stop
   max_acceleration_mm_s2: 2000
   max_jerk_mm_s3: 50000
   max_angular_velocity_deg_s: 60

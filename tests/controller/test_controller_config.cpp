@@ -101,6 +101,14 @@ TEST(ControllerConfig, TheJointAccelerationLimitHoldsInBothOtgModes) {
   const auto paper = vvs::controller::load_controller_config(dir.write("a.yaml", kGood));
   EXPECT_NEAR(paper.core.max_joint_acceleration_rad_s2, 3000 * M_PI / 180, 1e-9);
   EXPECT_NEAR(paper.core.max_image_cycle_s, paper.limits.max_image_cycle_s, 0.0);
+  // No otg: section: the same limits as an empty one.
+  const auto& l = paper.core.otg.limits;
+  EXPECT_NEAR(l.max_velocity_m_s, 0.25, 1e-12);
+  EXPECT_NEAR(l.max_acceleration_m_s2, 5.0, 1e-12);
+  EXPECT_NEAR(l.max_jerk_m_s3, 50.0, 1e-12);
+  EXPECT_NEAR(l.max_angular_velocity_rad_s, 60 * M_PI / 180, 1e-12);
+  EXPECT_NEAR(l.max_angular_acceleration_rad_s2, 450 * M_PI / 180, 1e-12);
+  EXPECT_NEAR(l.max_angular_jerk_rad_s3, 11'000 * M_PI / 180, 1e-9);
   const auto project = vvs::controller::load_controller_config(
       dir.write("b.yaml", kGood + "otg: {mode: project}\n"));
   EXPECT_NEAR(project.core.max_joint_acceleration_rad_s2, 3000 * M_PI / 180, 1e-9);

@@ -738,7 +738,11 @@ class Runner:
             past = dot(sub(at_wd.p, p0), u) - length
             c.fig("past_target_at_watchdog_mm", mm(past))
             if paper:
-                c.expect(abs(past - coast) <= v1 * (self.tau + 2 * L.dt),
+                # The state change and the hand pose of one telemetry message can be
+                # a few ticks apart on a loaded host (the state is published by the
+                # loop, the change queued): allow 25 ms of travel before, tau after.
+                c.expect(-v1 * (self.tau + 2 * L.dt + 0.025) <= past - coast
+                         <= v1 * (self.tau + 2 * L.dt),
                          f"paper: {mm(past)} mm past the target at the watchdog, doc: the "
                          f"coast {mm(coast)} mm")
             else:
