@@ -126,7 +126,9 @@ void ControllerLink::receive_loop() {
       spdlog::error("controller fault (command {}): {} ({})", f.command_sequence(), f.reason(),
                     vvs::v1::FaultCode_Name(f.code()));
       status_.faulted = true;
-      status_.fault = f.reason();
+      // The first is the cause: commands refused after it (sent before it was
+      // seen here) only say the controller is faulted.
+      if (status_.fault.empty()) status_.fault = f.reason();
     }
     if (t.state() == vvs::v1::SUPERVISOR_STATE_FAULT) {
       status_.faulted = true;
