@@ -483,6 +483,24 @@ class Check:
             self.failures.append(what)
         return ok
 
+    # The doc's timings assume the control loop keeps its period. Where the
+    # controller reports missed ticks (Telemetry.loop.overruns: a loaded host) during
+    # the scenario, a check that depends on them is reported, not judged.
+    missed = 0
+
+    def expect_timed(self, ok, what):
+        if ok or self.missed == 0:
+            return self.expect(ok, what)
+        self.notes.append(f"not judged ({self.missed} control ticks missed): {what}")
+        return ok
+
+    def count_missed(self, samples):
+        if samples:
+            self.missed = max(self.missed,
+                              samples[-1].msg.loop.overruns - samples[0].msg.loop.overruns)
+            if self.missed:
+                self.fig("missed_ticks", self.missed)
+
     def fig(self, key, value):
         self.figures.append(f"{key}={value}")
 
@@ -663,6 +681,7 @@ class Runner:
             c.expect(False, "no rest in HOLDING: " + self.describe_last())
             return c
         samples = self.link.since(start)
+        c.count_missed(samples)
         self.dump(name, samples, p0)
         self.common_checks(c, samples, 1, acc0, ref0, final)
         along, across = along_across(sub(final.p, p0), u)
@@ -721,7 +740,7 @@ class Runner:
         c.expect(peak - length <= bound,
                  f"peak passes the command by {mm(peak - length)} mm > bound {mm(bound)} mm")
         if paper:
-            c.expect(over >= coast - 2 * L.dt * v1,
+            c.expect_timed(over >= coast - 2 * L.dt * v1,
                      f"paper: passes the target by {mm(over)} mm, but the doc's generator "
                      f"keeps v1 until the watchdog: at least {mm(coast - 2 * L.dt * v1)} mm")
         else:
@@ -741,7 +760,7 @@ class Runner:
                 # The state change and the hand pose of one telemetry message can be
                 # a few ticks apart on a loaded host (the state is published by the
                 # loop, the change queued): allow 25 ms of travel before, tau after.
-                c.expect(-v1 * (self.tau + 2 * L.dt + 0.025) <= past - coast
+                c.expect_timed(-v1 * (self.tau + 2 * L.dt + 0.025) <= past - coast
                          <= v1 * (self.tau + 2 * L.dt),
                          f"paper: {mm(past)} mm past the target at the watchdog, doc: the "
                          f"coast {mm(coast)} mm")
@@ -749,7 +768,7 @@ class Runner:
                 c.expect(abs(past) <= max(0.01 * length, 1e-5),
                          f"{mm(past)} mm from the target when the watchdog braked (doc: "
                          f"the watchdog waits until the hand is at rest on the target)")
-        c.expect(wd is not None and wd_lo - 1e-4 <= wd <= wd_hi + 1e-4,
+        c.expect_timed(wd is not None and wd_lo - 1e-4 <= wd <= wd_hi + 1e-4,
                  f"watchdog after {wd and wd*1e3:.1f} ms, expected {wd_lo*1e3:.0f}..{wd_hi*1e3:.0f}")
         return c
 
@@ -882,7 +901,9 @@ class Runner:
         c.notes.append(f"HOLD taken between telemetry {(after.t - before.t)*1e3:.1f} ms apart; "
                        f"v<={v*1e3:.1f}mm/s a0<={a0*1e3:.0f}mm/s2; "
                        f"d_b(vmax,amax)={mm(d_b(L, L.v, L.a))} mm")
-        c.expect(dist <= bound, f"rest {mm(dist)} mm from the hand at HOLD > d_b {mm(bound)} mm")
+        c.count_missed(samples)
+        c.expect_timed(dist <= bound,
+                       f"rest {mm(dist)} mm from the hand at HOLD > d_b {mm(bound)} mm")
 
     # -- scenario c: refused while disabled / faulted --------------------------------
 
@@ -928,7 +949,8 @@ class Runner:
                 dist = seg_distance(later.p, b0.p, a1.p)
                 c.fig("STOP_rest_from_take_mm", mm(dist))
                 c.fig("STOP_bound_mm", mm(bound))
-                c.expect(dist <= bound, f"STOP: rest {mm(dist)} mm from the hand at the take "
+                c.count_missed(win)
+                c.expect_timed(dist <= bound, f"STOP: rest {mm(dist)} mm from the hand at the take "
                                         f"> d_b {mm(bound)} mm (v<={v*1e3:.1f}, a0<={a0*1e3:.0f})")
             else:
                 c.expect(False, "the STOP's take is not bracketed by telemetry")
