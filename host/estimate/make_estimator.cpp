@@ -75,6 +75,18 @@ PhotometricOptions photometric_options(const Settings& settings) {
       o.search_radius_m = number(k, v, 0, 1);
     else if (k == "search_step_m")
       o.search_step_m = number(k, v, 1e-4, 1);
+    else if (k == "search_rotation_rad")
+      o.search_rotation_rad = number(k, v, 0, 3.2);
+    else if (k == "search_rotation_steps")
+      o.search_rotation_steps = static_cast<int>(number(k, v, 0, 10));
+    else if (k == "learn_appearance")
+      o.learn_appearance = boolean(k, v);
+    else if (k == "region_angle_rad")
+      o.region_angle_rad = number(k, v, 0, 3.2);
+    else if (k == "appearance_rate")
+      o.appearance_rate = number(k, v, 0, 1);
+    else if (k == "stop_step_std")
+      o.stop_step_std = number(k, v, 0, 100);
     else
       throw std::invalid_argument("unknown setting '" + k + "' for method ours");
   }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 
@@ -16,6 +17,8 @@ constexpr int kParams = 10;  // ξ (6), a_L, b_L, a_R, b_R
 using Mat10 = Eigen::Matrix<double, kParams, kParams>;
 using Vec10 = Eigen::Matrix<double, kParams, 1>;
 using Vec6 = Eigen::Matrix<double, 6, 1>;
+// A region's appearance: image ≈ m[0] · render + m[1] + m[2] x + m[3] y.
+using Map = std::array<float, 4>;
 
 struct TemplatePoint {
   Eigen::Vector3f p;  // part frame, metres
@@ -49,7 +52,27 @@ struct PartState {
   // Gain and bias per level and camera: a coarse level's (its renders blur
   // edges differently from pyrDown) must not leak into the finer ones.
   std::vector<std::array<double, kCameras>> a, b;
+  // Learned appearance: a map of the render's grey per region and camera,
+  // image ≈ gain · render + c0 + c1 x + c2 y in level-0 pixels (NaN gain: not
+  // yet seen), and the last measurement,
+  // where the full-resolution template was rendered.
+  std::array<std::vector<Map>, kCameras> gain, seen;
+  std::array<Eigen::Isometry3d, kCameras> seen_at;
+  std::array<bool, kCameras> seen_valid{};
+  double typical_correlation = 1;  // of the tracked frames, smoothed
+  // The appearance is the first look's guess (at a start pose that may be off)
+  // until the first good fit measures it where the part really is.
+  bool provisional = true;
   Eigen::AlignedBox3f bounds;
+  void reset_appearance(int regions) {
+    for (int j = 0; j < kCameras; ++j) {
+      gain[static_cast<std::size_t>(j)].assign(static_cast<std::size_t>(regions), {NAN, 0, 0, 0});
+      seen[static_cast<std::size_t>(j)].assign(static_cast<std::size_t>(regions), {NAN, 0, 0, 0});
+      seen_valid[static_cast<std::size_t>(j)] = false;
+    }
+    typical_correlation = 1;
+    provisional = true;
+  }
   void reset_photometric(int levels) {
     a.assign(static_cast<std::size_t>(levels), {1, 1});
     b.assign(static_cast<std::size_t>(levels), {0, 0});
@@ -65,6 +88,7 @@ struct Eval {
   // Zero-mean normalised cross-correlation of template and image per camera
   // (independent of gain, bias and of σ): the absolute test of a fit.
   std::array<double, kCameras> correlation{};
+  bool converged = false;  // refine() stopped at a minimum, not at its iteration cap
 };
 
 Eigen::Isometry3d exp_update(const Vec6& xi) {
@@ -105,6 +129,16 @@ struct PhotometricTracker::Impl {
   cv::Mat fine_grey, fine_depth, fine_ids, fine_mask, fine_f, intensity, depth, coverage, tgrad_x,
       tgrad_y;
   cv::Mat other_mask, other_fine, other_grey, other_cov;  // the other parts' samples in a window
+  cv::Mat fine_faces, fine_cov;
+  // Per part: each triangle's region (triangles grouped by normal), and how many.
+  std::vector<std::vector<std::uint16_t>> region_of;
+  std::vector<int> region_count;
+  struct Sample {
+    float t, i;  // render, image
+    float x, y;  // pixel centre, in level-0 pixels
+  };
+  std::vector<std::vector<Sample>> samples;  // per region, scratch
+  std::vector<float> scratch;
   std::vector<render::SceneItem> scene;
   cv::Mat not_mask;
   struct Residual {
@@ -145,10 +179,304 @@ struct PhotometricTracker::Impl {
       }
     }
     parts.resize(m.size());
+    for (const auto& mesh : m) group_regions(mesh);
     for (std::size_t i = 0; i < m.size(); ++i) {
       parts[i].bounds = m[i].bounds;
+      parts[i].reset_appearance(region_count[i]);
       for (auto& t : parts[i].templates) t.resize(static_cast<std::size_t>(o.levels));
       parts[i].reset_photometric(o.levels);
+    }
+  }
+
+  // Groups a mesh's triangles by normal: a flat region is lit alike all over
+  // (one gain), whatever the real lights.
+  void group_regions(const parts::Mesh& mesh) {
+    std::vector<Eigen::Vector3f> normals;
+    std::vector<std::uint16_t> of(mesh.triangles(), 0);
+    const float cos_max = static_cast<float>(std::cos(o.region_angle_rad));
+    for (std::size_t t = 0; t < mesh.triangles(); ++t) {
+      const Eigen::Vector3f& p0 = mesh.positions[mesh.indices[3 * t]];
+      const Eigen::Vector3f& p1 = mesh.positions[mesh.indices[3 * t + 1]];
+      const Eigen::Vector3f& p2 = mesh.positions[mesh.indices[3 * t + 2]];
+      const Eigen::Vector3f n = (p1 - p0).cross(p2 - p0);
+      if (n.norm() <= 0) continue;  // degenerate: never drawn
+      const Eigen::Vector3f u = n.normalized();
+      std::size_t r = 0;
+      float best = -2;
+      for (std::size_t k = 0; k < normals.size(); ++k) {
+        const float d = normals[k].dot(u);
+        if (d > best) best = d, r = k;
+      }
+      if (best < cos_max && normals.size() < 1024) {
+        r = normals.size();
+        normals.push_back(u);
+      }
+      of[t] = static_cast<std::uint16_t>(r);
+    }
+    region_of.push_back(std::move(of));
+    region_count.push_back(std::max<int>(1, static_cast<int>(normals.size())));
+  }
+
+  // Median of v (reordered); v not empty.
+  static float median(std::vector<float>& v) {
+    auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+    std::nth_element(v.begin(), mid, v.end());
+    return *mid;
+  }
+
+  // Least squares plane v ≈ c0 + c1 x + c2 y over a region's samples, then
+  // again without those off by more than 3 robust σ; returns that σ of the
+  // residuals (what the plane does not explain: texture, noise, highlights).
+  float fit_plane(const std::vector<Sample>& v, bool image, std::array<float, 3>& c) {
+    float keep = 1e30f, sigma = 0;
+    c = {0, 0, 0};
+    for (int pass = 0; pass < 2; ++pass) {
+      Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+      for (const Sample& p : v) {
+        const float val = image ? p.i : p.t;
+        if (std::abs(val - (c[0] + c[1] * p.x + c[2] * p.y)) > keep) continue;
+        const Eigen::Vector3d row(1, p.x, p.y);
+        a += row * row.transpose();
+        rhs += row * val;
+      }
+      const Eigen::Vector3d sol = a.ldlt().solve(rhs);
+      if (sol.allFinite())
+        c = {static_cast<float>(sol[0]), static_cast<float>(sol[1]), static_cast<float>(sol[2])};
+      scratch.clear();
+      for (const Sample& p : v)
+        scratch.push_back(std::abs((image ? p.i : p.t) - (c[0] + c[1] * p.x + c[2] * p.y)));
+      sigma = 1.4826f * median(scratch);
+      keep = 3 * std::max(0.5f, sigma);
+    }
+    return sigma;
+  }
+
+  // A first guess of the map image ≈ gain · render + plane(x, y) of one
+  // region, for a pose that may be a few pixels off (a start pose): where the
+  // image is much flatter there than the render (a part without the model's
+  // texture), the image's own smooth shading (the plane alone, gain 0);
+  // otherwise the ratio of the medians (a face lit more or less than the
+  // render says). Medians and spreads barely move with misalignment,
+  // highlights, shadows or an occluder over part of the region; flatness is
+  // judged after the plane (smooth shading is not texture).
+  Map guess_region(const std::vector<Sample>& v) {
+    if (v.size() < 8) return {NAN, 0, 0, 0};
+    std::array<float, 3> ci{}, ct{};
+    const float si = fit_plane(v, true, ci);
+    const float st = fit_plane(v, false, ct);
+    scratch.clear();
+    for (const Sample& p : v) scratch.push_back(p.i);
+    const float mi = median(scratch);
+    scratch.clear();
+    for (const Sample& p : v) scratch.push_back(p.t);
+    const float mt = median(scratch);
+    const float g = mt >= 2 ? std::clamp(mi / mt, 0.05f, 20.0f) : 1.0f;
+    const Map guess =
+        mt < 2 || g * st > 2.5f * si + 1 ? Map{0, ci[0], ci[1], ci[2]} : Map{g, 0, 0, 0};
+    return simplest(v, guess, {g, 0, 0, 0});
+  }
+
+  // The map fitted where the template lies on the part (the pose tracked):
+  // least squares image ≈ gain · render + c0 + c1 x + c2 y, then again
+  // without the samples off by more than 3 robust σ (highlights, shadows, a
+  // neighbour's edge); the gain kept >= 0, and nearly 0 where the render has
+  // no contrast to fit it with.
+  Map fit_region(const std::vector<Sample>& v) {
+    if (v.size() < 8) return {NAN, 0, 0, 0};
+    // Coordinates about the region's centre, and slopes shrunk towards 0
+    // unless the region spreads well beyond a few pixels: a thin sliver
+    // fixes no slope across itself.
+    double cx = 0, cy = 0;
+    for (const Sample& p : v) cx += p.x, cy += p.y;
+    cx /= static_cast<double>(v.size()), cy /= static_cast<double>(v.size());
+    Eigen::Vector4d sol = Eigen::Vector4d::Zero();
+    const auto value = [&](const Sample& p) {
+      return sol[0] * p.t + sol[1] + sol[2] * (p.x - cx) + sol[3] * (p.y - cy);
+    };
+    double keep = 1e30;
+    for (int pass = 0; pass < 2; ++pass) {
+      Eigen::Matrix4d a = Eigen::Matrix4d::Zero();
+      Eigen::Vector4d rhs = Eigen::Vector4d::Zero();
+      double n = 0;
+      for (const Sample& p : v) {
+        if (std::abs(p.i - value(p)) > keep) continue;
+        const Eigen::Vector4d row(p.t, 1, p.x - cx, p.y - cy);
+        a += row * row.transpose();
+        rhs += row * p.i;
+        n += 1;
+      }
+      if (n < 8) break;
+      // A grey level of render contrast per sample at least, to fit a gain.
+      a(0, 0) += n;
+      a(2, 2) += 25 * n, a(3, 3) += 25 * n;
+      Eigen::Vector4d next = a.ldlt().solve(rhs);
+      if (!next.allFinite()) break;
+      if (next[0] < 0) {  // an inverted face is no appearance: the plane alone
+        next << 0, a.bottomRightCorner<3, 3>().ldlt().solve(rhs.tail<3>());
+        if (!next.allFinite()) break;
+      }
+      sol = next;
+      sol[0] = std::min(sol[0], 20.0);
+      scratch.clear();
+      for (const Sample& p : v) scratch.push_back(static_cast<float>(std::abs(p.i - value(p))));
+      keep = 3 * std::max(0.5f, 1.4826f * median(scratch));
+    }
+    const Map full{static_cast<float>(sol[0]),
+                   static_cast<float>(sol[1] - sol[2] * cx - sol[3] * cy),
+                   static_cast<float>(sol[2]), static_cast<float>(sol[3])};
+    scratch.clear();
+    for (const Sample& p : v)
+      if (p.t >= 2) scratch.push_back(p.i / p.t);
+    const Map scaled{scratch.empty() ? 1.0f : std::clamp(median(scratch), 0.05f, 20.0f), 0, 0, 0};
+    return simplest(v, full, scaled);
+  }
+
+  // The robust spread (σ) of a region's samples about a map.
+  float spread(const std::vector<Sample>& v, const Map& m) {
+    scratch.clear();
+    for (const Sample& p : v)
+      scratch.push_back(std::abs(p.i - (m[0] * p.t + m[1] + m[2] * p.x + m[3] * p.y)));
+    return 1.4826f * median(scratch);
+  }
+
+  // The simplest map that explains the region about as well as `fitted`:
+  // every coefficient fitted moves the region's edges a little (a bias where
+  // the render was right), so the render as it is, or `scaled`, where those
+  // do, within noise.
+  Map simplest(const std::vector<Sample>& v, const Map& fitted, const Map& scaled) {
+    const float enough = 1.25f * spread(v, fitted) + 1.5f;
+    if (spread(v, {1, 0, 0, 0}) <= enough) return {1, 0, 0, 0};
+    if (spread(v, scaled) <= enough) return scaled;
+    return fitted;
+  }
+
+  // Measures the image against the render per region in a template's window
+  // (level 0, or while nothing is known), then draws the part's samples
+  // through the learned maps. `fine_f` holds the window's samples (this part's
+  // only), fine_faces their triangles, fine_mask where they are on this part.
+  void apply_appearance(int i, int j, int l, const render::Window& win,
+                        const Eigen::Isometry3d& x) {
+    PartState& s = parts[static_cast<std::size_t>(i)];
+    const auto ju = static_cast<std::size_t>(j);
+    auto& gain = s.gain[ju];
+    const std::vector<std::uint16_t>& regions = region_of[static_cast<std::size_t>(i)];
+    const int nr = region_count[static_cast<std::size_t>(i)];
+    const int ss = o.template_supersample;
+    const auto region_at = [&](int fy, int fx) -> int {
+      if (fine_mask.at<std::uint8_t>(fy, fx) == 0) return -1;
+      const int f = fine_faces.at<std::uint16_t>(fy, fx) - 1;
+      return f >= 0 && f < static_cast<int>(regions.size()) ? regions[static_cast<std::size_t>(f)]
+                                                            : -1;
+    };
+    bool known = false;
+    for (const auto& g : gain) known = known || std::isfinite(g[0]);
+    if (l == 0 || !known) {
+      samples.resize(static_cast<std::size_t>(nr));
+      for (auto& v : samples) v.clear();
+      const cv::Mat& img = raw[ju][static_cast<std::size_t>(l)];
+      const auto level_scale = static_cast<float>(1 << l);  // to level-0 pixels
+      // A pixel counts where it and its 8 neighbours lie wholly in one region
+      // of this part: edges, the silhouette and blur stay out.
+      for (int y = 1; y + 1 < win.height; ++y) {
+        for (int q = 1; q + 1 < win.width; ++q) {
+          const int r = region_at(y * ss, q * ss);
+          if (r < 0) continue;
+          bool inside = true;
+          for (int fy = (y - 1) * ss; inside && fy < (y + 2) * ss; ++fy)
+            for (int fx = (q - 1) * ss; inside && fx < (q + 2) * ss; ++fx)
+              inside = region_at(fy, fx) == r;
+          if (!inside) continue;
+          float t = 0;
+          for (int fy = y * ss; fy < (y + 1) * ss; ++fy)
+            for (int fx = q * ss; fx < (q + 1) * ss; ++fx) t += fine_f.at<float>(fy, fx);
+          samples[static_cast<std::size_t>(r)].push_back(
+              {t / static_cast<float>(ss * ss), img.at<float>(y + win.y0, q + win.x0),
+               (static_cast<float>(q + win.x0) + 0.5f) * level_scale - 0.5f,
+               (static_cast<float>(y + win.y0) + 0.5f) * level_scale - 0.5f});
+        }
+      }
+      auto& seen = s.seen[ju];
+      for (int r = 0; r < nr; ++r) {
+        seen[static_cast<std::size_t>(r)] =
+            known ? fit_region(samples[static_cast<std::size_t>(r)])
+                  : guess_region(samples[static_cast<std::size_t>(r)]);
+      }
+      if (l == 0) {
+        s.seen_at[ju] = x;
+        s.seen_valid[ju] = true;
+      }
+      if (!known) gain = seen;  // the first look (at the start pose) is the appearance
+    }
+    // Regions not seen yet (a face that turns into view) keep the render's
+    // shading, scaled as the seen regions are on average.
+    Map fallback{1, 0, 0, 0};
+    {
+      double sum_g = 0, n = 0;
+      for (const auto& g : gain)
+        if (std::isfinite(g[0]) && g[0] > 0) sum_g += g[0], n += 1;
+      if (n > 0) fallback = {static_cast<float>(sum_g / n), 0, 0, 0};
+    }
+    // The plane is in level-0 pixels; a sample's centre there.
+    const float scale = static_cast<float>(1 << l) / static_cast<float>(ss);
+    for (int fy = 0; fy < fine_f.rows; ++fy) {
+      float* row = fine_f.ptr<float>(fy);
+      const float py = (static_cast<float>(win.y0 * ss + fy) + 0.5f) * scale - 0.5f;
+      for (int fx = 0; fx < fine_f.cols; ++fx) {
+        const int r = region_at(fy, fx);
+        if (r < 0) continue;
+        const Map& g = gain[static_cast<std::size_t>(r)];
+        const Map& m = std::isfinite(g[0]) ? g : fallback;
+        const float px = (static_cast<float>(win.x0 * ss + fx) + 0.5f) * scale - 0.5f;
+        row[fx] = m[0] * row[fx] + m[1] + m[2] * px + m[3] * py;
+      }
+    }
+  }
+
+  // Draws the other parts' samples in `fine_f` (a window of part i's
+  // template) through their own learned maps, where they have them.
+  void map_others(int i, int j, int l, const render::Window& win) {
+    const int ss = o.template_supersample;
+    const float scale = static_cast<float>(1 << l) / static_cast<float>(ss);
+    for (int fy = 0; fy < fine_f.rows; ++fy) {
+      float* row = fine_f.ptr<float>(fy);
+      const std::uint8_t* ids = fine_ids.ptr<std::uint8_t>(fy);
+      const std::uint16_t* faces = fine_faces.ptr<std::uint16_t>(fy);
+      const float py = (static_cast<float>(win.y0 * ss + fy) + 0.5f) * scale - 0.5f;
+      for (int fx = 0; fx < fine_f.cols; ++fx) {
+        const int k = ids[fx] - 1;
+        if (k < 0 || k == i || k >= static_cast<int>(parts.size())) continue;
+        const auto& regions = region_of[static_cast<std::size_t>(k)];
+        const int f = faces[fx] - 1;
+        if (f < 0 || f >= static_cast<int>(regions.size())) continue;
+        const Map& m = parts[static_cast<std::size_t>(k)]
+                           .gain[static_cast<std::size_t>(j)][regions[static_cast<std::size_t>(f)]];
+        if (!std::isfinite(m[0])) continue;
+        const float px = (static_cast<float>(win.x0 * ss + fx) + 0.5f) * scale - 0.5f;
+        row[fx] = m[0] * row[fx] + m[1] + m[2] * px + m[3] * py;
+      }
+    }
+  }
+
+  // After a tracked frame: the measurement taken near the result updates the
+  // appearance (a measurement far from it saw the regions in the wrong place).
+  void learn(int i, const Eigen::Isometry3d& x, double rate_in) {
+    PartState& s = parts[static_cast<std::size_t>(i)];
+    for (std::size_t j = 0; j < kCameras; ++j) {
+      if (!s.seen_valid[j]) continue;
+      s.seen_valid[j] = false;
+      if (moved(x, s.seen_at[j], o.refresh_translation_m / 2, o.refresh_rotation_rad / 2)) continue;
+      const auto rate = static_cast<float>(rate_in);
+      for (std::size_t r = 0; r < s.gain[j].size(); ++r) {
+        const Map& m = s.seen[j][r];
+        if (!std::isfinite(m[0])) continue;
+        Map& g = s.gain[j][r];
+        if (!std::isfinite(g[0])) {
+          g = m;
+          continue;
+        }
+        for (int k = 0; k < 4; ++k) g[k] = (1 - rate) * g[k] + rate * m[k];
+      }
     }
   }
 
@@ -208,16 +536,24 @@ struct PhotometricTracker::Impl {
       other_mask.setTo(0, fine_mask);
       cv::bitwise_and(fine_grey, other_mask, other_fine);
       other_fine.convertTo(fine_f, CV_32F);
+      if (o.learn_appearance) {  // the other parts as their own appearance says
+        v.renderer->read_faces(fine_faces);
+        map_others(i, j, l, win);
+      }
       cv::resize(fine_f, other_grey, size, 0, 0, cv::INTER_AREA);  // sum / ss²
       other_mask.convertTo(fine_f, CV_32F, 1.0 / 255);
       cv::resize(fine_f, other_cov, size, 0, 0, cv::INTER_AREA);
       fine_grey.setTo(0, not_mask);
       fine_depth.setTo(0, not_mask);
     }
+    fine_mask.convertTo(fine_cov, CV_32F, 1.0 / 255);
+    cv::resize(fine_cov, coverage, size, 0, 0, cv::INTER_AREA);
     fine_grey.convertTo(fine_f, CV_32F);
+    if (o.learn_appearance) {
+      if (!others) v.renderer->read_faces(fine_faces);
+      apply_appearance(i, j, l, win, x);
+    }
     cv::resize(fine_f, intensity, size, 0, 0, cv::INTER_AREA);
-    fine_mask.convertTo(fine_f, CV_32F, 1.0 / 255);
-    cv::resize(fine_f, coverage, size, 0, 0, cv::INTER_AREA);
     cv::resize(fine_depth, depth, size, 0, 0, cv::INTER_AREA);
     const cv::Mat& img = raw[static_cast<std::size_t>(j)][static_cast<std::size_t>(l)];
     // ...and their render, mapped to the image's grey levels (a line fitted
@@ -497,19 +833,24 @@ struct PhotometricTracker::Impl {
       evaluate(i, l, xn, an, bn, &sigma, next);
       if (next.cost < cur.cost) {
         const bool small_gain = cur.cost - next.cost < 1e-6 * cur.cost;
+        const Vec6 d = delta.head<6>();
+        const bool small_step =
+            d.dot(cur.h.topLeftCorner<6, 6>() * d) < o.stop_step_std * o.stop_step_std;
         x = xn;
         sa = an;
         sb = bn;
         cur = next;
         lambda = std::max(1e-7, lambda / 4);
-        if (small_gain || (delta.head<3>().norm() < 1e-7 && delta.segment<3>(3).norm() < 1e-6)) {
+        if (small_gain || small_step) {
           ++it;
+          cur.converged = true;
           break;
         }
       } else {
         lambda *= 8;
         if (lambda > 1e4) {
           ++it;
+          cur.converged = true;
           break;
         }
       }
@@ -560,15 +901,40 @@ struct PhotometricTracker::Impl {
     double best = 1e300;
     Eigen::Isometry3d best_x = s.last_good;
     const int n = static_cast<int>(std::round(o.search_radius_m / o.search_step_m));
+    // The best few positions, each then turned about the camera's axes.
+    constexpr std::size_t kKeep = 4;
+    std::array<std::pair<double, Eigen::Isometry3d>, kKeep> kept;
+    kept.fill({1e300, s.last_good});
+    const auto consider = [&](const Eigen::Isometry3d& x, bool keep) {
+      evaluate(i, l, x, {1, 1}, {0, 0}, &sigma, e_c);
+      if (e_c.total == 0 || e_c.valid < o.min_valid_fraction * e_c.total) return;
+      if (e_c.cost < best) {
+        best = e_c.cost;
+        best_x = x;
+      }
+      if (!keep || e_c.cost >= kept.back().first) return;
+      kept.back() = {e_c.cost, x};
+      std::sort(kept.begin(), kept.end(),
+                [](const auto& a, const auto& b) { return a.first < b.first; });
+    };
     for (int dy = -n; dy <= n; ++dy) {
       for (int dx = -n; dx <= n; ++dx) {
         Eigen::Isometry3d x = s.last_good;
         x.translation() += Eigen::Vector3d(dx * o.search_step_m, dy * o.search_step_m, 0);
-        evaluate(i, l, x, {1, 1}, {0, 0}, &sigma, e_c);
-        if (e_c.total == 0 || e_c.valid < o.min_valid_fraction * e_c.total) continue;
-        if (e_c.cost < best) {
-          best = e_c.cost;
-          best_x = x;
+        consider(x, true);
+      }
+    }
+    const double step =
+        o.search_rotation_steps > 0 ? o.search_rotation_rad / o.search_rotation_steps : 0;
+    for (const auto& [cost, at] : kept) {
+      if (cost >= 1e300) continue;
+      for (int axis = 0; axis < 3; ++axis) {
+        for (int k = -o.search_rotation_steps; k <= o.search_rotation_steps; ++k) {
+          if (k == 0) continue;
+          Eigen::Isometry3d x = at;
+          x.linear() = Eigen::AngleAxisd(k * step, Eigen::Vector3d::Unit(axis)).toRotationMatrix() *
+                       at.linear();
+          consider(x, false);
         }
       }
     }
@@ -596,11 +962,30 @@ struct PhotometricTracker::Impl {
     const bool searched = s.lost;
     if (!searched) {
       iterations += refine(i, 0, x, last);
-      fine_ok = std::min(last.correlation[0], last.correlation[1]) >= o.coarse_below_correlation;
+      // Still moving at the iteration cap: a fit stopped short may look
+      // good and be wrong, so go on from where it got to.
+      if (!last.converged) iterations += refine(i, 0, x, last);
+      // Images the model does not match exactly (other lights, highlights)
+      // never correlate as well as its own renders: coarse to fine is for a
+      // fit clearly worse than this part's usual one.
+      const double coarse_below =
+          std::min(o.coarse_below_correlation, s.typical_correlation - 0.05);
+      fine_ok =
+          last.converged && std::min(last.correlation[0], last.correlation[1]) >= coarse_below;
       if (!fine_ok) x = s.pose;
     }
     if (!fine_ok)
       for (int l = o.levels - 1; l >= 0; --l) iterations += refine(i, l, x, last);
+    // The first good fit replaces the first look's appearance by one measured
+    // at the result, and refines with it.
+    if (o.learn_appearance && s.provisional &&
+        std::min(last.correlation[0], last.correlation[1]) >= o.min_correlation) {
+      for (int j = 0; j < kCameras; ++j) render_template(i, j, 0, x);
+      learn(i, x, 1.0);
+      s.provisional = false;
+      for (int j = 0; j < kCameras; ++j) render_template(i, j, 0, x);
+      iterations += refine(i, 0, x, last);
+    }
     // Templates rendered far from the result (after a coarse start) are
     // rendered again there: their off-part fill came from the wrong place.
     // So are those of a part that has come (nearly) to rest: warped from up to
@@ -638,6 +1023,13 @@ struct PhotometricTracker::Impl {
     out.iterations = iterations;
     out.renders = renders;
     if (ok) {
+      // Learning from a fit worse than usual (an occluder arriving, a
+      // highlight) would teach the template what hides the part.
+      const bool clean = final_eval.inliers >= 0.9 * final_eval.valid &&
+                         correlation >= s.typical_correlation - 0.02;
+      if (o.learn_appearance && clean) learn(i, x, o.appearance_rate);
+      s.typical_correlation =
+          s.measured ? 0.9 * s.typical_correlation + 0.1 * correlation : correlation;
       s.prev = s.last_frame;               // the last frame's result (s.pose may be predicted)
       s.has_prev = s.measured && !s.lost;  // a start pose gives no velocity
       s.measured = true;
@@ -676,6 +1068,7 @@ void PhotometricTracker::start(int part, const Eigen::Isometry3d& camera_T_part)
   s.pose = s.last_good = s.last_frame = camera_T_part;
   s.predicted = false;
   s.reset_photometric(impl_->o.levels);
+  s.reset_appearance(impl_->region_count[static_cast<std::size_t>(part)]);
   for (auto& per_camera : s.templates)
     for (auto& t : per_camera) t.valid = false;
 }

@@ -19,9 +19,13 @@
 // of camera j's residuals, and Tukey weights per point (occlusion, highlights);
 // one rigid pose seen through the calibrated extrinsics is the stereo constraint.
 // The pose covariance is the inverse of the weighted JᵀJ (pose block).
+// The template's intensities are the render's shading times a gain per flat
+// region and camera learned from the images (see learn_appearance), so lights
+// that are not at the camera do not bias the pose.
 // Loss: too few points in the images, too few inliers, a template/image
 // correlation too low, or a too uncertain position or orientation. While lost, each frame searches
-// a grid of positions around the last good pose on the coarsest level and refines the best.
+// a grid of positions, then of orientations at the best positions, around the last good pose on
+// the coarsest level and refines the best.
 //
 // Thread rule: the GlContext's owner only. track() reuses its scratch buffers
 // across frames; it is host code, not real-time code (no allocation test).
@@ -88,6 +92,25 @@ struct PhotometricOptions {
   double max_rotation_std_rad = 0.002;
   double search_radius_m = 0.06;
   double search_step_m = 0.01;
+  // Re-acquisition also tries these rotations (about each axis of the left
+  // camera, through the part's origin, both signs) at the best positions: a
+  // part that comes back into view has turned as well as moved.
+  double search_rotation_rad = 0.26;  // about 15°
+  int search_rotation_steps = 2;      // 0: positions only
+  // Appearance learned from the images: the renderer's shading is only a
+  // model, so each flat region of a part (its triangles grouped by normal,
+  // within region_angle_rad) gets a gain per camera, the median ratio of image
+  // to render over the pixels well inside it, measured where the template is
+  // rendered; the template is drawn with those gains. Learned at the start pose
+  // and whenever a part is tracked with the template near the result, blended
+  // at appearance_rate. Off: the render's shading is taken as it is.
+  bool learn_appearance = true;
+  double region_angle_rad = 0.17;  // about 10°
+  double appearance_rate = 0.3;
+  // Stop rule: an accepted step smaller than this many standard deviations
+  // of the pose (the step's Mahalanobis length under the fit's own
+  // information) ends the level: further steps cannot change the estimate.
+  double stop_step_std = 0.02;
 };
 
 class PhotometricTracker final : public StereoEstimator {

@@ -56,6 +56,7 @@ out vec4 v_color;
 void main() {
   for (int i = 0; i < 3; ++i) {
     gl_Layer = u_layer0 + g_instance[0];
+    gl_PrimitiveID = gl_PrimitiveIDIn;
     gl_Position = gl_in[i].gl_Position;
     v_camera = g_camera[i];
     v_normal = g_normal[i];
@@ -67,8 +68,10 @@ void main() {
 }
 )";
 
-// Headlight shading: a light at the camera, so intensity depends on the
-// surface's angle to the viewer only (no scene lighting to model).
+// Shading (part_renderer.hpp, Shading): ambient + diffuse + specular (Blinn-Phong)
+// for one directional light; with no direction given the light is at the
+// camera (a headlight), so intensity depends on the surface's angle to the
+// viewer only. Two-sided: a normal facing away is flipped.
 const char* kFragment = R"(#version 450 core
 in vec3 v_camera;
 in vec3 v_normal;
@@ -78,16 +81,26 @@ uniform sampler2D u_texture;
 uniform int u_mode;
 uniform vec3 u_base_color;
 uniform uint u_id;
+uniform vec3 u_light;    // towards the light, camera frame; zero: the headlight
+uniform vec4 u_shading;  // ambient, diffuse, specular, shininess
 layout(location = 0) out vec4 o_color;
 layout(location = 1) out float o_depth;
 layout(location = 2) out uint o_id;
+layout(location = 3) out uint o_face;
 void main() {
   vec3 albedo = u_mode == 0 ? texture(u_texture, v_uv).rgb
               : u_mode == 1 ? v_color.rgb : u_base_color;
-  float shade = 0.35 + 0.65 * abs(dot(normalize(v_normal), normalize(-v_camera)));
-  o_color = vec4(albedo * shade, 1.0);
+  vec3 n = normalize(v_normal);
+  vec3 v = normalize(-v_camera);
+  if (dot(n, v) < 0.0) n = -n;
+  vec3 l = dot(u_light, u_light) > 0.0 ? normalize(u_light) : v;
+  float diffuse = max(dot(n, l), 0.0);
+  float specular = diffuse > 0.0 ? pow(max(dot(n, normalize(l + v)), 0.0), u_shading.w) : 0.0;
+  vec3 c = albedo * (u_shading.x + u_shading.y * diffuse) + vec3(u_shading.z * specular);
+  o_color = vec4(min(c, vec3(1.0)), 1.0);
   o_depth = v_camera.z;
   o_id = u_id;
+  o_face = uint(min(gl_PrimitiveID + 1, 65535));
 }
 )";
 
@@ -109,9 +122,9 @@ PartRenderer::PartRenderer(GlContext& context, const camera::Intrinsics& camera,
                           "PartRenderer");
   // Layered targets: one layer per batch element (a single render uses layer 0).
   const GLsizei w = camera_.width, h = camera_.height, layers = max_batch;
-  const GLenum formats[] = {GL_RGBA8, GL_R32F, GL_R8UI, GL_DEPTH_COMPONENT32F};
-  GLuint* targets[] = {&color_, &depth_, &mask_, &zbuffer_};
-  for (int i = 0; i < 4; ++i) {
+  const GLenum formats[] = {GL_RGBA8, GL_R32F, GL_R8UI, GL_R16UI, GL_DEPTH_COMPONENT32F};
+  GLuint* targets[] = {&color_, &depth_, &mask_, &face_, &zbuffer_};
+  for (int i = 0; i < 5; ++i) {
     glCreateTextures(GL_TEXTURE_2D_ARRAY, 1, targets[i]);
     glTextureStorage3D(*targets[i], 1, formats[i], w, h, layers);
     // Kernels texelFetch these; an integer texture with a LINEAR filter (the
@@ -123,9 +136,11 @@ PartRenderer::PartRenderer(GlContext& context, const camera::Intrinsics& camera,
   glNamedFramebufferTexture(fbo_, GL_COLOR_ATTACHMENT0, color_, 0);
   glNamedFramebufferTexture(fbo_, GL_COLOR_ATTACHMENT1, depth_, 0);
   glNamedFramebufferTexture(fbo_, GL_COLOR_ATTACHMENT2, mask_, 0);
+  glNamedFramebufferTexture(fbo_, GL_COLOR_ATTACHMENT3, face_, 0);
   glNamedFramebufferTexture(fbo_, GL_DEPTH_ATTACHMENT, zbuffer_, 0);
-  const GLenum draw[] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2};
-  glNamedFramebufferDrawBuffers(fbo_, 3, draw);
+  const GLenum draw[] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2,
+                         GL_COLOR_ATTACHMENT3};
+  glNamedFramebufferDrawBuffers(fbo_, 4, draw);
   if (glCheckNamedFramebufferStatus(fbo_, GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
     throw std::runtime_error("PartRenderer: the offscreen framebuffer is incomplete");
   gl_check("PartRenderer set-up");
@@ -144,6 +159,7 @@ PartRenderer::~PartRenderer() {
   glDeleteTextures(1, &color_);
   glDeleteTextures(1, &depth_);
   glDeleteTextures(1, &mask_);
+  glDeleteTextures(1, &face_);
   glDeleteProgram(program_);
 }
 
@@ -219,6 +235,9 @@ void PartRenderer::begin(const Window& win, int layers) {
   glClearTexSubImage(depth_, 0, 0, 0, 0, win.width, win.height, layers, GL_RED, GL_FLOAT, &zero_f);
   glClearTexSubImage(mask_, 0, 0, 0, 0, win.width, win.height, layers, GL_RED_INTEGER,
                      GL_UNSIGNED_BYTE, &zero_id);
+  const GLushort zero_face = 0;
+  glClearTexSubImage(face_, 0, 0, 0, 0, win.width, win.height, layers, GL_RED_INTEGER,
+                     GL_UNSIGNED_SHORT, &zero_face);
   glClearTexSubImage(zbuffer_, 0, 0, 0, 0, win.width, win.height, layers, GL_DEPTH_COMPONENT,
                      GL_FLOAT, &far_depth);
   glEnable(GL_DEPTH_TEST);
@@ -229,6 +248,16 @@ void PartRenderer::begin(const Window& win, int layers) {
       projection(camera_.fx, camera_.fy, camera_.cx, camera_.cy, win, near_m_, far_m_);
   glProgramUniformMatrix4fv(program_, glGetUniformLocation(program_, "u_projection"), 1, GL_FALSE,
                             p.data());
+  const Eigen::Vector3f light = shading_.light_direction.cast<float>();
+  glProgramUniform3fv(program_, glGetUniformLocation(program_, "u_light"), 1, light.data());
+  glProgramUniform4f(program_, glGetUniformLocation(program_, "u_shading"),
+                     static_cast<float>(shading_.ambient), static_cast<float>(shading_.diffuse),
+                     static_cast<float>(shading_.specular), static_cast<float>(shading_.shininess));
+}
+
+void PartRenderer::set_shading(const Shading& shading) {
+  check_shading(shading);
+  shading_ = shading;
 }
 
 void PartRenderer::draw(int part, const Eigen::Isometry3d* poses, int count, int layer0) {
@@ -274,6 +303,8 @@ PixelFormat pixel_format(Target target) {
       return {GL_RGB, GL_UNSIGNED_BYTE, CV_8UC3};
     case Target::kDepth:
       return {GL_RED, GL_FLOAT, CV_32FC1};
+    case Target::kFace:
+      return {GL_RED_INTEGER, GL_UNSIGNED_SHORT, CV_16UC1};
     case Target::kMask:
       break;
   }

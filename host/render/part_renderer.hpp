@@ -1,6 +1,6 @@
 #pragma once
 // Renders parts for one calibrated (pinhole) camera into offscreen targets:
-// shaded intensity (texture, vertex colours or base colour under a headlight),
+// shaded intensity (texture, vertex colours or base colour, lit as Shading says),
 // metric depth (camera-frame z in metres, 0 where nothing is) and a mask of
 // part ids (1 + the id add_part() returned; 0 = background), all in one pass
 // with a depth test, for the whole image or a sub-window with the same
@@ -27,12 +27,14 @@
 #include "host/parts/part_model.hpp"
 #include "host/render/gl_context.hpp"
 #include "host/render/projection.hpp"
+#include "host/render/shading.hpp"
 
 namespace vvs::render {
 
 // The render targets, and how each comes back: CV_8UC3 RGB, CV_32FC1 metres
-// (0 where nothing is), CV_8UC1 part ids.
-enum class Target { kColor, kDepth, kMask };
+// (0 where nothing is), CV_8UC1 part ids, CV_16UC1 faces (1 + the triangle's
+// index in its part's mesh, at most 65535; 0 where nothing is).
+enum class Target { kColor, kDepth, kMask, kFace };
 struct PixelFormat {
   GLenum format, type;
   int cv_type;
@@ -54,6 +56,9 @@ class PartRenderer {
   PartRenderer& operator=(const PartRenderer&) = delete;
 
   int add_part(const parts::Mesh& mesh);  // uploads it; returns its id
+  // Applies to the following renders; throws as check_shading() does.
+  void set_shading(const Shading& shading);
+  const Shading& shading() const { return shading_; }
 
   // Renders the items (one scene, depth-tested) into `window` of the image.
   void render(const std::vector<SceneItem>& scene, const Window& window);
@@ -67,6 +72,7 @@ class PartRenderer {
   void read_color(cv::Mat& rgb, int layer = 0) { read(Target::kColor, rgb, layer); }
   void read_depth(cv::Mat& depth_m, int layer = 0) { read(Target::kDepth, depth_m, layer); }
   void read_mask(cv::Mat& ids, int layer = 0) { read(Target::kMask, ids, layer); }
+  void read_faces(cv::Mat& faces, int layer = 0) { read(Target::kFace, faces, layer); }
   void read_intensity(cv::Mat& grey, int layer = 0);  // CV_8UC1
 
   Window full_window() const { return {0, 0, camera_.width, camera_.height}; }
@@ -75,7 +81,10 @@ class PartRenderer {
   // RGBA8 colour, R8UI mask and R32F depth array textures, the window and the
   // layers used.
   GLuint texture(Target target) const {
-    return target == Target::kColor ? color_ : target == Target::kDepth ? depth_ : mask_;
+    return target == Target::kColor   ? color_
+           : target == Target::kDepth ? depth_
+           : target == Target::kMask  ? mask_
+                                      : face_;
   }
   GLuint color_texture() const { return color_; }
   GLuint mask_texture() const { return mask_; }
@@ -101,8 +110,9 @@ class PartRenderer {
   Window last_{};
   int layers_ = 0;
   std::array<Eigen::Matrix4f, kMaxBatch> matrices_{};
+  Shading shading_;
   cv::Mat rgb_;  // read_intensity's scratch
-  GLuint program_ = 0, fbo_ = 0, color_ = 0, depth_ = 0, mask_ = 0, zbuffer_ = 0;
+  GLuint program_ = 0, fbo_ = 0, color_ = 0, depth_ = 0, mask_ = 0, face_ = 0, zbuffer_ = 0;
   std::vector<GpuMesh> meshes_;
 };
 

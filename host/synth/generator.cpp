@@ -60,6 +60,8 @@ Generator::Generator(render::GlContext& ctx, const GeneratorSpec& spec) : spec_(
   look.background = spec.background;
   look.occluder = spec.occlusion;
   look.seed = spec.seed;
+  look.shading = spec.shading;
+  look.untextured = spec.untextured;
   impl_ = std::make_unique<Impl>(ctx, rig_, look);
   const bool approach = spec.motion == "approach";
   const auto add_part = [&](const char* name, const char* role, const Eigen::Isometry3d& at) {

@@ -37,6 +37,10 @@ struct GeneratorSpec {
   // pixel integrates light: band-limited images, not aliased point samples.
   int supersample = 3;
   std::uint64_t seed = 1;
+  // Lighting (light direction in the left camera's frame) and uniform-colour
+  // parts: by default the estimators' own model (a headlight, textured).
+  render::Shading shading;
+  bool untextured = false;
 };
 
 struct StereoFrame {

@@ -90,6 +90,10 @@ StereoScene::StereoScene(render::GlContext& ctx, const camera::StereoCalibration
     throw std::invalid_argument("StereoScene: supersample must be 1..8");
   if (look.noise_left < 0 || look.noise_right < 0 || look.blur_sigma < 0)
     throw std::invalid_argument("StereoScene: noise and blur must be >= 0");
+  left_.set_shading(look.shading);
+  render::Shading right = look.shading;
+  right.light_direction = rig.right_T_left.linear() * look.shading.light_direction;
+  right_.set_shading(right);
   const auto add = [&](const parts::Mesh& m) {
     const int a = left_.add_part(m);
     if (right_.add_part(m) != a) throw std::logic_error("StereoScene: renderer ids differ");
@@ -99,7 +103,18 @@ StereoScene::StereoScene(render::GlContext& ctx, const camera::StereoCalibration
   if (look.occluder) occluder_ = add(box(0.012, 0.4, 0.004, {0.25f, 0.25f, 0.27f}));
 }
 
-int StereoScene::add_part(const parts::Mesh& mesh) {
+int StereoScene::add_part(const parts::Mesh& part) {
+  parts::Mesh uniform;
+  if (look_.untextured && !part.texture.empty()) {
+    uniform = part;
+    const cv::Scalar mean = cv::mean(part.texture);  // RGB
+    uniform.base_color =
+        Eigen::Vector3f(static_cast<float>(mean[0] / 255), static_cast<float>(mean[1] / 255),
+                        static_cast<float>(mean[2] / 255));
+    uniform.texture.release();
+    uniform.uvs.clear();
+  }
+  const parts::Mesh& mesh = uniform.positions.empty() ? part : uniform;
   const int a = left_.add_part(mesh);
   if (right_.add_part(mesh) != a) throw std::logic_error("StereoScene: renderer ids differ");
   ids_.push_back(a);

@@ -3,7 +3,7 @@
 // frame Σ_L, in front of a textured background plane 0.9 m away, optionally an
 // occluding bar, rendered for both cameras of a calibrated rig; every pixel is
 // the area average of supersample² renders (a sensor integrates over its
-// pixel), with an optional blur, a gain and bias (illumination) and Gaussian
+// pixel), lit as SceneLook says, with an optional blur, a gain and bias (illumination) and Gaussian
 // noise per camera, deterministic for (seed, frame). The sequence generator
 // and the cell simulator both draw their images here.
 //
@@ -28,6 +28,11 @@ struct SceneLook {
   double blur_sigma = 0;                   // px; 0 = none
   bool background = true;
   bool occluder = false;  // a dark bar that render() may place
+  // The lighting (render::Shading, its light direction in the LEFT camera's
+  // frame: one light for both cameras), and whether the parts are drawn in one
+  // uniform colour each (their texture's mean) instead of their texture.
+  render::Shading shading;
+  bool untextured = false;
   std::uint64_t seed = 1;
 };
 

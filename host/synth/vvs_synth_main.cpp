@@ -49,9 +49,30 @@ int main(int argc, char** argv) {
                  "samples per pixel per axis (the sensor's area integration)")
       ->check(CLI::Range(1, 8));
   app.add_option("--seed", spec.seed, "noise and texture seed");
+  std::vector<double> light;
+  app.add_option("--light", light,
+                 "a lamp, not the headlight: direction towards it in the left camera's frame "
+                 "(x right, y down, z forward)")
+      ->expected(3);
+  app.add_option("--ambient", spec.shading.ambient, "ambient share of the lighting")
+      ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--diffuse", spec.shading.diffuse, "diffuse share of the lighting")
+      ->check(CLI::Range(0.0, 2.0));
+  app.add_option("--specular", spec.shading.specular, "white Blinn-Phong highlights")
+      ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--shininess", spec.shading.shininess, "highlight exponent")
+      ->check(CLI::Range(1.0, 1000.0));
+  app.add_flag("--untextured", spec.untextured, "each part in one colour (its texture's mean)");
   app.add_option("--out", out, "output folder")->required();
   app.add_option("--platform", platform, "EGL platform: auto | device | surfaceless");
   CLI11_PARSE(app, argc, argv);
+  if (!light.empty()) {
+    spec.shading.light_direction = Eigen::Vector3d(light[0], light[1], light[2]);
+    if (spec.shading.light_direction.norm() < 1e-9) {
+      std::fprintf(stderr, "vvs-synth: --light must not be zero\n");
+      return 2;
+    }
+  }
   spec.noise_left = noise.front();
   spec.noise_right = noise.back();
   try {

@@ -15,6 +15,8 @@ synth::SceneLook look_of(const CellConfig& c) {
   look.noise_right = c.noise[1];
   look.seed = c.seed;
   look.occluder = true;
+  look.shading = c.shading;
+  look.untextured = c.untextured;
   return look;
 }
 }  // namespace

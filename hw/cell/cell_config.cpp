@@ -41,6 +41,20 @@ CellConfig load_cell_config(const std::filesystem::path& file) {
   c.supersample = static_cast<int>(cams.integer("supersample", 1, 8, 3));
   c.seed = static_cast<std::uint64_t>(cams.integer("seed", 0, 1'000'000'000, 1));
   c.shared_memory = cams.text("shared_memory", "/vvs-frames-cell");
+  if (auto look = cams.optional_section("look")) {
+    if (look->has("light_direction")) {
+      const auto d = look->numbers<3>("light_direction", -1e3, 1e3);
+      const Eigen::Vector3d base(d[0], d[1], d[2]);
+      if (base.norm() < 1e-9)
+        look->fail("light_direction", "must not be zero (leave it out for a light at the camera)");
+      c.shading.light_direction = c.base_T_left.linear().transpose() * base.normalized();
+    }
+    c.shading.ambient = look->number("ambient", 0.0, 1.0, c.shading.ambient);
+    c.shading.diffuse = look->number("diffuse", 0.0, 2.0, c.shading.diffuse);
+    c.shading.specular = look->number("specular", 0.0, 1.0, c.shading.specular);
+    c.shading.shininess = look->number("shininess", 1.0, 1000.0, c.shading.shininess);
+    c.untextured = look->boolean("untextured", false);
+  }
   doc.finish();
   return c;
 }

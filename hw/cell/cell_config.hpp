@@ -13,6 +13,7 @@
 
 #include "common/config_reader.hpp"
 #include "controller/kinematics/robot_model.hpp"
+#include "host/render/shading.hpp"
 
 namespace vvs::cell {
 
@@ -32,6 +33,11 @@ struct CellConfig {
   int supersample = 3;
   std::uint64_t seed = 1;
   std::string shared_memory = "/vvs-frames-cell";
+  // The cameras' view of the cell (cameras.look): its light (direction here in
+  // Σ_L; the file gives it in the robot base frame), and parts drawn in a
+  // uniform colour each. Unset, the estimators' own headlight model.
+  render::Shading shading;
+  bool untextured = false;
 };
 
 // Throws vvs::ConfigError naming the file and key.

@@ -40,3 +40,16 @@ cameras:
   supersample: 3              # each pixel integrates n x n samples, [1, 8]
   seed: 1
   shared_memory: /vvs-frames-cell  # where vision-server's `source: shared_memory` reads
+  # How the cameras see the cell: not the estimators' own model (a light at the
+  # camera, matte), so the loop is closed on images its renderer did not
+  # predict. One directional lamp above the cell (towards the lamp, robot base
+  # frame; 57 deg from the cameras' line of sight), Blinn-Phong highlights on
+  # the plastic. Leave light_direction out for a light at the camera;
+  # untextured: true draws each part in one colour (its texture's mean).
+  look:
+    light_direction: [0.4, 0.1, 1.0]
+    ambient: 0.3                # [0, 1]
+    diffuse: 0.8                # [0, 2]
+    specular: 0.25              # [0, 1], white highlights
+    shininess: 30               # [1, 1000]
+    untextured: false

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Camera pipeline benchmark (issue 8): vision-server against
+# Camera pipeline benchmark: vision-server against
 # servo-controller --dry-run over the authenticated loopback link, on a
 # synthetic plug/jack sequence played at its frame rate like a camera (the jack
 # moves along the Table II motion). Open loop: the images never show the hand

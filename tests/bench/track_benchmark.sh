@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Tracking benchmark (issue 7): the same synthetic sequences through every
+# Tracking benchmark: the same synthetic sequences through every
 # estimator in one run, as a Markdown table of mean/max error per axis,
 # tracked frames and time per stereo frame.
 #   tests/bench/track_benchmark.sh [BIN_DIR] [WORK_DIR] [PAPER_FRAMES]
@@ -25,28 +25,10 @@ seq pj-static-n5 --scene plug-jack --motion static --frames 40 --noise 5
 seq cd-illumination --scene cd --motion table2-fast --fps 25 --noise 2 --illumination-change
 seq cd-occlusion --scene cd --motion table2-fast --fps 25 --noise 2 --occlusion
 
-echo "| sequence | method | frames run | part | tracked | mean x y z (mm) | mean rx ry rz (deg) | max x y z (mm) | max rx ry rz (deg) | median ms / stereo frame |"
-echo "|---|---|---|---|---|---|---|---|---|---|"
-row() {  # sequence, method label, frames label, then the tracker command
-  local s=$1 label=$2 frames=$3; shift 3
-  local out
-  if ! out=$("$@" 2>&1); then
-    echo "| $s | $label | $frames | - | failed: $(echo "$out" | tail -1) | | | | | |"
-    return
-  fi
-  local ms
-  ms=$(echo "$out" | sed -n 's/.*median \([0-9.]*\) ms.*/\1/p' | tail -1)
-  echo "$out" | grep ': mean ' | while read -r line; do
-    local part mean_t mean_r max_t max_r tracked
-    part=$(echo "$line" | sed 's/^[^ ]* \([^:]*\):.*/\1/')
-    mean_t=$(echo "$line" | sed 's/.*mean \([-0-9. ]*\) mm | \([-0-9. ]*\) deg; max.*/\1/')
-    mean_r=$(echo "$line" | sed 's/.*mean \([-0-9. ]*\) mm | \([-0-9. ]*\) deg; max.*/\2/')
-    max_t=$(echo "$line" | sed 's/.*max \([-0-9. ]*\) mm | \([-0-9. ]*\) deg;.*/\1/')
-    max_r=$(echo "$line" | sed 's/.*max \([-0-9. ]*\) mm | \([-0-9. ]*\) deg;.*/\2/')
-    tracked=$(echo "$line" | sed 's/.*tracked \([0-9]*\/[0-9]*\).*/\1/')
-    echo "| $s | $label | $frames | $part | $tracked | $mean_t | $mean_r | $max_t | $max_r | $ms |"
-  done
-}
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+# shellcheck source=tests/bench/track_rows.sh
+source "$here/track_rows.sh"
+table_header
 # Static parts from a start 2 mm / 1° off (the peer has no such option: it
 # starts from the truth).
 for m in ours paper-wls paper-hybrid paper-hybrid-lsq; do

@@ -1,10 +1,11 @@
-// visp_track: the external peer of the tracking benchmark (issue 7). ViSP
+// visp_track: the external peer of the tracking benchmarks. ViSP
 // 3.5's model-based stereo tracker (vpMbGenericTracker, moving edges + KLT
 // on both cameras) over one of our synthetic stereo sequences
 // (docs/sequences.md), writing the same per-frame CSV as our trackers
 // (host/estimate/track_report.hpp), so that both land in one table.
 //
-//   visp_track --sequence DIR [--part NAME] [--frames N] [--out results.csv]
+//   visp_track --sequence DIR [--part NAME] [--frames N] [--features edge|edge+klt] [--out
+//   results.csv]
 //
 // Per part: one tracker with the part's models/<part>.cao for both cameras,
 // the rig's pinhole intrinsics (the images are rendered without distortion)
@@ -83,7 +84,7 @@ vpCameraParameters to_visp(const vvs::camera::Intrinsics& k) {
 // frames/s Table II moves them at most 0.6 px per frame, table2-fast 2.3 px.
 // Chosen by sweeping the plug-jack static and CD table2 sequences (noise
 // σ = 2, supersampled renders); the figures are in docs/benchmarks.md.
-void configure(vpMbGenericTracker& t, const vvs::camera::StereoCalibration& rig) {
+void configure(vpMbGenericTracker& t, const vvs::camera::StereoCalibration& rig, bool klt_on) {
   t.setCameraParameters(to_visp(rig.left), to_visp(rig.right));
   std::map<std::string, vpHomogeneousMatrix> c_M_cref;
   c_M_cref["Camera1"] = vpHomogeneousMatrix();  // the reference camera: left
@@ -129,11 +130,11 @@ void configure(vpMbGenericTracker& t, const vvs::camera::StereoCalibration& rig)
   // of 0.80); 13x13 did about as well as 9x9.
   klt.setWindowSize(9);
   klt.setPyramidLevels(3);
-  t.setKltOpencv(klt);
+  if (klt_on) t.setKltOpencv(klt);
   // Corners are taken up to 1 px from a face's outline (ViSP's default 5 px
   // empties the plug's smaller faces); the few that straddle the background
   // are the robust estimator's to drop.
-  t.setKltMaskBorder(1);
+  if (klt_on) t.setKltMaskBorder(1);
 
   // ViSP 3.5 finds moving edges at whole-pixel steps along the normal (no
   // sub-pixel fit): each site is off by up to ±0.5 px, which on parts 40-70 px
@@ -146,7 +147,7 @@ void configure(vpMbGenericTracker& t, const vvs::camera::StereoCalibration& rig)
   std::map<vpMbGenericTracker::vpTrackerType, double> factors;
   factors[vpMbGenericTracker::EDGE_TRACKER] = 0.3;
   factors[vpMbGenericTracker::KLT_TRACKER] = 1.0;
-  t.setFeatureFactors(factors);
+  if (klt_on) t.setFeatureFactors(factors);
 
   // Faces enter the visible set at 70 deg from facing the camera and leave at
   // 80 deg: grazing faces give unreliable edges and no usable KLT.
@@ -210,7 +211,10 @@ int main(int argc, char** argv) {
   std::filesystem::path dir, out;
   std::string only;
   int frames = 0;
+  std::string features = "edge+klt";
   app.add_option("--sequence", dir, "sequence folder (docs/sequences.md)")->required();
+  app.add_option("--features", features, "edge | edge+klt (moving edges, and KLT corners)")
+      ->check(CLI::IsMember({"edge", "edge+klt"}));
   app.add_option("--part", only, "track this part only (default: every part)");
   app.add_option("--frames", frames, "frames to track (default: all)")
       ->check(CLI::NonNegativeNumber);
@@ -226,9 +230,11 @@ int main(int argc, char** argv) {
       PartRun r;
       r.name = p.name;
       r.index = static_cast<std::size_t>(seq.part_index(p.name));
+      const bool klt_on = features == "edge+klt";
       r.tracker = std::make_unique<vpMbGenericTracker>(
-          2, vpMbGenericTracker::EDGE_TRACKER | vpMbGenericTracker::KLT_TRACKER);
-      configure(*r.tracker, seq.rig());
+          2, klt_on ? vpMbGenericTracker::EDGE_TRACKER | vpMbGenericTracker::KLT_TRACKER
+                    : static_cast<int>(vpMbGenericTracker::EDGE_TRACKER));
+      configure(*r.tracker, seq.rig(), klt_on);
       const auto model = dir / "models" / (p.name + ".cao");
       {
         QuietCout quiet;
@@ -236,7 +242,8 @@ int main(int argc, char** argv) {
       }
       // A hole in a face is a face of its own, for its edges (cao_writer.hpp);
       // what shows through it is not the part.
-      for (const auto& hole : hole_faces(model)) r.tracker->setUseKltTracking(hole, false);
+      if (klt_on)
+        for (const auto& hole : hole_faces(model)) r.tracker->setUseKltTracking(hole, false);
       runs.push_back(std::move(r));
     }
     if (runs.empty()) {

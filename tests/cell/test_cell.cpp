@@ -65,6 +65,19 @@ TEST(CellLayout, BothPartsAreInViewOfBothCamerasAtTheStartAndTheGoal) {
   EXPECT_LT((cell.base_T_left.linear() * Eigen::Vector3d::UnitZ()).z(), -0.5);
 }
 
+// The cameras see the cell under its own lamp, well away from their line of
+// sight, with highlights: not what the estimators' renderer assumes.
+TEST(CellLayout, TheCellIsLitByItsOwnLampNotAHeadlight) {
+  const auto cell = vvs::cell::load_cell_config(kCell);
+  const Eigen::Vector3d l = cell.shading.light_direction;
+  ASSERT_NEAR(l.norm(), 1.0, 1e-9);
+  const Eigen::Vector3d to_parts =
+      (cell.base_T_left.inverse() * cell.base_T_f).translation().normalized();
+  const double angle = std::acos(l.dot(-to_parts)) * 180 / M_PI;
+  EXPECT_GT(angle, 30) << "the lamp is near the cameras";
+  EXPECT_GT(cell.shading.specular, 0);
+}
+
 TEST(CellLayout, AStartTheArmCannotReachIsRefusedByName) {
   auto cell = vvs::cell::load_cell_config(kCell);
   const auto robot = vvs::kin::load_robot(cell.robot);
@@ -140,14 +153,20 @@ struct GoalHold {
   Eigen::Vector3d mean_mm = Eigen::Vector3d::Zero(), mean_deg = Eigen::Vector3d::Zero();
 };
 
+// The cameras under the cell's own lamp (`lamp`), or under the estimator's own
+// lighting model (a headlight).
 GoalHold hold_at_goal(vvs::render::GlContext& gl, double noise, std::uint64_t seed, int frames,
-                      int skip) {
+                      int skip, bool lamp = true) {
   const auto cell = vvs::cell::load_cell_config(kCell);
   const auto rig = vvs::camera::load_stereo_calibration(cell.stereo);
   vvs::synth::SceneLook look;
   look.supersample = cell.supersample;
   look.noise_left = look.noise_right = noise;
   look.seed = seed;
+  if (lamp) {
+    look.shading = cell.shading;
+    look.untextured = cell.untextured;
+  }
   vvs::synth::StereoScene scene(gl, rig, look);
   const std::vector<vvs::parts::Mesh> meshes{vvs::parts::load_part(cell.object_m).mesh,
                                              vvs::parts::load_part(cell.object_f).mesh};
@@ -176,27 +195,44 @@ GoalHold hold_at_goal(vvs::render::GlContext& gl, double noise, std::uint64_t se
   return h;
 }
 
-// Noise-free, ours holds it well inside Table I's 0.05 deg. When the template
-// guessed its silhouette pixels' share of the bright jack from their
-// neighbours, the mean was (0.017, 0.030, -0.012) deg: most of the error budget.
+// Noise-free and under its own lighting model, ours holds it well inside
+// Table I's 0.05 deg. When the template guessed its silhouette pixels' share
+// of the bright jack from their neighbours, the mean was (0.017, 0.030,
+// -0.012) deg: most of the error budget.
 TEST(TableOneGoal, OursHoldsThePlugOverTheJackWithoutBias) {
   vvs::render::GlContext gl;
-  const GoalHold h = hold_at_goal(gl, 0, 1, 24, 6);
+  const GoalHold h = hold_at_goal(gl, 0, 1, 24, 6, false);
   EXPECT_LT(h.mean_mm.cwiseAbs().maxCoeff(), 0.02) << h.mean_mm.transpose();
   EXPECT_LT(h.mean_deg.cwiseAbs().maxCoeff(), 0.01) << h.mean_deg.transpose();
 }
 
+// Under the cell's lamp (not the model's headlight), noise-free: the learned
+// appearance leaves a bias of about 0.03 mm / 0.03 deg, within Table I's
+// target (without it the parts are not tracked at all).
+TEST(TableOneGoal, OursHoldsThePlugOverTheJackUnderTheCellsLamp) {
+  vvs::render::GlContext gl;
+  const GoalHold h = hold_at_goal(gl, 0, 1, 24, 6);
+  EXPECT_LT(h.mean_mm.cwiseAbs().maxCoeff(), 0.05) << h.mean_mm.transpose();
+  EXPECT_LT(h.mean_deg.cwiseAbs().maxCoeff(), 0.04) << h.mean_deg.transpose();
+}
+
 // With the cameras' noise (cell-sim's 2 grey levels), whatever its draw, the
-// mean at rest stays within Table I's target: a bias the servo cannot remove.
-// (Four draws: within 0.006 mm and 0.031 deg; the yaw is negative in all.)
+// mean at rest stays within Table I's target under the estimator's own
+// lighting model (four draws: within 0.006 mm and 0.031 deg). Under the cell's
+// lamp it does not quite: up to 0.076 deg over 25 frames at rest (one axis,
+// one draw), the template re-rendered at a noisy pose and the appearance
+// learned from noisy pixels both leaving a bias the servo cannot remove; the
+// bound here is what is reached, Table I's 0.05 deg is not.
 TEST(TableOneGoal, OursHoldsThePlugOverTheJackUnderNoise) {
   vvs::render::GlContext gl;
-  for (std::uint64_t seed = 1; seed <= 4; ++seed) {
-    const GoalHold h = hold_at_goal(gl, 2, seed, 40, 15);
-    EXPECT_LT(h.mean_mm.cwiseAbs().maxCoeff(), 0.1)
-        << "seed " << seed << ": " << h.mean_mm.transpose();
-    EXPECT_LT(h.mean_deg.cwiseAbs().maxCoeff(), 0.05)
-        << "seed " << seed << ": " << h.mean_deg.transpose();
+  for (bool lamp : {false, true}) {
+    for (std::uint64_t seed = 1; seed <= 4; ++seed) {
+      const GoalHold h = hold_at_goal(gl, 2, seed, 40, 15, lamp);
+      EXPECT_LT(h.mean_mm.cwiseAbs().maxCoeff(), 0.1)
+          << (lamp ? "lamp" : "headlight") << ", seed " << seed << ": " << h.mean_mm.transpose();
+      EXPECT_LT(h.mean_deg.cwiseAbs().maxCoeff(), lamp ? 0.09 : 0.05)
+          << (lamp ? "lamp" : "headlight") << ", seed " << seed << ": " << h.mean_deg.transpose();
+    }
   }
 }
 

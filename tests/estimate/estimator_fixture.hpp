@@ -49,9 +49,10 @@ struct EstimatorTest : ::testing::Test {
   // frames 1 .. n-1. Returns the estimator (for its name).
   template <class Start, class PerFrame>
   std::unique_ptr<StereoEstimator> run(const synth::GeneratorSpec& spec, const std::string& method,
-                                       Start&& start, PerFrame&& per_frame) {
+                                       Start&& start, PerFrame&& per_frame,
+                                       const Settings& settings = {}) {
     synth::Generator g(ctx, spec);
-    auto est = make_estimator(method, ctx, g.rig(), meshes(g.info()));
+    auto est = make_estimator(method, ctx, g.rig(), meshes(g.info()), settings);
     synth::StereoFrame f;
     g.frame(0, f);
     for (std::size_t i = 0; i < f.truth.camera_T_part.size(); ++i)

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <tuple>
 
 #include "estimate/estimator_fixture.hpp"
 
@@ -36,6 +37,47 @@ TEST_F(EstimatorTest, OursConvergesFromFiveMillimetresAndThreeDegreesOff) {
     // its rim by about 0.015 px: rotation tolerances follow that physics.
     expect_close(estimate, truth, 0.02 + 0.01 * noise, 0.3);
   }
+}
+
+// Images lit by a lamp away from the cameras, with highlights, of parts
+// without texture: the renderer's headlight predicts every face's grey wrong.
+// The appearance learned per region keeps the pose where the geometry says.
+TEST_F(EstimatorTest, OursIsNotBiasedByALampAwayFromTheCameras) {
+  auto s = testing::spec("plug-jack", "static", 2, 2, 8);
+  s.shading.light_direction = Eigen::Vector3d(0.5, -0.6, -0.6);  // up, right, towards the cameras
+  s.shading.ambient = 0.25;
+  s.shading.diffuse = 0.85;
+  s.shading.specular = 0.3;
+  s.untextured = true;
+  const auto error_with = [&](const Settings& settings) {
+    std::array<double, 2> worst_mm{}, worst_deg{};
+    int lost = 0;
+    run(
+        s, "ours", [](const Eigen::Isometry3d& x) { return testing::perturbed(x, 0.5, 0.3); },
+        [&](int k, int n, const synth::StereoFrame& f, const std::vector<PartEstimate>& out) {
+          for (std::size_t i = 0; i < out.size(); ++i) {
+            lost += out[i].tracked ? 0 : 1;
+            if (k + 1 < n) continue;
+            const PoseError e = pose_error(out[i].camera_T_part, f.truth.camera_T_part[i]);
+            worst_mm[i] = e.translation_m.cwiseAbs().maxCoeff() * 1e3;
+            worst_deg[i] = e.rotation_rad.cwiseAbs().maxCoeff() * 180 / M_PI;
+          }
+        },
+        settings);
+    std::printf("learn_appearance=%s: lost %d, plug %.3f mm %.3f deg, jack %.3f mm %.3f deg\n",
+                settings.empty() ? "true" : "false", lost, worst_mm[1], worst_deg[1], worst_mm[0],
+                worst_deg[0]);
+    return std::make_tuple(lost, worst_mm, worst_deg);
+  };
+  const auto [lost, mm, deg] = error_with({});
+  EXPECT_EQ(lost, 0);
+  for (std::size_t i = 0; i < 2; ++i) {
+    EXPECT_LT(mm[i], 0.1) << "part " << i;
+    EXPECT_LT(deg[i], 0.1) << "part " << i;
+  }
+  // Taking the render's shading as it is, the same frames end further off.
+  const auto [lost_fixed, mm_fixed, deg_fixed] = error_with({{"learn_appearance", "false"}});
+  EXPECT_GT(std::max(mm_fixed[0], mm_fixed[1]) + lost_fixed, std::max(mm[0], mm[1]));
 }
 
 TEST_F(EstimatorTest, OursTracksTheFastTableTwoMotionInEveryFrame) {

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The Debian packages (issue 10): CPack builds vvs-controller, vvs-vision and
+# The Debian packages: CPack builds vvs-controller, vvs-vision and
 # vvs-tools from this build; their contents and dependencies are checked
 # (dpkg-deb), the controller package unpacked into a temporary root (dpkg -x,
 # via bringup/deploy --root) gives a servo-controller whose default config

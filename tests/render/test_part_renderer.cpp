@@ -2,6 +2,7 @@
 // cv::projectPoints predicts (both paper cameras, full image and sub-windows),
 // metric depth within 0.1 mm, masks with occlusion, textured parts.
 #include <cmath>
+#include <numbers>
 #include <random>
 #include <thread>
 
@@ -167,6 +168,76 @@ TEST_F(Fixture, MasksNameEachPartAndTheNearerOneWins) {
   r.render({{a, pa}, {b, pb}});
   r.read_mask(again);
   EXPECT_EQ(cv::countNonZero(mask != again), 0);
+}
+
+// One face of a cube turned 45° about y faces the camera at 45°: its grey is
+// the shading formula's, headlight or a light from the side.
+TEST_F(Fixture, ShadingFollowsTheLightModel) {
+  parts::Mesh m = cube(0.06f);
+  m.base_color = {0.8f, 0.8f, 0.8f};
+  PartRenderer r(ctx, rig.left);
+  const int id = r.add_part(m);
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.linear() =
+      Eigen::AngleAxisd(0.25 * std::numbers::pi, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  pose.translation() = Eigen::Vector3d(0, 0, 0.5);
+  // The -z and +x faces, both turned 45° from the camera, each sampled at
+  // its centre's projection.
+  const Eigen::Vector3d nz = pose.linear() * Eigen::Vector3d(0, 0, -1);
+  const Eigen::Vector3d nx = pose.linear() * Eigen::Vector3d(1, 0, 0);
+  const auto grey_at = [&](const Eigen::Vector3d& n) {
+    cv::Mat grey;
+    r.render({{id, pose}});
+    r.read_intensity(grey);
+    const Eigen::Vector2d u = rig.left.project(pose.translation() + 0.03 * n);
+    return static_cast<double>(grey.at<std::uint8_t>(static_cast<int>(std::lround(u.y())),
+                                                     static_cast<int>(std::lround(u.x()))));
+  };
+  const auto expect = [](double shade) { return 255 * std::min(1.0, 0.8 * shade); };
+  // Headlight (the default): 0.35 + 0.65 |n·v|, about 45° for both faces.
+  const Eigen::Vector3d v_z = -(pose.translation() + 0.03 * nz).normalized();
+  EXPECT_NEAR(grey_at(nz), expect(0.35 + 0.65 * std::abs(nz.dot(v_z))), 1.5);
+  // A light towards the camera's -x lights the -z face (turned towards it)
+  // and leaves the +x face at its ambient level; a highlight adds white.
+  Shading side;
+  side.light_direction = Eigen::Vector3d(-1, 0, 0);
+  side.ambient = 0.2;
+  side.diffuse = 0.8;
+  r.set_shading(side);
+  EXPECT_NEAR(grey_at(nx), expect(0.2 + 0.8 * std::max(0.0, nx.dot(Eigen::Vector3d(-1, 0, 0)))),
+              1.5);
+  EXPECT_NEAR(grey_at(nz), expect(0.2 + 0.8 * std::max(0.0, nz.dot(Eigen::Vector3d(-1, 0, 0)))),
+              1.5);
+  const double matte = grey_at(nz);
+  side.specular = 0.5;
+  r.set_shading(side);
+  EXPECT_GT(grey_at(nz), matte + 20);  // the -z face's normal halves light and view
+  side.ambient = -0.1;
+  EXPECT_THROW(r.set_shading(side), std::invalid_argument);
+}
+
+TEST_F(Fixture, FacesNameEachTriangle) {
+  const parts::Mesh m = cube(0.06f);
+  PartRenderer r(ctx, rig.left);
+  const int id = r.add_part(m);
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.translation() = Eigen::Vector3d(0, 0, 0.5);
+  r.render({{id, pose}});
+  cv::Mat faces, mask;
+  r.read_faces(faces);
+  r.read_mask(mask);
+  ASSERT_EQ(faces.type(), CV_16UC1);
+  // The cube's -z face (axis 2, sign -1: triangles 8 and 9) faces the camera;
+  // its two triangles split it along the diagonal from corner 0 to corner 2.
+  const auto at = [&](double x, double y) {
+    const Eigen::Vector2d u = rig.left.project(pose.translation() + Eigen::Vector3d(x, y, -0.03));
+    return faces.at<std::uint16_t>(static_cast<int>(std::lround(u.y())),
+                                   static_cast<int>(std::lround(u.x())));
+  };
+  const std::uint16_t t1 = at(0.015, -0.015), t2 = at(-0.015, 0.015);
+  EXPECT_NE(t1, t2);
+  EXPECT_TRUE((t1 == 9 && t2 == 10) || (t1 == 10 && t2 == 9)) << t1 << " " << t2;
+  EXPECT_EQ(cv::countNonZero((faces > 0) != (mask > 0)), 0);  // a face wherever the part is
 }
 
 TEST_F(Fixture, TexturedPartsShowTheirTexture) {
