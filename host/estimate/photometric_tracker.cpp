@@ -345,7 +345,7 @@ struct PhotometricTracker::Impl {
   // the render was right), so the render as it is, or `scaled`, where those
   // do, within noise.
   Map simplest(const std::vector<Sample>& v, const Map& fitted, const Map& scaled) {
-    const float enough = 1.25f * spread(v, fitted) + 1.5f;
+    const float enough = 1.25f * spread(v, fitted) + 0.3f;
     if (spread(v, {1, 0, 0, 0}) <= enough) return {1, 0, 0, 0};
     if (spread(v, scaled) <= enough) return scaled;
     return fitted;
@@ -970,8 +970,7 @@ struct PhotometricTracker::Impl {
       // fit clearly worse than this part's usual one.
       const double coarse_below =
           std::min(o.coarse_below_correlation, s.typical_correlation - 0.05);
-      fine_ok =
-          last.converged && std::min(last.correlation[0], last.correlation[1]) >= coarse_below;
+      fine_ok = std::min(last.correlation[0], last.correlation[1]) >= coarse_below;
       if (!fine_ok) x = s.pose;
     }
     if (!fine_ok)
