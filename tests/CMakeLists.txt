@@ -240,6 +240,14 @@ if(VVS_BUILD_HOST)
     SOURCES render/test_part_renderer.cpp render/test_ssd_kernel.cpp
             render/test_render_kernels.cpp
     LIBS vvs_part_renderer OpenCV::calib3d OpenCV::imgproc)
+  # Ground truth that our renderer never drew: Blender Cycles re-renders two tiny
+  # vvs-synth sequences and check_truth.py compares Blender's part masks with its
+  # own projection of the CAD (tests/photoreal; skipped without blender).
+  add_test(NAME photoreal_truth
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/photoreal/truth_test.sh
+                   ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${CMAKE_BINARY_DIR}/photoreal-ci)
+  set_tests_properties(photoreal_truth PROPERTIES LABELS "render;vision" TIMEOUT 300
+                       SKIP_RETURN_CODE 77)
   # Pose estimators on synthetic stereo frames (issue 7).
   vvs_add_gtest(test_estimators LABEL estimate
     SOURCES estimate/test_photometric_tracker.cpp estimate/test_paper_vvs.cpp
