@@ -20,6 +20,18 @@ using Vec6 = Eigen::Matrix<double, 6, 1>;
 // A region's appearance: image ≈ m[0] · render + m[1] + m[2] x + m[3] y.
 using Map = std::array<float, 4>;
 
+inline float through(const Map& m, float render, float x, float y) {
+  return m[0] * render + m[1] + m[2] * x + m[3] * y;
+}
+
+// The centre, in level-0 pixels, of sample f (along one axis) of a window
+// starting at pixel w0 of level l rendered with ss samples per pixel.
+inline float sample_centre(int w0, int f, int ss, int l) {
+  return (static_cast<float>(w0 * ss + f) + 0.5f) * static_cast<float>(1 << l) /
+             static_cast<float>(ss) -
+         0.5f;
+}
+
 struct TemplatePoint {
   Eigen::Vector3f p;  // part frame, metres
   float t;            // rendered intensity, grey levels
@@ -335,8 +347,7 @@ struct PhotometricTracker::Impl {
   // The robust spread (σ) of a region's samples about a map.
   float spread(const std::vector<Sample>& v, const Map& m) {
     scratch.clear();
-    for (const Sample& p : v)
-      scratch.push_back(std::abs(p.i - (m[0] * p.t + m[1] + m[2] * p.x + m[3] * p.y)));
+    for (const Sample& p : v) scratch.push_back(std::abs(p.i - through(m, p.t, p.x, p.y)));
     return 1.4826f * median(scratch);
   }
 
@@ -417,18 +428,15 @@ struct PhotometricTracker::Impl {
         if (std::isfinite(g[0]) && g[0] > 0) sum_g += g[0], n += 1;
       if (n > 0) fallback = {static_cast<float>(sum_g / n), 0, 0, 0};
     }
-    // The plane is in level-0 pixels; a sample's centre there.
-    const float scale = static_cast<float>(1 << l) / static_cast<float>(ss);
     for (int fy = 0; fy < fine_f.rows; ++fy) {
       float* row = fine_f.ptr<float>(fy);
-      const float py = (static_cast<float>(win.y0 * ss + fy) + 0.5f) * scale - 0.5f;
+      const float py = sample_centre(win.y0, fy, ss, l);
       for (int fx = 0; fx < fine_f.cols; ++fx) {
         const int r = region_at(fy, fx);
         if (r < 0) continue;
         const Map& g = gain[static_cast<std::size_t>(r)];
         const Map& m = std::isfinite(g[0]) ? g : fallback;
-        const float px = (static_cast<float>(win.x0 * ss + fx) + 0.5f) * scale - 0.5f;
-        row[fx] = m[0] * row[fx] + m[1] + m[2] * px + m[3] * py;
+        row[fx] = through(m, row[fx], sample_centre(win.x0, fx, ss, l), py);
       }
     }
   }
@@ -437,12 +445,11 @@ struct PhotometricTracker::Impl {
   // template) through their own learned maps, where they have them.
   void map_others(int i, int j, int l, const render::Window& win) {
     const int ss = o.template_supersample;
-    const float scale = static_cast<float>(1 << l) / static_cast<float>(ss);
     for (int fy = 0; fy < fine_f.rows; ++fy) {
       float* row = fine_f.ptr<float>(fy);
       const std::uint8_t* ids = fine_ids.ptr<std::uint8_t>(fy);
       const std::uint16_t* faces = fine_faces.ptr<std::uint16_t>(fy);
-      const float py = (static_cast<float>(win.y0 * ss + fy) + 0.5f) * scale - 0.5f;
+      const float py = sample_centre(win.y0, fy, ss, l);
       for (int fx = 0; fx < fine_f.cols; ++fx) {
         const int k = ids[fx] - 1;
         if (k < 0 || k == i || k >= static_cast<int>(parts.size())) continue;
@@ -452,8 +459,7 @@ struct PhotometricTracker::Impl {
         const Map& m = parts[static_cast<std::size_t>(k)]
                            .gain[static_cast<std::size_t>(j)][regions[static_cast<std::size_t>(f)]];
         if (!std::isfinite(m[0])) continue;
-        const float px = (static_cast<float>(win.x0 * ss + fx) + 0.5f) * scale - 0.5f;
-        row[fx] = m[0] * row[fx] + m[1] + m[2] * px + m[3] * py;
+        row[fx] = through(m, row[fx], sample_centre(win.x0, fx, ss, l), py);
       }
     }
   }
