@@ -18,6 +18,20 @@ double number(const std::string& key, const std::string& v, double lo, double hi
   return x;
 }
 
+// Three numbers separated by commas: "x,y,z".
+Eigen::Vector3d vector3(const std::string& key, const std::string& v) {
+  Eigen::Vector3d out;
+  std::size_t at = 0;
+  for (int c = 0; c < 3; ++c) {
+    const std::size_t comma = c < 2 ? v.find(',', at) : v.size();
+    if (comma == std::string::npos)
+      throw std::invalid_argument("setting " + key + "=" + v + ": expected x,y,z");
+    out[c] = number(key, v.substr(at, comma - at), -1e6, 1e6);
+    at = comma + 1;
+  }
+  return out;
+}
+
 bool boolean(const std::string& key, const std::string& v) {
   if (v == "true" || v == "1") return true;
   if (v == "false" || v == "0") return false;
@@ -87,6 +101,24 @@ PhotometricOptions photometric_options(const Settings& settings) {
       o.appearance_rate = number(k, v, 0, 1);
     else if (k == "stop_step_std")
       o.stop_step_std = number(k, v, 0, 100);
+    else if (k == "light_direction")
+      o.shading.light_direction = vector3(k, v);
+    else if (k == "ambient")
+      o.shading.ambient = number(k, v, 0, 1);
+    else if (k == "diffuse")
+      o.shading.diffuse = number(k, v, 0, 2);
+    else if (k == "specular")
+      o.shading.specular = number(k, v, 0, 1);
+    else if (k == "shininess")
+      o.shading.shininess = number(k, v, 1, 1000);
+    else if (k == "estimate_light")
+      o.estimate_light = boolean(k, v);
+    else if (k == "light_rate")
+      o.light_rate = number(k, v, 0, 1);
+    else if (k == "light_change_rad")
+      o.light_change_rad = number(k, v, 0, 3.2);
+    else if (k == "light_min_spread")
+      o.light_min_spread = number(k, v, 0, 1);
     else
       throw std::invalid_argument("unknown setting '" + k + "' for method ours");
   }

@@ -69,6 +69,16 @@ struct PartState {
   // yet seen), and the last measurement,
   // where the full-resolution template was rendered.
   std::array<std::vector<Map>, kCameras> gain, seen;
+  // The last measurement's median image / render ratio per region (NaN: none)
+  // and its number of samples: what the light is estimated from.
+  std::array<std::vector<float>, kCameras> seen_ratio;
+  std::array<std::vector<int>, kCameras> seen_count;
+  // Light evidence per camera, decayed per tracked frame: the normal equations
+  // of image / albedo ≈ α + n·w over the regions seen (n towards the camera,
+  // left camera frame), and Σ weight · (image / albedo)².
+  std::array<Eigen::Matrix4d, kCameras> light_info;
+  std::array<Eigen::Vector4d, kCameras> light_rhs;
+  std::array<double, kCameras> light_ss{};
   std::array<Eigen::Isometry3d, kCameras> seen_at;
   std::array<bool, kCameras> seen_valid{};
   double typical_correlation = 1;  // of the tracked frames, smoothed
@@ -80,7 +90,12 @@ struct PartState {
     for (int j = 0; j < kCameras; ++j) {
       gain[static_cast<std::size_t>(j)].assign(static_cast<std::size_t>(regions), {NAN, 0, 0, 0});
       seen[static_cast<std::size_t>(j)].assign(static_cast<std::size_t>(regions), {NAN, 0, 0, 0});
+      seen_ratio[static_cast<std::size_t>(j)].assign(static_cast<std::size_t>(regions), NAN);
+      seen_count[static_cast<std::size_t>(j)].assign(static_cast<std::size_t>(regions), 0);
       seen_valid[static_cast<std::size_t>(j)] = false;
+      light_info[static_cast<std::size_t>(j)].setZero();
+      light_rhs[static_cast<std::size_t>(j)].setZero();
+      light_ss[static_cast<std::size_t>(j)] = 0;
     }
     typical_correlation = 1;
     provisional = true;
@@ -142,9 +157,14 @@ struct PhotometricTracker::Impl {
       tgrad_y;
   cv::Mat other_mask, other_fine, other_grey, other_cov;  // the other parts' samples in a window
   cv::Mat fine_faces, fine_cov;
-  // Per part: each triangle's region (triangles grouped by normal), and how many.
+  // Per part: each triangle's region (triangles grouped by normal), how many,
+  // and each region's normal (part frame).
   std::vector<std::vector<std::uint16_t>> region_of;
   std::vector<int> region_count;
+  std::vector<std::vector<Eigen::Vector3d>> region_normal;
+  // The templates' light model now (the light direction in the left camera's
+  // frame): o.shading until the images say otherwise.
+  render::Shading shading;
   struct Sample {
     float t, i;  // render, image
     float x, y;  // pixel centre, in level-0 pixels
@@ -169,7 +189,7 @@ struct PhotometricTracker::Impl {
 
   Impl(render::GlContext& c, const camera::StereoCalibration& r, const std::vector<parts::Mesh>& m,
        const PhotometricOptions& opt)
-      : ctx(c), rig(r), o(opt) {
+      : ctx(c), rig(r), o(opt), shading(opt.shading) {
     if (o.levels < 1 || o.levels > 5) throw std::invalid_argument("ours: levels must be 1..5");
     if (o.max_points < 20 || o.max_iterations < 1 || o.cell_px < 1 || o.template_supersample < 1 ||
         o.template_supersample > 4)
@@ -190,6 +210,7 @@ struct PhotometricTracker::Impl {
         views[static_cast<std::size_t>(j)].push_back(std::move(v));
       }
     }
+    set_shading(shading);
     parts.resize(m.size());
     for (const auto& mesh : m) group_regions(mesh);
     for (std::size_t i = 0; i < m.size(); ++i) {
@@ -227,6 +248,42 @@ struct PhotometricTracker::Impl {
     }
     region_of.push_back(std::move(of));
     region_count.push_back(std::max<int>(1, static_cast<int>(normals.size())));
+    std::vector<Eigen::Vector3d> n(static_cast<std::size_t>(region_count.back()),
+                                   Eigen::Vector3d::UnitZ());
+    for (std::size_t k = 0; k < normals.size(); ++k) n[k] = normals[k].cast<double>();
+    region_normal.push_back(std::move(n));
+  }
+
+  // Every renderer draws with `sh` (its light turned into that camera's frame).
+  void set_shading(const render::Shading& sh) {
+    for (int j = 0; j < kCameras; ++j) {
+      render::Shading in_camera = sh;
+      in_camera.light_direction = e[static_cast<std::size_t>(j)].linear() * sh.light_direction;
+      for (View& v : views[static_cast<std::size_t>(j)]) v.renderer->set_shading(in_camera);
+    }
+    shading = sh;
+  }
+
+  // Region r of part i at pose x, seen from camera j: its normal turned
+  // towards the camera (the renderer is two-sided) and the direction to the
+  // camera, both in the left camera's frame.
+  std::pair<Eigen::Vector3d, Eigen::Vector3d> facing(int i, int r, int j,
+                                                     const Eigen::Isometry3d& x) const {
+    const Eigen::Vector3d centre = e[static_cast<std::size_t>(j)].inverse().translation();
+    const Eigen::Vector3d view = (centre - x.translation()).normalized();
+    Eigen::Vector3d n =
+        x.linear() * region_normal[static_cast<std::size_t>(i)][static_cast<std::size_t>(r)];
+    if (n.dot(view) < 0) n = -n;
+    return {n, view};
+  }
+
+  // The shading model's factor for a surface of normal n seen along view
+  // (the renderer's diffuse part: no highlights).
+  static double shade(const render::Shading& sh, const Eigen::Vector3d& n,
+                      const Eigen::Vector3d& view) {
+    const Eigen::Vector3d l =
+        sh.light_direction.squaredNorm() > 0 ? sh.light_direction.normalized() : view;
+    return sh.ambient + sh.diffuse * std::max(0.0, n.dot(l));
   }
 
   // Median of v (reordered); v not empty.
@@ -344,6 +401,19 @@ struct PhotometricTracker::Impl {
     return simplest(v, full, scaled);
   }
 
+  // Median image over median render of a region's samples (NaN where too
+  // few or too dark to say).
+  float ratio(const std::vector<Sample>& v) {
+    if (v.size() < 8) return NAN;
+    scratch.clear();
+    for (const Sample& p : v) scratch.push_back(p.t);
+    const float mt = median(scratch);
+    if (mt < 2) return NAN;
+    scratch.clear();
+    for (const Sample& p : v) scratch.push_back(p.i);
+    return median(scratch) / mt;
+  }
+
   // The robust spread (σ) of a region's samples about a map.
   float spread(const std::vector<Sample>& v, const Map& m) {
     scratch.clear();
@@ -409,9 +479,10 @@ struct PhotometricTracker::Impl {
       }
       auto& seen = s.seen[ju];
       for (int r = 0; r < nr; ++r) {
-        seen[static_cast<std::size_t>(r)] =
-            known ? fit_region(samples[static_cast<std::size_t>(r)])
-                  : guess_region(samples[static_cast<std::size_t>(r)]);
+        auto& v = samples[static_cast<std::size_t>(r)];
+        seen[static_cast<std::size_t>(r)] = known ? fit_region(v) : guess_region(v);
+        s.seen_ratio[ju][static_cast<std::size_t>(r)] = ratio(v);
+        s.seen_count[ju][static_cast<std::size_t>(r)] = static_cast<int>(v.size());
       }
       if (l == 0) {
         s.seen_at[ju] = x;
@@ -483,7 +554,135 @@ struct PhotometricTracker::Impl {
         }
         for (int k = 0; k < 4; ++k) g[k] = (1 - rate) * g[k] + rate * m[k];
       }
+      if (o.estimate_light) gather_light(i, static_cast<int>(j), x);
     }
+    if (o.estimate_light) estimate_light(i, x);
+  }
+
+  // Adds the last measurement of camera j to part i's light evidence: per
+  // region, image / albedo = ratio · (the shading it was rendered with), a
+  // row [1, n] where the current model lights the region, [1, 0] where it
+  // lies in shadow (ambient only).
+  void gather_light(int i, int j, const Eigen::Isometry3d& x) {
+    PartState& s = parts[static_cast<std::size_t>(i)];
+    const auto ju = static_cast<std::size_t>(j);
+    const auto keep = static_cast<double>(1 - o.light_rate);
+    s.light_info[ju] *= keep;
+    s.light_rhs[ju] *= keep;
+    s.light_ss[ju] *= keep;
+    for (std::size_t r = 0; r < s.seen_ratio[ju].size(); ++r) {
+      const float q = s.seen_ratio[ju][r];
+      if (!std::isfinite(q) || q <= 0) continue;
+      const auto [n, view] = facing(i, static_cast<int>(r), j, x);
+      const double model = shade(shading, n, view);
+      const Eigen::Vector3d l =
+          shading.light_direction.squaredNorm() > 0 ? shading.light_direction.normalized() : view;
+      Eigen::Vector4d row(1, 0, 0, 0);
+      if (n.dot(l) > 0) row.tail<3>() = n;
+      const double w = std::min(s.seen_count[ju][r], 2000);
+      s.light_info[ju] += w * row * row.transpose();
+      s.light_rhs[ju] += w * row * (q * model);
+      s.light_ss[ju] += w * (q * model) * (q * model);
+    }
+  }
+
+  // The shading `sh` as the coefficients of image / albedo = α + n·w for
+  // surfaces it lights, seen from camera j by part i (a headlight lights
+  // along the view).
+  Eigen::Vector4d as_light(const render::Shading& sh, int i, int j) const {
+    const Eigen::Vector3d centre = e[static_cast<std::size_t>(j)].inverse().translation();
+    const Eigen::Vector3d l =
+        sh.light_direction.squaredNorm() > 0
+            ? sh.light_direction.normalized()
+            : (centre - parts[static_cast<std::size_t>(i)].pose.translation()).normalized();
+    Eigen::Vector4d x;
+    x << sh.ambient, sh.diffuse * l;
+    return x;
+  }
+
+  // What light x leaves unexplained of part i's evidence in camera j, at the
+  // scale that fits it best: Σ w (s − k x·row)² minimised over k.
+  double unexplained(const PartState& s, std::size_t j, const Eigen::Vector4d& x) const {
+    const double xmx = x.dot(s.light_info[j] * x);
+    const double xb = x.dot(s.light_rhs[j]);
+    return xmx > 0 ? std::max(0.0, s.light_ss[j] - xb * xb / xmx) : s.light_ss[j];
+  }
+
+  // One light for the scene from the parts' and cameras' evidence: each fit
+  // image / albedo ≈ α + n·w (its own scale: albedo and exposure differ),
+  // normalised to α + |w| = 1, and averaged by weight, from those whose
+  // regions' normals spread enough to fix the light in every direction (the
+  // smallest eigenvalue of their weighted covariance at least
+  // light_min_spread²: a part at rest shows two or three faces, which say
+  // nothing of the light along their common edge). The light becomes the
+  // model where it explains the evidence clearly better (less than 0.7 of
+  // the variance the model leaves, and by more than 1 % of brightness) and
+  // differs from it by more than light_change_rad or 0.02 of ambient: the
+  // learned gains are then re-expressed against it and the templates
+  // rendered again.
+  void estimate_light(int tracked, const Eigen::Isometry3d& x) {
+    double weight = 0;
+    Eigen::Vector4d sum = Eigen::Vector4d::Zero();
+    for (std::size_t i = 0; i < parts.size(); ++i) {
+      const PartState& s = parts[i];
+      if (!s.started || s.provisional) continue;
+      for (std::size_t j = 0; j < kCameras; ++j) {
+        const Eigen::Matrix4d& m = s.light_info[j];
+        const double n = m(0, 0);
+        if (n < 50) continue;
+        const Eigen::Matrix3d spread =
+            (m.bottomRightCorner<3, 3>() - m.block<3, 1>(1, 0) * m.block<1, 3>(0, 1) / n) / n;
+        if (Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(spread).eigenvalues()[0] <
+            o.light_min_spread * o.light_min_spread)
+          continue;
+        const Eigen::Vector4d fit = m.ldlt().solve(s.light_rhs[j]);
+        const double total = fit[0] + fit.tail<3>().norm();
+        if (!fit.allFinite() || !(total > 0)) continue;
+        sum += n * fit / total;
+        weight += n;
+      }
+    }
+    if (weight <= 0) return;
+    sum /= weight;
+    const double diffuse = sum.tail<3>().norm();
+    if (!(diffuse > 0.05)) return;
+    render::Shading next = shading;
+    next.light_direction = sum.tail<3>() / diffuse;
+    next.ambient = std::clamp(sum[0], 0.0, 1.0);
+    next.diffuse = std::min(diffuse, 2.0);
+    next.specular = 0;
+    double now = 0, then = 0;
+    for (std::size_t i = 0; i < parts.size(); ++i) {
+      const PartState& s = parts[i];
+      if (!s.started || s.provisional) continue;
+      for (std::size_t j = 0; j < kCameras; ++j) {
+        if (s.light_info[j](0, 0) < 50) continue;
+        now += unexplained(s, j, as_light(shading, static_cast<int>(i), static_cast<int>(j)));
+        then += unexplained(s, j, as_light(next, static_cast<int>(i), static_cast<int>(j)));
+      }
+    }
+    if (!(then < 0.7 * now && now - then > 1e-4 * weight)) return;
+    const Eigen::Vector3d l0 = shading.light_direction.squaredNorm() > 0
+                                   ? shading.light_direction.normalized()
+                                   : Eigen::Vector3d(0, 0, -1);
+    const double turned = std::acos(std::clamp(l0.dot(next.light_direction), -1.0, 1.0));
+    if (turned < o.light_change_rad && std::abs(next.ambient - shading.ambient) < 0.02) return;
+    for (std::size_t i = 0; i < parts.size(); ++i) {
+      PartState& s = parts[i];
+      for (std::size_t j = 0; j < kCameras; ++j) {
+        for (std::size_t r = 0; r < s.gain[j].size(); ++r) {
+          Map& g = s.gain[j][r];
+          if (!std::isfinite(g[0]) || g[0] <= 0) continue;
+          const auto [n, view] =
+              facing(static_cast<int>(i), static_cast<int>(r), static_cast<int>(j),
+                     static_cast<int>(i) == tracked ? x : s.pose);
+          const double after = shade(next, n, view);
+          if (after > 1e-3) g[0] = static_cast<float>(g[0] * shade(shading, n, view) / after);
+        }
+        for (Template& t : s.templates[j]) t.valid = false;
+      }
+    }
+    set_shading(next);
   }
 
   View& view(int j, int l) {

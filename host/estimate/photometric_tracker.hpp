@@ -36,6 +36,7 @@
 
 #include "host/estimate/stereo_estimator.hpp"
 #include "host/render/part_renderer.hpp"
+#include "host/render/shading.hpp"
 
 namespace vvs::estimate {
 
@@ -111,6 +112,20 @@ struct PhotometricOptions {
   // of the pose (the step's Mahalanobis length under the fit's own
   // information) ends the level: further steps cannot change the estimate.
   double stop_step_std = 0.02;
+  // The templates' light model (render/shading.hpp), its light direction in
+  // the left camera's frame: the headlight by default. With estimate_light
+  // (and learn_appearance), one directional light for the scene is estimated
+  // from how bright each flat region of the tracked parts is against its
+  // normal, and becomes the model where it differs from it by more than
+  // light_change_rad or 0.02 of ambient: as a part turns, its faces then
+  // brighten and darken as the images do, and the learned gains per region
+  // stay what they were. light_rate: the share of each tracked frame in the
+  // evidence.
+  render::Shading shading;
+  bool estimate_light = true;
+  double light_rate = 0.1;
+  double light_change_rad = 0.017;  // about 1°
+  double light_min_spread = 0.06;   // rad, about 3.4°
 };
 
 class PhotometricTracker final : public StereoEstimator {
