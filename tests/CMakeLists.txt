@@ -251,7 +251,7 @@ if(VVS_BUILD_HOST)
   # Pose estimators on synthetic stereo frames (issue 7).
   vvs_add_gtest(test_estimators LABEL estimate
     SOURCES estimate/test_photometric_tracker.cpp estimate/test_paper_vvs.cpp
-            estimate/test_paper_math.cpp
+            estimate/test_paper_math.cpp estimate/test_track_report.cpp
     LIBS vvs_estimate)
 endif()
 

@@ -17,6 +17,9 @@ PoseError pose_error(const Eigen::Isometry3d& e, const Eigen::Isometry3d& g) {
 
 void ErrorStats::add(const PoseError& e) {
   ++n_;
+  if (e.translation_m.cwiseAbs().maxCoeff() > 1e-3 ||
+      e.rotation_rad.cwiseAbs().maxCoeff() > std::numbers::pi / 180)
+    ++wrong_;
   for (int i = 0; i < 3; ++i) {
     const auto k = static_cast<std::size_t>(i);
     sum_[k] += std::abs(e.translation_m[i]);
@@ -38,10 +41,10 @@ std::string ErrorStats::summary() const {
   char s[320];
   std::snprintf(s, sizeof s,
                 "mean %.3f %.3f %.3f mm | %.3f %.3f %.3f deg; max %.3f %.3f %.3f mm | %.3f %.3f "
-                "%.3f deg; tracked %d/%d",
+                "%.3f deg; tracked %d/%d, wrong %d",
                 m[0] * 1e3, m[1] * 1e3, m[2] * 1e3, m[3] * deg, m[4] * deg, m[5] * deg,
                 max_[0] * 1e3, max_[1] * 1e3, max_[2] * 1e3, max_[3] * deg, max_[4] * deg,
-                max_[5] * deg, n_, frames());
+                max_[5] * deg, n_, frames(), wrong_);
   return s;
 }
 

@@ -22,20 +22,23 @@ struct PoseError {
 
 PoseError pose_error(const Eigen::Isometry3d& estimate, const Eigen::Isometry3d& truth);
 
-// Mean and max of |error| per axis over the frames added, and the tracked share.
+// Mean and max of |error| per axis over the frames added, the tracked share,
+// and the tracked frames that are wrong: off by more than 1 mm or 1 deg on an
+// axis (a tracker should report such a pose lost).
 class ErrorStats {
  public:
   void add(const PoseError& e);
   void add_lost() { ++lost_; }
   int frames() const { return n_ + lost_; }
   int tracked() const { return n_; }
+  int wrong() const { return wrong_; }
   std::array<double, 6> mean_abs() const;  // x y z (m), rx ry rz (rad)
   std::array<double, 6> max_abs() const { return max_; }
-  // "mean x y z mm | rx ry rz deg; max ...; tracked k/n"
+  // "mean x y z mm | rx ry rz deg; max ...; tracked k/n, wrong w"
   std::string summary() const;
 
  private:
-  int n_ = 0, lost_ = 0;
+  int n_ = 0, lost_ = 0, wrong_ = 0;
   std::array<double, 6> sum_{}, max_{};
 };
 

@@ -80,6 +80,44 @@ TEST_F(EstimatorTest, OursIsNotBiasedByALampAwayFromTheCameras) {
   EXPECT_GT(std::max(mm_fixed[0], mm_fixed[1]) + lost_fixed, std::max(mm[0], mm[1]));
 }
 
+// The jack turns 81° along the Table II path under a lamp 21° off the optical
+// axis, with highlights: gains learned per face at one pose go stale as the
+// faces turn. Estimating the scene's light keeps every frame tracked and
+// right (within 1 mm and 1° per axis); with the headlight model kept, the jack
+// is lost on the way (100 of 140 frames tracked when this was written).
+TEST_F(EstimatorTest, OursFollowsAPartTurningUnderALampAwayFromTheCameras) {
+  auto s = testing::spec("plug-jack", "table2", 2, 2, 0);
+  s.fps = 10;
+  s.shading.light_direction = Eigen::Vector3d(0.18, 0.31, -0.93);
+  s.shading.ambient = 0.3;
+  s.shading.diffuse = 0.8;
+  s.shading.specular = 0.25;
+  s.shading.shininess = 30;
+  const auto track_with = [&](const Settings& settings) {
+    std::vector<ErrorStats> stats(2);
+    run(
+        s, "ours", [](const Eigen::Isometry3d& x) { return x; },
+        [&](int, int, const synth::StereoFrame& f, const std::vector<PartEstimate>& out) {
+          for (std::size_t i = 0; i < out.size(); ++i) {
+            if (out[i].tracked)
+              stats[i].add(pose_error(out[i].camera_T_part, f.truth.camera_T_part[i]));
+            else
+              stats[i].add_lost();
+          }
+        },
+        settings);
+    return stats;
+  };
+  const auto lit = track_with({});
+  for (const ErrorStats& st : lit) {
+    EXPECT_EQ(st.tracked(), st.frames()) << st.summary();
+    EXPECT_EQ(st.wrong(), 0) << st.summary();
+  }
+  const auto headlight = track_with({{"estimate_light", "false"}});
+  EXPECT_LT(headlight[0].tracked() - headlight[0].wrong(), lit[0].tracked())
+      << headlight[0].summary();
+}
+
 TEST_F(EstimatorTest, OursTracksTheFastTableTwoMotionInEveryFrame) {
   // The Table II path in 3.5 s, at 25 frames/s: up to 4 mm and 2° per frame.
   auto s = testing::spec("cd", "table2-fast", 2, 2, 0);
