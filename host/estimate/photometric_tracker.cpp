@@ -53,6 +53,10 @@ struct View {  // one camera at one pyramid level
 
 struct PartState {
   bool started = false, lost = false, has_prev = false;
+  // Where the part last stood still (tracked, barely moved since the frame
+  // before): the search while lost covers it too.
+  Eigen::Isometry3d rest = Eigen::Isometry3d::Identity();
+  bool has_rest = false;
   bool measured = false;  // `pose` came from tracking (not from start())
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity(), prev = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d last_good = Eigen::Isometry3d::Identity();
@@ -1095,7 +1099,10 @@ struct PhotometricTracker::Impl {
     }
   }
 
-  // Grid search around the last good pose on the coarsest level.
+  // Grid search around the last good pose on the coarsest level, and around
+  // where the part last stood still when that is elsewhere: a part that left
+  // the view fast was last seen far along its way out, and comes back to
+  // where it stood (its fixture) as often as to where it was lost.
   Eigen::Isometry3d search(int i) {
     PartState& s = parts[static_cast<std::size_t>(i)];
     const int l = o.levels - 1;
@@ -1122,11 +1129,16 @@ struct PhotometricTracker::Impl {
       std::sort(kept.begin(), kept.end(),
                 [](const auto& a, const auto& b) { return a.first < b.first; });
     };
-    for (int dy = -n; dy <= n; ++dy) {
-      for (int dx = -n; dx <= n; ++dx) {
-        Eigen::Isometry3d x = s.last_good;
-        x.translation() += Eigen::Vector3d(dx * o.search_step_m, dy * o.search_step_m, 0);
-        consider(x, true);
+    std::array<const Eigen::Isometry3d*, 2> centres{&s.last_good, nullptr};
+    if (s.has_rest && moved(s.rest, s.last_good, o.search_radius_m / 2, 1e9)) centres[1] = &s.rest;
+    for (const Eigen::Isometry3d* centre : centres) {
+      if (centre == nullptr) continue;
+      for (int dy = -n; dy <= n; ++dy) {
+        for (int dx = -n; dx <= n; ++dx) {
+          Eigen::Isometry3d x = *centre;
+          x.translation() += Eigen::Vector3d(dx * o.search_step_m, dy * o.search_step_m, 0);
+          consider(x, true);
+        }
       }
     }
     const double step =
@@ -1234,6 +1246,11 @@ struct PhotometricTracker::Impl {
       if (o.learn_appearance && clean) learn(i, x, o.appearance_rate);
       s.typical_correlation =
           s.measured ? 0.9 * s.typical_correlation + 0.1 * correlation : correlation;
+      if (s.measured && !s.lost &&
+          !moved(x, s.last_frame, o.refresh_translation_m, o.refresh_rotation_rad)) {
+        s.rest = x;
+        s.has_rest = true;
+      }
       s.prev = s.last_frame;               // the last frame's result (s.pose may be predicted)
       s.has_prev = s.measured && !s.lost;  // a start pose gives no velocity
       s.measured = true;
@@ -1267,6 +1284,8 @@ void PhotometricTracker::start(int part, const Eigen::Isometry3d& camera_T_part)
   PartState& s = impl_->parts[static_cast<std::size_t>(part)];
   s.started = true;
   s.lost = false;
+  s.rest = camera_T_part;
+  s.has_rest = true;
   s.has_prev = false;
   s.measured = false;
   s.pose = s.last_good = s.last_frame = camera_T_part;

@@ -196,6 +196,37 @@ TEST_F(EstimatorTest, OursReportsLossWhenThePartLeavesAndRecoversWhenItReturns) 
   EXPECT_TRUE(tracked_at_end) << "tracking must recover when the part is back";
 }
 
+// A part last seen far from where it stood (it left the view fast, or the
+// estimate was moved by a wrong motion) and then back on its fixture: the
+// search while lost covers where it last stood still, not only the last good
+// pose 150 mm away (beyond the 60 mm search radius).
+TEST_F(EstimatorTest, OursFindsAPartBackWhereItLastStoodStill) {
+  synth::Generator g(ctx, testing::spec("plug-jack", "static", 2, 2, 16));
+  auto est = make_estimator("ours", ctx, g.rig(), testing::meshes(g.info()));
+  synth::StereoFrame f;
+  g.frame(0, f);
+  for (std::size_t i = 0; i < f.truth.camera_T_part.size(); ++i)
+    est->start(static_cast<int>(i), f.truth.camera_T_part[i]);
+  std::vector<PartEstimate> out;
+  int lost = 0;
+  for (int k = 1; k < g.info().frames; ++k) {
+    if (k == 6)  // the jack's estimate sent 150 mm away
+      est->predict_motion(0, Eigen::Isometry3d(Eigen::Translation3d(0.15, 0, 0)));
+    g.frame(k, f);
+    est->track(f.left, f.right, out);
+    lost += out[0].tracked ? 0 : 1;
+    if (out[0].tracked) {
+      const PoseError e = pose_error(out[0].camera_T_part, f.truth.camera_T_part[0]);
+      EXPECT_LT(e.translation_m.cwiseAbs().maxCoeff(), 1e-3) << "frame " << k;
+    }
+  }
+  EXPECT_GE(lost, 1) << "the jack's estimate was 150 mm off: it must be reported lost";
+  ASSERT_TRUE(out[0].tracked) << "the jack was never found back";
+  g.frame(g.info().frames - 1, f);
+  const PoseError e = pose_error(out[0].camera_T_part, f.truth.camera_T_part[0]);
+  EXPECT_LT(e.translation_m.cwiseAbs().maxCoeff(), 0.1e-3);
+}
+
 TEST_F(EstimatorTest, OursNeverReportsAWrongPoseAsTrackedUnderOcclusion) {
   // A bar sweeps across the CD and hides its label: the spin about its axis
   // is then unobserved. Frames may be reported lost, never wrong.
