@@ -24,8 +24,10 @@
 // that are not at the camera do not bias the pose.
 // Loss: too few points in the images, too few inliers, a template/image
 // correlation too low, or a too uncertain position or orientation. While lost, each frame searches
-// a grid of positions, then of orientations at the best positions, around the last good pose on
-// the coarsest level and refines the best.
+// a grid of positions, then of orientations at the best positions, around the last good pose
+// (and where the part last stood still) on the coarsest level and refines the best.
+// The templates' shading starts as a model (the headlight) and becomes the
+// scene's light as the images show it (estimate_light).
 //
 // Thread rule: the GlContext's owner only. track() reuses its scratch buffers
 // across frames; it is host code, not real-time code (no allocation test).
