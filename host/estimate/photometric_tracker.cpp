@@ -167,7 +167,8 @@ struct PhotometricTracker::Impl {
   std::vector<int> region_count;
   std::vector<std::vector<Eigen::Vector3d>> region_normal;
   // The templates' light model now (the light direction in the left camera's
-  // frame): o.shading until the images say otherwise.
+  // frame): o.shading until the images say otherwise. The scene's, not a
+  // part's: start() keeps it.
   render::Shading shading;
   struct Sample {
     float t, i;  // render, image
