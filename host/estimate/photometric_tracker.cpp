@@ -274,21 +274,29 @@ struct PhotometricTracker::Impl {
   // camera, both in the left camera's frame.
   std::pair<Eigen::Vector3d, Eigen::Vector3d> facing(int i, int r, int j,
                                                      const Eigen::Isometry3d& x) const {
-    const Eigen::Vector3d centre = e[static_cast<std::size_t>(j)].inverse().translation();
-    const Eigen::Vector3d view = (centre - x.translation()).normalized();
+    const Eigen::Vector3d view = view_from(x, j);
     Eigen::Vector3d n =
         x.linear() * region_normal[static_cast<std::size_t>(i)][static_cast<std::size_t>(r)];
     if (n.dot(view) < 0) n = -n;
     return {n, view};
   }
 
+  // The direction from a part at x to camera j, left camera frame.
+  Eigen::Vector3d view_from(const Eigen::Isometry3d& x, int j) const {
+    return (e[static_cast<std::size_t>(j)].inverse().translation() - x.translation()).normalized();
+  }
+
+  // Towards the light of `sh` from a surface seen along `view` (a headlight
+  // lights along the view).
+  static Eigen::Vector3d towards_light(const render::Shading& sh, const Eigen::Vector3d& view) {
+    return sh.light_direction.squaredNorm() > 0 ? sh.light_direction.normalized() : view;
+  }
+
   // The shading model's factor for a surface of normal n seen along view
   // (the renderer's diffuse part: no highlights).
   static double shade(const render::Shading& sh, const Eigen::Vector3d& n,
                       const Eigen::Vector3d& view) {
-    const Eigen::Vector3d l =
-        sh.light_direction.squaredNorm() > 0 ? sh.light_direction.normalized() : view;
-    return sh.ambient + sh.diffuse * std::max(0.0, n.dot(l));
+    return sh.ambient + sh.diffuse * std::max(0.0, n.dot(towards_light(sh, view)));
   }
 
   // Median of v (reordered); v not empty.
@@ -580,10 +588,8 @@ struct PhotometricTracker::Impl {
       if (!std::isfinite(q) || q <= 0) continue;
       const auto [n, view] = facing(i, static_cast<int>(r), j, x);
       const double model = shade(shading, n, view);
-      const Eigen::Vector3d l =
-          shading.light_direction.squaredNorm() > 0 ? shading.light_direction.normalized() : view;
       Eigen::Vector4d row(1, 0, 0, 0);
-      if (n.dot(l) > 0) row.tail<3>() = n;
+      if (n.dot(towards_light(shading, view)) > 0) row.tail<3>() = n;
       const double w = std::min(s.seen_count[ju][r], 2000);
       s.light_info[ju] += w * row * row.transpose();
       s.light_rhs[ju] += w * row * (q * model);
@@ -595,11 +601,8 @@ struct PhotometricTracker::Impl {
   // surfaces it lights, seen from camera j by part i (a headlight lights
   // along the view).
   Eigen::Vector4d as_light(const render::Shading& sh, int i, int j) const {
-    const Eigen::Vector3d centre = e[static_cast<std::size_t>(j)].inverse().translation();
     const Eigen::Vector3d l =
-        sh.light_direction.squaredNorm() > 0
-            ? sh.light_direction.normalized()
-            : (centre - parts[static_cast<std::size_t>(i)].pose.translation()).normalized();
+        towards_light(sh, view_from(parts[static_cast<std::size_t>(i)].pose, j));
     Eigen::Vector4d x;
     x << sh.ambient, sh.diffuse * l;
     return x;
@@ -667,9 +670,7 @@ struct PhotometricTracker::Impl {
       }
     }
     if (!(then < 0.7 * now && now - then > 1e-4 * weight)) return;
-    const Eigen::Vector3d l0 = shading.light_direction.squaredNorm() > 0
-                                   ? shading.light_direction.normalized()
-                                   : Eigen::Vector3d(0, 0, -1);
+    const Eigen::Vector3d l0 = towards_light(shading, -Eigen::Vector3d::UnitZ());
     const double turned = std::acos(std::clamp(l0.dot(next.light_direction), -1.0, 1.0));
     if (turned < o.light_change_rad && std::abs(next.ambient - shading.ambient) < 0.02) return;
     for (std::size_t i = 0; i < parts.size(); ++i) {
