@@ -80,7 +80,8 @@ target_link_libraries(vvs_capture PUBLIC vvs_sequence vvs_shm_frames OpenCV::cor
 # The vision server's pipeline: set-up, the quality gate, the controller link,
 # per-frame logs, overlay, teaching.
 add_library(vvs_server server/servo_gate.cpp server/controller_link.cpp server/vision_setup.cpp
-                       server/frame_log.cpp server/overlay.cpp server/vision_pipeline.cpp
+                       server/frame_log.cpp server/frame_step.cpp server/overlay.cpp
+                       server/vision_pipeline.cpp
                        server/teach.cpp)
 target_link_libraries(vvs_server PUBLIC vvs_host vvs_capture vvs_estimate vvs_pbvs
                                  PRIVATE vvs_common spdlog::spdlog OpenCV::imgproc

@@ -54,6 +54,10 @@ if(VVS_BUILD_HOST)
             host/pbvs/test_taught_pose.cpp host/capture/test_stereo_pairer.cpp host/server/test_servo_gate.cpp
             host/server/test_controller_link.cpp host/pbvs/test_part_velocity.cpp
     LIBS vvs_host vvs_pbvs vvs_common vvs_server)
+  # The per-frame step on a recorded sequence, its commands over a loopback link.
+  vvs_add_gtest(test_frame_step LABEL vision
+    SOURCES host/server/test_frame_step.cpp
+    LIBS vvs_server vvs_synth vvs_host vvs_transport)
   vvs_add_gtest(test_camera_sources LABEL vision
     SOURCES host/capture/test_camera_sources.cpp host/server/test_overlay.cpp
     LIBS vvs_capture vvs_synth vvs_server OpenCV::imgcodecs OpenCV::imgproc)

@@ -35,6 +35,9 @@ TaughtPose load_taught_pose(const std::filesystem::path& file) {
 void save_taught_pose(const std::filesystem::path& file, const TaughtPose& t) {
   if (!t.f_T_m.matrix().allFinite())
     throw std::invalid_argument("save_taught_pose: the pose is not finite");
+  // What load_taught_pose requires, so that no saved file is one it refuses.
+  if (t.object_m.empty() || t.object_f.empty() || t.taught_at.empty())
+    throw std::invalid_argument("save_taught_pose: object_m, object_f and taught_at must be set");
   for (const std::string* s :
        {&t.object_m, &t.object_f, &t.taught_at, &t.left_image, &t.right_image})
     for (const char c : *s)

@@ -32,7 +32,7 @@ struct TaughtPose {
 // Throws vvs::ConfigError naming the file and key.
 TaughtPose load_taught_pose(const std::filesystem::path& file);
 // Throws std::system_error (the old file is then untouched), or
-// std::invalid_argument for a pose that is not finite.
+// std::invalid_argument for a pose that is not finite or a name or time left empty.
 void save_taught_pose(const std::filesystem::path& file, const TaughtPose& pose);
 
 }  // namespace vvs::pbvs

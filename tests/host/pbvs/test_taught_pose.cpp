@@ -96,6 +96,13 @@ TEST(TaughtPose, BrokenFilesAreRefusedNamingTheKey) {
   bad = example(0);
   bad.object_m = "pl\"ug";
   EXPECT_THROW(save_taught_pose(f, bad), std::invalid_argument);
+  // What the reader refuses, the writer never writes.
+  bad = example(0);
+  bad.taught_at.clear();
+  EXPECT_THROW(save_taught_pose(f, bad), std::invalid_argument);
+  bad = example(0);
+  bad.object_f.clear();
+  EXPECT_THROW(save_taught_pose(f, bad), std::invalid_argument);
 }
 
 TEST(TaughtPose, AWriterKilledMidWriteLeavesOneWholeVersion) {
