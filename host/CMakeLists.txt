@@ -65,7 +65,7 @@ target_link_libraries(vvs-synth PRIVATE vvs_synth CLI11::CLI11 vvs_warnings)
 # Pose estimation: the paper's estimators, ours, and their reports.
 add_library(vvs_estimate estimate/track_report.cpp estimate/photometric_tracker.cpp
                          estimate/make_estimator.cpp estimate/paper_math.cpp estimate/paper_vvs.cpp)
-target_link_libraries(vvs_estimate PUBLIC vvs_sequence vvs_part_renderer Eigen3::Eigen
+target_link_libraries(vvs_estimate PUBLIC vvs_sequence vvs_part_renderer vvs_common Eigen3::Eigen
                                    PRIVATE OpenCV::imgproc vvs_warnings)
 
 add_executable(vvs-track estimate/vvs_track_main.cpp)
@@ -107,7 +107,7 @@ target_link_libraries(vvs_calib PUBLIC vvs_camera OpenCV::core Eigen3::Eigen
 
 # vision-server's configuration (it reads the camera-to-base file vvs-calibrate writes).
 add_library(vvs_host server/host_config.cpp)
-target_link_libraries(vvs_host PUBLIC vvs_transport vvs_pbvs PRIVATE vvs_common vvs_calib vvs_warnings)
+target_link_libraries(vvs_host PUBLIC vvs_transport vvs_pbvs vvs_estimate PRIVATE vvs_common vvs_calib vvs_warnings)
 
 add_executable(vvs-calibrate calib/vvs_calibrate_main.cpp)
 target_link_libraries(vvs-calibrate PRIVATE vvs_calib CLI11::CLI11 OpenCV::imgcodecs vvs_warnings)

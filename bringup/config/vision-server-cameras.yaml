@@ -36,8 +36,8 @@ parts:                        # initial: pose (position_mm, rpy_deg in Σ_L) | b
     position_mm: [454.4, 17.7, 255.1]
     rpy_deg: [-30.09, 4.33, 177.50]
 estimator:
-  method: ours                # ours | paper-wls | paper-hybrid | paper-hybrid-lsq
-  settings: []                # method options as key=value, e.g. ["levels=2"]
+  method: ours                # ours (alias gn) | paper-wls | paper-hybrid | paper-hybrid-lsq
+  settings: {}                # the method's options by name, typed, e.g. {levels: 2}
 pbvs:
   gain: 0.3                   # λ per command, [0.001, 1]
   fine_gain: 0                # λ at the goal, falling linearly from gain inside fine_mm /

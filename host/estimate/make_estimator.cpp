@@ -1,185 +1,125 @@
-#include <cstdlib>
-#include <stdexcept>
-#include <string>
 #include <utility>
 
-#include "host/estimate/paper_vvs.hpp"
-#include "host/estimate/photometric_tracker.hpp"
+#include "host/estimate/estimator_config.hpp"
 
 namespace vvs::estimate {
 namespace {
 
-double number(const std::string& key, const std::string& v, double lo, double hi) {
-  char* end = nullptr;
-  const double x = std::strtod(v.c_str(), &end);
-  if (v.empty() || *end != '\0' || !(x >= lo && x <= hi))
-    throw std::invalid_argument("setting " + key + "=" + v + ": expected a number in [" +
-                                std::to_string(lo) + ", " + std::to_string(hi) + "]");
-  return x;
+// Each setting keeps its default unless given. Ranges are what the estimators
+// work with, not what they were tuned at.
+template <class T>
+void integer(ConfigSection& s, std::string_view key, T& out, std::int64_t lo, std::int64_t hi) {
+  out = static_cast<T>(s.integer(key, lo, hi, out));
+}
+void number(ConfigSection& s, std::string_view key, double& out, double lo, double hi) {
+  out = s.number(key, lo, hi, out);
+}
+void boolean(ConfigSection& s, std::string_view key, bool& out) {
+  out = s.boolean(key, out);
 }
 
-// Three numbers separated by commas: "x,y,z".
-Eigen::Vector3d vector3(const std::string& key, const std::string& v) {
-  Eigen::Vector3d out;
-  std::size_t at = 0;
-  for (int c = 0; c < 3; ++c) {
-    const std::size_t comma = c < 2 ? v.find(',', at) : v.size();
-    if (comma == std::string::npos)
-      throw std::invalid_argument("setting " + key + "=" + v + ": expected x,y,z");
-    out[c] = number(key, v.substr(at, comma - at), -1e6, 1e6);
-    at = comma + 1;
+void read_ours(ConfigSection& s, PhotometricOptions& o) {
+  integer(s, "levels", o.levels, 1, 5);
+  integer(s, "max_iterations", o.max_iterations, 1, 1000);
+  integer(s, "max_points", o.max_points, 20, 1'000'000);
+  integer(s, "cell_px", o.cell_px, 1, 64);
+  integer(s, "template_supersample", o.template_supersample, 1, 4);
+  number(s, "smoothing_sigma", o.smoothing_sigma, 0, 10);
+  number(s, "final_translation_m", o.final_translation_m, 0, 1);
+  number(s, "final_rotation_rad", o.final_rotation_rad, 0, 3.2);
+  integer(s, "final_rerenders", o.final_rerenders, 0, 100);
+  number(s, "min_gradient", o.min_gradient, 0, 1000);
+  number(s, "refresh_translation_m", o.refresh_translation_m, 0, 1);
+  number(s, "refresh_rotation_rad", o.refresh_rotation_rad, 0, 3.2);
+  number(s, "tukey_c", o.tukey_c, 1, 1000);
+  number(s, "min_sigma", o.min_sigma, 0.01, 255);
+  boolean(s, "photometric", o.photometric);
+  boolean(s, "predict", o.predict);
+  number(s, "min_valid_fraction", o.min_valid_fraction, 0, 1);
+  number(s, "min_inlier_fraction", o.min_inlier_fraction, 0, 1);
+  number(s, "min_correlation", o.min_correlation, -1, 1);
+  number(s, "coarse_below_correlation", o.coarse_below_correlation, -1, 1);
+  number(s, "max_rotation_std_rad", o.max_rotation_std_rad, 0, 10);
+  number(s, "max_position_std_m", o.max_position_std_m, 0, 10);
+  number(s, "search_radius_m", o.search_radius_m, 0, 1);
+  number(s, "search_step_m", o.search_step_m, 1e-4, 1);
+  number(s, "search_rotation_rad", o.search_rotation_rad, 0, 3.2);
+  integer(s, "search_rotation_steps", o.search_rotation_steps, 0, 10);
+  boolean(s, "learn_appearance", o.learn_appearance);
+  number(s, "region_angle_rad", o.region_angle_rad, 0, 3.2);
+  number(s, "appearance_rate", o.appearance_rate, 0, 1);
+  number(s, "stop_step_std", o.stop_step_std, 0, 100);
+  if (s.has("light_direction")) {
+    const auto d = s.numbers<3>("light_direction", -1e6, 1e6);
+    o.shading.light_direction = Eigen::Vector3d(d[0], d[1], d[2]);
   }
-  return out;
+  number(s, "ambient", o.shading.ambient, 0, 1);
+  number(s, "diffuse", o.shading.diffuse, 0, 2);
+  number(s, "specular", o.shading.specular, 0, 1);
+  number(s, "shininess", o.shading.shininess, 1, 1000);
+  boolean(s, "estimate_light", o.estimate_light);
+  number(s, "light_rate", o.light_rate, 0, 1);
+  number(s, "light_change_rad", o.light_change_rad, 0, 3.2);
+  number(s, "light_min_spread", o.light_min_spread, 0, 1);
 }
 
-bool boolean(const std::string& key, const std::string& v) {
-  if (v == "true" || v == "1") return true;
-  if (v == "false" || v == "0") return false;
-  throw std::invalid_argument("setting " + key + "=" + v + ": expected true or false");
+void read_paper(ConfigSection& s, PaperOptions& o) {
+  integer(s, "max_iterations", o.max_iterations, 1, 10000);
+  number(s, "h_t", o.h_t, 1e-7, 0.1);
+  number(s, "h_r", o.h_r, 1e-6, 0.5);
+  number(s, "eta_t", o.eta_t, 1e-20, 1);
+  number(s, "eta_r", o.eta_r, 1e-20, 1);
+  number(s, "min_step_t", o.min_step_t, 0, 1);
+  number(s, "min_step_r", o.min_step_r, 0, 1);
+  integer(s, "roi_margin_px", o.roi_margin_px, 0, 1000);
 }
 
-PhotometricOptions photometric_options(const Settings& settings) {
-  PhotometricOptions o;
-  for (const auto& [k, v] : settings) {
-    if (k == "levels")
-      o.levels = static_cast<int>(number(k, v, 1, 5));
-    else if (k == "max_iterations")
-      o.max_iterations = static_cast<int>(number(k, v, 1, 1000));
-    else if (k == "max_points")
-      o.max_points = static_cast<int>(number(k, v, 20, 1e6));
-    else if (k == "cell_px")
-      o.cell_px = static_cast<int>(number(k, v, 1, 64));
-    else if (k == "template_supersample")
-      o.template_supersample = static_cast<int>(number(k, v, 1, 4));
-    else if (k == "smoothing_sigma")
-      o.smoothing_sigma = number(k, v, 0, 10);
-    else if (k == "final_translation_m")
-      o.final_translation_m = number(k, v, 0, 1);
-    else if (k == "final_rotation_rad")
-      o.final_rotation_rad = number(k, v, 0, 3.2);
-    else if (k == "final_rerenders")
-      o.final_rerenders = static_cast<int>(number(k, v, 0, 100));
-    else if (k == "min_gradient")
-      o.min_gradient = number(k, v, 0, 1000);
-    else if (k == "refresh_translation_m")
-      o.refresh_translation_m = number(k, v, 0, 1);
-    else if (k == "refresh_rotation_rad")
-      o.refresh_rotation_rad = number(k, v, 0, 3.2);
-    else if (k == "tukey_c")
-      o.tukey_c = number(k, v, 1, 1000);
-    else if (k == "min_sigma")
-      o.min_sigma = number(k, v, 0.01, 255);
-    else if (k == "photometric")
-      o.photometric = boolean(k, v);
-    else if (k == "predict")
-      o.predict = boolean(k, v);
-    else if (k == "min_valid_fraction")
-      o.min_valid_fraction = number(k, v, 0, 1);
-    else if (k == "min_inlier_fraction")
-      o.min_inlier_fraction = number(k, v, 0, 1);
-    else if (k == "min_correlation")
-      o.min_correlation = number(k, v, -1, 1);
-    else if (k == "coarse_below_correlation")
-      o.coarse_below_correlation = number(k, v, -1, 1);
-    else if (k == "max_rotation_std_rad")
-      o.max_rotation_std_rad = number(k, v, 0, 10);
-    else if (k == "max_position_std_m")
-      o.max_position_std_m = number(k, v, 0, 10);
-    else if (k == "search_radius_m")
-      o.search_radius_m = number(k, v, 0, 1);
-    else if (k == "search_step_m")
-      o.search_step_m = number(k, v, 1e-4, 1);
-    else if (k == "search_rotation_rad")
-      o.search_rotation_rad = number(k, v, 0, 3.2);
-    else if (k == "search_rotation_steps")
-      o.search_rotation_steps = static_cast<int>(number(k, v, 0, 10));
-    else if (k == "learn_appearance")
-      o.learn_appearance = boolean(k, v);
-    else if (k == "region_angle_rad")
-      o.region_angle_rad = number(k, v, 0, 3.2);
-    else if (k == "appearance_rate")
-      o.appearance_rate = number(k, v, 0, 1);
-    else if (k == "stop_step_std")
-      o.stop_step_std = number(k, v, 0, 100);
-    else if (k == "light_direction")
-      o.shading.light_direction = vector3(k, v);
-    else if (k == "ambient")
-      o.shading.ambient = number(k, v, 0, 1);
-    else if (k == "diffuse")
-      o.shading.diffuse = number(k, v, 0, 2);
-    else if (k == "specular")
-      o.shading.specular = number(k, v, 0, 1);
-    else if (k == "shininess")
-      o.shading.shininess = number(k, v, 1, 1000);
-    else if (k == "estimate_light")
-      o.estimate_light = boolean(k, v);
-    else if (k == "light_rate")
-      o.light_rate = number(k, v, 0, 1);
-    else if (k == "light_change_rad")
-      o.light_change_rad = number(k, v, 0, 3.2);
-    else if (k == "light_min_spread")
-      o.light_min_spread = number(k, v, 0, 1);
-    else
-      throw std::invalid_argument("unknown setting '" + k + "' for method ours");
-  }
-  return o;
-}
-
-PaperOptions paper_options(std::string mode, const Settings& settings) {
-  PaperOptions o;
-  o.mode = std::move(mode);
-  for (const auto& [k, v] : settings) {
-    if (k == "max_iterations")
-      o.max_iterations = static_cast<int>(number(k, v, 1, 10000));
-    else if (k == "h_t")
-      o.h_t = number(k, v, 1e-7, 0.1);
-    else if (k == "h_r")
-      o.h_r = number(k, v, 1e-6, 0.5);
-    else if (k == "eta_t")
-      o.eta_t = number(k, v, 1e-20, 1);
-    else if (k == "eta_r")
-      o.eta_r = number(k, v, 1e-20, 1);
-    else if (k == "min_step_t")
-      o.min_step_t = number(k, v, 0, 1);
-    else if (k == "min_step_r")
-      o.min_step_r = number(k, v, 0, 1);
-    else if (k == "roi_margin_px")
-      o.roi_margin_px = static_cast<int>(number(k, v, 0, 1000));
-    else
-      throw std::invalid_argument("unknown setting '" + k + "' for the paper's methods");
-  }
-  return o;
+bool is_ours(std::string_view method) {
+  return method == "ours" || method == "gn";
 }
 
 }  // namespace
 
-std::pair<std::string, std::string> parse_setting(std::string_view text) {
-  const auto eq = text.find('=');
-  if (eq == std::string_view::npos || eq == 0)
-    throw std::invalid_argument("setting '" + std::string(text) + "': expected key=value");
-  return {std::string(text.substr(0, eq)), std::string(text.substr(eq + 1))};
-}
-
-void check_settings(std::string_view method, const Settings& settings) {
-  if (method == "ours" || method == "gn") {
-    photometric_options(settings);
-  } else if (method == "paper-wls" || method == "paper-hybrid" || method == "paper-hybrid-lsq") {
-    paper_options(std::string(method.substr(6)), settings);
-  } else {
-    throw std::invalid_argument("unknown method '" + std::string(method) +
-                                "' (ours, paper-wls, paper-hybrid, paper-hybrid-lsq)");
+EstimatorConfig read_estimator_config(ConfigSection& section) {
+  EstimatorConfig c;
+  c.method = section.choice(
+      "method", {"ours", "gn", "paper-wls", "paper-hybrid", "paper-hybrid-lsq"}, "ours");
+  if (!is_ours(c.method)) c.paper.mode = c.method.substr(std::string_view("paper-").size());
+  if (auto s = section.optional_section("settings")) {
+    if (is_ours(c.method))
+      read_ours(*s, c.ours);
+    else
+      read_paper(*s, c.paper);
   }
+  return c;
 }
 
-std::unique_ptr<StereoEstimator> make_estimator(std::string_view method, render::GlContext& context,
+EstimatorConfig estimator_config(std::string_view method,
+                                 const std::vector<std::string>& key_values) {
+  std::string yaml = "method: \"" + std::string(method) + "\"\nsettings:\n";
+  if (key_values.empty()) yaml += "  {}\n";
+  for (const auto& kv : key_values) {
+    const auto eq = kv.find('=');
+    if (eq == 0 || eq == std::string::npos || eq + 1 == kv.size())
+      throw ConfigError("--set: '" + kv + "' is not key=value");
+    std::string value = kv.substr(eq + 1);
+    if (value.find(',') != std::string::npos && value.front() != '[') value = "[" + value + "]";
+    yaml += "  " + kv.substr(0, eq) + ": " + value + "\n";
+  }
+  ConfigFile file = ConfigFile::parse(yaml, "--set");
+  ConfigSection root = file.root();
+  EstimatorConfig c = read_estimator_config(root);
+  file.finish();
+  return c;
+}
+
+std::unique_ptr<StereoEstimator> make_estimator(const EstimatorConfig& config,
+                                                render::GlContext& context,
                                                 const camera::StereoCalibration& rig,
-                                                const std::vector<parts::Mesh>& parts,
-                                                const Settings& settings) {
-  check_settings(method, settings);
-  if (method == "ours" || method == "gn")
-    return std::make_unique<PhotometricTracker>(context, rig, parts, photometric_options(settings));
-  return std::make_unique<PaperVvs>(context, rig, parts,
-                                    paper_options(std::string(method.substr(6)), settings));
+                                                const std::vector<parts::Mesh>& parts) {
+  if (is_ours(config.method))
+    return std::make_unique<PhotometricTracker>(context, rig, parts, config.ours);
+  return std::make_unique<PaperVvs>(context, rig, parts, config.paper);
 }
 
 }  // namespace vvs::estimate

@@ -61,23 +61,6 @@ class StereoEstimator {
   virtual void track(const cv::Mat& left, const cv::Mat& right, std::vector<PartEstimate>& out) = 0;
 };
 
-// Method settings as "key=value" (the option structs' field names), so tools
-// and configs tune an estimator without code: e.g. "levels=2", "eta_t=1e-9".
-using Settings = std::vector<std::pair<std::string, std::string>>;
-
-// "ours" (alias "gn"), "paper-wls", "paper-hybrid", "paper-hybrid-lsq". Throws
-// std::invalid_argument naming the methods for another name, and naming the
-// key for an unknown or out-of-range setting.
-std::unique_ptr<StereoEstimator> make_estimator(std::string_view method, render::GlContext& context,
-                                                const camera::StereoCalibration& rig,
-                                                const std::vector<parts::Mesh>& parts,
-                                                const Settings& settings = {});
-
-// The checks make_estimator does on the method and its settings, without a GL
-// context (configuration checks): throws the same std::invalid_argument.
-void check_settings(std::string_view method, const Settings& settings);
-
-// Parses "key=value" (throws std::invalid_argument otherwise).
-std::pair<std::string, std::string> parse_setting(std::string_view text);
+// Estimators are made from a typed configuration: estimator_config.hpp.
 
 }  // namespace vvs::estimate

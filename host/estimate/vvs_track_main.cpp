@@ -16,7 +16,7 @@
 #include <CLI/CLI.hpp>
 
 #include "host/capture/sequence.hpp"
-#include "host/estimate/stereo_estimator.hpp"
+#include "host/estimate/estimator_config.hpp"
 #include "host/estimate/track_report.hpp"
 
 int main(int argc, char** argv) {
@@ -46,9 +46,8 @@ int main(int argc, char** argv) {
     vvs::render::GlContextOptions options;
     options.platform = vvs::render::parse_egl_platform(platform);
     vvs::render::GlContext ctx{options};
-    vvs::estimate::Settings parsed;
-    for (const auto& s : settings) parsed.push_back(vvs::estimate::parse_setting(s));
-    auto estimator = vvs::estimate::make_estimator(method, ctx, seq.rig(), meshes, parsed);
+    auto estimator = vvs::estimate::make_estimator(
+        vvs::estimate::estimator_config(method, settings), ctx, seq.rig(), meshes);
     vvs::synth::FrameTruth truth;
     if (!seq.truth(first, truth))
       throw std::runtime_error("frame " + std::to_string(first) +

@@ -144,18 +144,8 @@ VisionConfig read_vision(ConfigSection root) {
   auto parts = root.section("parts");
   v.m = read_part(parts.section("M"), true, has_truth);
   v.f = read_part(parts.section("F"), false, has_truth);
-  if (auto e = root.optional_section("estimator")) {
-    v.method =
-        e->choice("method", {"ours", "paper-wls", "paper-hybrid", "paper-hybrid-lsq"}, "ours");
-    if (e->has("settings")) {
-      for (const auto& t : e->texts("settings", 64)) {
-        const auto eq = t.find('=');
-        if (eq == 0 || eq == std::string::npos || eq + 1 == t.size())
-          e->fail("settings", "'" + t + "' is not key=value");
-        v.settings.emplace_back(t.substr(0, eq), t.substr(eq + 1));
-      }
-    }
-  }
+  if (auto e = root.optional_section("estimator"))
+    v.estimator = estimate::read_estimator_config(*e);
   v.pbvs = read_pbvs(root);
   if (auto o = root.optional_section("overlay")) v.overlay = read_overlay(*o);
   if (auto t = root.optional_section("telemetry")) {

@@ -11,6 +11,7 @@
 
 #include <Eigen/Geometry>
 
+#include "host/estimate/estimator_config.hpp"
 #include "host/pbvs/pbvs_law.hpp"
 #include "proto/link_config.hpp"
 
@@ -84,9 +85,8 @@ struct OverlayConfig {
 struct VisionConfig {
   std::filesystem::path calibration;  // OpenCV FileStorage stereo calibration
   CameraConfig cameras;
-  PartConfig m, f;                                            // ObjectM (held by the hand), ObjectF
-  std::string method = "ours";                                // make_estimator's names
-  std::vector<std::pair<std::string, std::string>> settings;  // estimator key=value
+  PartConfig m, f;                      // ObjectM (held by the hand), ObjectF
+  estimate::EstimatorConfig estimator;  // method and settings
   PbvsConfig pbvs;
   OverlayConfig overlay;
   std::filesystem::path frames_csv, controller_csv;  // empty: not written

@@ -15,7 +15,6 @@
 #include "common/config_reader.hpp"
 #include "common/process.hpp"
 #include "host/camera/stereo_calibration.hpp"
-#include "host/estimate/stereo_estimator.hpp"
 #include "host/parts/part_model.hpp"
 #include "host/server/controller_link.hpp"
 #include "host/server/cycle_average.hpp"
@@ -233,11 +232,6 @@ int main(int argc, char** argv) {
       vvs::camera::load_stereo_calibration(cfg.vision->calibration);
       vvs::parts::load_part(cfg.vision->m.description);
       vvs::parts::load_part(cfg.vision->f.description);
-      try {
-        vvs::estimate::check_settings(cfg.vision->method, cfg.vision->settings);
-      } catch (const std::invalid_argument& e) {
-        throw vvs::ConfigError(config_file.string() + ": estimator.settings: " + e.what());
-      }
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "vision-server: %s\n", e.what());

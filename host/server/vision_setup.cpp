@@ -47,7 +47,7 @@ VisionSetup set_up(const host::VisionConfig& config, bool open_source) {
   gl.platform = render::parse_egl_platform(config.egl_platform);
   s.gl = std::make_unique<render::GlContext>(gl);
   const std::vector<parts::Mesh> meshes{s.parts[0].mesh, s.parts[1].mesh};
-  s.estimator = estimate::make_estimator(config.method, *s.gl, s.rig, meshes, config.settings);
+  s.estimator = estimate::make_estimator(config.estimator, *s.gl, s.rig, meshes);
   s.undistort[0] = std::make_unique<camera::Undistorter>(s.rig.left);
   s.undistort[1] = std::make_unique<camera::Undistorter>(s.rig.right);
   if (config.cameras.kind == CameraConfig::Kind::kSequence) {

@@ -140,9 +140,10 @@ echo "ok: cell-sim's drives ($backend) enabled by servo-controller; frames in $s
   # Ours: the templates integrate each pixel as cell-sim's cameras do (cameras.supersample).
   method=${VVS_HIL_METHOD:-ours}
   settings=()
-  [ "$method" = ours ] && settings+=("\"template_supersample=$(awk '/^ *supersample:/ { print $2 }' cell.yaml)\"")
+  [ "$method" = ours ] && settings+=("template_supersample: $(awk '/^ *supersample:/ { print $2 }' cell.yaml)")
+  # VVS_HIL_SETTINGS: more estimator settings as YAML, e.g. "estimate_light: false".
   [ -n "${VVS_HIL_SETTINGS:-}" ] && settings+=("$VVS_HIL_SETTINGS")
-  printf 'estimator: {method: %s, settings: [%s]}\n' "$method" "$(IFS=,; echo "${settings[*]}")"
+  printf 'estimator: {method: %s, settings: {%s}}\n' "$method" "$(IFS=,; echo "${settings[*]}")"
   printf 'pbvs: {gain: %s, fine_gain: %s, taught_pose: goal.yaml, max_step_mm: %s, max_step_deg: %s,\n' \
     "${VVS_HIL_GAIN:-0.3}" "${VVS_HIL_FINE_GAIN:-$fine_gain}" "${VVS_HIL_MAX_STEP_MM:-$step_mm}" \
     "${VVS_HIL_MAX_STEP_DEG:-$step_deg}"

@@ -87,11 +87,11 @@ echo "== 1. taught on frame 0, streamed to the controller"
 # Free-running: every frame is estimated, as fast as the estimator goes.
 server_config taught.yaml "$free" > server.yaml
 "$bin/vision-server" --config server.yaml --check-config
-printf 'estimator: {method: ours, settings: ["levls=2"]}\n' | cat server.yaml - > bad-settings.yaml
+printf 'estimator: {method: ours, settings: {levls: 2}}\n' | cat server.yaml - > bad-settings.yaml
 if "$bin/vision-server" --config bad-settings.yaml --check-config 2> bad-settings.err; then
   bad "a misspelt estimator setting was accepted"
 else
-  grep -q "bad-settings.yaml: estimator.settings: unknown setting 'levls' for method ours" bad-settings.err &&
+  grep -q "bad-settings.yaml: estimator.settings.levls: unknown key" bad-settings.err &&
     ok "$(cat bad-settings.err)" || bad "unclear refusal: $(cat bad-settings.err)"
 fi
 run_server server.yaml teach.out teach

@@ -7,7 +7,7 @@
 
 #include <gtest/gtest.h>
 
-#include "host/estimate/stereo_estimator.hpp"
+#include "host/estimate/estimator_config.hpp"
 #include "host/estimate/track_report.hpp"
 #include "host/synth/generator.hpp"
 
@@ -50,9 +50,9 @@ struct EstimatorTest : ::testing::Test {
   template <class Start, class PerFrame>
   std::unique_ptr<StereoEstimator> run(const synth::GeneratorSpec& spec, const std::string& method,
                                        Start&& start, PerFrame&& per_frame,
-                                       const Settings& settings = {}) {
+                                       const std::vector<std::string>& settings = {}) {
     synth::Generator g(ctx, spec);
-    auto est = make_estimator(method, ctx, g.rig(), meshes(g.info()), settings);
+    auto est = make_estimator(estimator_config(method, settings), ctx, g.rig(), meshes(g.info()));
     synth::StereoFrame f;
     g.frame(0, f);
     for (std::size_t i = 0; i < f.truth.camera_T_part.size(); ++i)

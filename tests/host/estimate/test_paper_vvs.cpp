@@ -47,7 +47,8 @@ TEST_F(EstimatorTest, ThePapersMethodsStartFromAKnownMotion) {
   const Eigen::Isometry3d start = testing::perturbed(truth, 5, 3);
   double error_mm[2] = {0, 0};
   for (int told = 0; told < 2; ++told) {
-    auto est = make_estimator("paper-wls", ctx, g.rig(), testing::meshes(g.info()));
+    auto est =
+        make_estimator(estimator_config("paper-wls"), ctx, g.rig(), testing::meshes(g.info()));
     est->start(0, start);
     if (told) est->predict_motion(0, truth * start.inverse());
     std::vector<PartEstimate> out;
@@ -58,16 +59,46 @@ TEST_F(EstimatorTest, ThePapersMethodsStartFromAKnownMotion) {
   EXPECT_LT(error_mm[1], 0.1);
 }
 
-TEST_F(EstimatorTest, UnknownMethodsAndSettingsAreRefusedByName) {
-  synth::Generator g(ctx, testing::spec("cd", "static", 0, 0, 1));
-  const auto m = testing::meshes(g.info());
-  EXPECT_THROW(make_estimator("paper-sgd", ctx, g.rig(), m), std::invalid_argument);
-  EXPECT_THROW(make_estimator("ours", ctx, g.rig(), m, {{"levels", "9"}}), std::invalid_argument);
-  EXPECT_THROW(make_estimator("ours", ctx, g.rig(), m, {{"lvls", "2"}}), std::invalid_argument);
-  EXPECT_THROW(make_estimator("paper-wls", ctx, g.rig(), m, {{"eta_t", "-1"}}),
-               std::invalid_argument);
-  EXPECT_THROW(parse_setting("levels"), std::invalid_argument);
-  EXPECT_NO_THROW(make_estimator("ours", ctx, g.rig(), m, {parse_setting("levels=2")}));
+// The settings are typed: a command line's key=value goes through the same
+// strict reader as a configuration file, and every refusal names the key.
+TEST(EstimatorConfig, SettingsAreTypedAndRefusalsNameTheKey) {
+  const auto refused = [](std::string_view method, const std::vector<std::string>& kv,
+                          const std::string& expected) {
+    try {
+      estimator_config(method, kv);
+      ADD_FAILURE() << "accepted: " << expected;
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(expected), std::string::npos) << e.what();
+    }
+  };
+  refused("paper-sgd", {}, "--set: method");
+  refused("ours", {"levels=9"}, "--set: settings.levels");
+  refused("ours", {"levels=2.5"}, "--set: settings.levels");
+  refused("ours", {"lvls=2"}, "--set: settings.lvls: unknown key");
+  refused("ours", {"eta_t=1e-9"}, "settings.eta_t: unknown key");  // the paper's, not ours
+  refused("paper-wls", {"eta_t=-1"}, "--set: settings.eta_t");
+  refused("ours", {"learn_appearance=maybe"}, "--set: settings.learn_appearance");
+  refused("ours", {"light_direction=1,2"}, "--set: settings.light_direction");
+  refused("ours", {"levels"}, "'levels' is not key=value");
+
+  const EstimatorConfig ours = estimator_config(
+      "ours", {"levels=2", "learn_appearance=false", "light_direction=0.18,0.31,-0.93"});
+  EXPECT_EQ(ours.ours.levels, 2);
+  EXPECT_FALSE(ours.ours.learn_appearance);
+  EXPECT_EQ(ours.ours.shading.light_direction, Eigen::Vector3d(0.18, 0.31, -0.93));
+  EXPECT_EQ(ours.ours.max_iterations, PhotometricOptions{}.max_iterations);  // untouched
+  const EstimatorConfig paper = estimator_config("paper-hybrid", {"eta_t=1e-9"});
+  EXPECT_EQ(paper.paper.mode, "hybrid");
+  EXPECT_EQ(paper.paper.eta_t, 1e-9);
+
+  // The same section in a configuration file.
+  auto file = ConfigFile::parse(
+      "estimator: {method: ours, settings: {levels: 2, light_direction: [0, 0, -1]}}\n", "vs.yaml");
+  auto section = file.root().section("estimator");
+  const EstimatorConfig from_file = read_estimator_config(section);
+  file.finish();
+  EXPECT_EQ(from_file.ours.levels, 2);
+  EXPECT_EQ(from_file.ours.shading.light_direction, Eigen::Vector3d(0, 0, -1));
 }
 
 }  // namespace

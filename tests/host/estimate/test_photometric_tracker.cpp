@@ -49,7 +49,7 @@ TEST_F(EstimatorTest, OursIsNotBiasedByALampAwayFromTheCameras) {
   s.shading.diffuse = 0.85;
   s.shading.specular = 0.3;
   s.untextured = true;
-  const auto error_with = [&](const Settings& settings) {
+  const auto error_with = [&](const std::vector<std::string>& settings) {
     std::array<double, 2> worst_mm{}, worst_deg{};
     int lost = 0;
     run(
@@ -76,7 +76,7 @@ TEST_F(EstimatorTest, OursIsNotBiasedByALampAwayFromTheCameras) {
     EXPECT_LT(deg[i], 0.1) << "part " << i;
   }
   // Taking the render's shading as it is, the same frames end further off.
-  const auto [lost_fixed, mm_fixed, deg_fixed] = error_with({{"learn_appearance", "false"}});
+  const auto [lost_fixed, mm_fixed, deg_fixed] = error_with({"learn_appearance=false"});
   EXPECT_GT(std::max(mm_fixed[0], mm_fixed[1]) + lost_fixed, std::max(mm[0], mm[1]));
 }
 
@@ -93,7 +93,7 @@ TEST_F(EstimatorTest, OursFollowsAPartTurningUnderALampAwayFromTheCameras) {
   s.shading.diffuse = 0.8;
   s.shading.specular = 0.25;
   s.shading.shininess = 30;
-  const auto track_with = [&](const Settings& settings) {
+  const auto track_with = [&](const std::vector<std::string>& settings) {
     std::vector<ErrorStats> stats(2);
     run(
         s, "ours", [](const Eigen::Isometry3d& x) { return x; },
@@ -113,7 +113,7 @@ TEST_F(EstimatorTest, OursFollowsAPartTurningUnderALampAwayFromTheCameras) {
     EXPECT_EQ(st.tracked(), st.frames()) << st.summary();
     EXPECT_EQ(st.wrong(), 0) << st.summary();
   }
-  const auto headlight = track_with({{"estimate_light", "false"}});
+  const auto headlight = track_with({"estimate_light=false"});
   EXPECT_LT(headlight[0].tracked() - headlight[0].wrong(), lit[0].tracked())
       << headlight[0].summary();
 }
@@ -150,7 +150,7 @@ TEST_F(EstimatorTest, OursStartsFromAKnownMotion) {
   int iterations[2] = {0, 0}, tracked[2] = {0, 0};
   double worst_mm = 0;
   for (int told = 0; told < 2; ++told) {
-    auto est = make_estimator("ours", ctx, g.rig(), testing::meshes(g.info()));
+    auto est = make_estimator(estimator_config("ours"), ctx, g.rig(), testing::meshes(g.info()));
     synth::StereoFrame f;
     g.frame(0, f);
     est->start(0, f.truth.camera_T_part[0]);
@@ -202,7 +202,7 @@ TEST_F(EstimatorTest, OursReportsLossWhenThePartLeavesAndRecoversWhenItReturns) 
 // pose 150 mm away (beyond the 60 mm search radius).
 TEST_F(EstimatorTest, OursFindsAPartBackWhereItLastStoodStill) {
   synth::Generator g(ctx, testing::spec("plug-jack", "static", 2, 2, 16));
-  auto est = make_estimator("ours", ctx, g.rig(), testing::meshes(g.info()));
+  auto est = make_estimator(estimator_config("ours"), ctx, g.rig(), testing::meshes(g.info()));
   synth::StereoFrame f;
   g.frame(0, f);
   for (std::size_t i = 0; i < f.truth.camera_T_part.size(); ++i)

@@ -65,7 +65,7 @@ cameras: {source: sequence, sequence: seq, timeout_ms: 500, frames: 20}
 parts:
   M: {description: plug.yaml, initial: sequence_truth}
   F: {description: jack.yaml, initial: pose, position_mm: [20, 10, 500], rpy_deg: [0, 90, 0]}
-estimator: {method: paper-wls, settings: ["eta_t=1e-9", "iterations=5"]}
+estimator: {method: paper-wls, settings: {eta_t: 1e-9, max_iterations: 5}}
 pbvs:
   gain: 0.25
   orientation_error: paper
@@ -94,10 +94,10 @@ TEST(HostConfig, CameraPipelineInSIUnits) {
   EXPECT_TRUE((v.f.left_T_part.linear() * Eigen::Vector3d::UnitX())
                   .isApprox(-Eigen::Vector3d::UnitZ(), 1e-12))
       << "pitch 90°: x turns onto -z";
-  EXPECT_EQ(v.method, "paper-wls");
-  ASSERT_EQ(v.settings.size(), 2u);
-  EXPECT_EQ(v.settings[1].first, "iterations");
-  EXPECT_EQ(v.settings[1].second, "5");
+  EXPECT_EQ(v.estimator.method, "paper-wls");
+  EXPECT_EQ(v.estimator.paper.mode, "wls");
+  EXPECT_EQ(v.estimator.paper.eta_t, 1e-9);
+  EXPECT_EQ(v.estimator.paper.max_iterations, 5);
   EXPECT_DOUBLE_EQ(v.pbvs.law.gain, 0.25);
   EXPECT_DOUBLE_EQ(v.pbvs.law.fine_gain, 0.0);       // the fine approach is off unless asked for
   EXPECT_DOUBLE_EQ(v.pbvs.feed_forward_tau_s, 0.0);  // so is the feed-forward
@@ -154,8 +154,10 @@ TEST(HostConfig, CameraPipelineErrorsNameTheKey) {
        "parts.M.initial: sequence_truth needs cameras.source: sequence"},
       {variant("initial: pose, position_mm", "initial: hand, position_mm"),
        "parts.F.initial: only ObjectM"},
-      {variant("\"iterations=5\"", "\"iterations\""),
-       "estimator.settings: 'iterations' is not key=value"},
+      {variant("max_iterations: 5", "max_iterations: 0"),
+       "estimator.settings.max_iterations: expected an integer in [1, 10000]"},
+      {variant("max_iterations: 5", "iterations: 5"), "estimator.settings.iterations: unknown key"},
+      {variant("method: paper-wls", "method: paper-sgd"), "estimator.method"},
       {variant("gain: 0.25", "gain: 2"), "pbvs.gain: expected a number in [0.001, 1]"},
       {variant("gain: 0.25", "gain: 0.25\n  fine_gain: 0.5"),
        "pbvs.fine_gain: must not exceed gain"},

@@ -4,7 +4,7 @@
 
 #include "common/config_reader.hpp"
 #include "controller/kinematics/forward_kinematics.hpp"
-#include "host/estimate/stereo_estimator.hpp"
+#include "host/estimate/estimator_config.hpp"
 #include "host/pbvs/pbvs_law.hpp"
 #include "host/synth/stereo_scene.hpp"
 #include "hw/sim/cell/cell_cameras.hpp"
@@ -175,7 +175,9 @@ GoalHold hold_at_goal(vvs::render::GlContext& gl, double noise, std::uint64_t se
   const Eigen::Isometry3d left_T_f = cell.base_T_left.inverse() * cell.base_T_f;
   const Eigen::Isometry3d left_T_m = left_T_f * goal;
   auto est = vvs::estimate::make_estimator(
-      "ours", gl, rig, meshes, {{"template_supersample", std::to_string(cell.supersample)}});
+      vvs::estimate::estimator_config("ours",
+                                      {"template_supersample=" + std::to_string(cell.supersample)}),
+      gl, rig, meshes);
   est->start(0, left_T_m);
   est->start(1, left_T_f);
   cv::Mat left, right;
