@@ -23,8 +23,8 @@
 // - Readers map the object read-only: nothing a reader does (or a crashed or buggy one
 //   leaves behind) can corrupt frames or stall the writer. The price is that the writer
 //   cannot know whether anyone sleeps, so each publish ends with one FUTEX_WAKE syscall
-//   on a 32-bit word in the header (about 1.3 us on the 2-core VM, 5 % of a 640x480
-//   publish; docs/benchmarks.md). Readers sleep on that word (FUTEX_WAIT, not private:
+//   on a 32-bit word in the header (about 1.3 us, 5 % of a 640x480 publish, as
+//   measured in docs/benchmarks.md). Readers sleep on that word (FUTEX_WAIT, not private:
 //   it is shared between processes) rather than polling, so a new frame wakes them at
 //   once.
 // - "No new frame yet" and "the writer is gone" are told apart by a closed flag (set by

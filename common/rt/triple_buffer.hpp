@@ -1,7 +1,7 @@
 #pragma once
 // Wait-free hand-off of the newest value from one producer thread to one
-// consumer thread (the network thread's latest command to the 1 ms tick, the
-// tick's state to telemetry). Neither side ever blocks or allocates; the
+// consumer thread (the tick's state to telemetry, a bus master's newest
+// process data between its I/O thread and the tick). Neither side ever blocks or allocates; the
 // consumer always sees a complete value, the newest one published.
 
 #include <array>

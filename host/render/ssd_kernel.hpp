@@ -1,7 +1,7 @@
 #pragma once
 // Masked sum of squared differences between a camera image and every layer of
 // the last PartRenderer batch, on the GPU (GL compute shaders), without reading
-// the renders back: the paper's GPU SSD (equations.md, "GPU SSD").
+// the renders back: the paper's GPU SSD (docs/paper.md, "The GPU SSD").
 //   stage 1: one invocation per run of 32 pixels along a row and layer sums
 //            them (no shared memory, no barrier) into a partial sum and count;
 //   stage 2: PartialSums adds them per layer in double: N numbers out.

@@ -17,8 +17,8 @@
 
 namespace vvs::host {
 
-// A scripted command stream that stands in for the camera pipeline until it exists
-// (and stays as a link check for bring-up): constant steps at a jittered cycle.
+// A scripted command stream instead of the camera pipeline, a link check for
+// bring-up: constant steps at a jittered cycle.
 struct TestStreamConfig {
   int commands = 100;
   double cycle_s = 0.010;

@@ -6,8 +6,8 @@
 //   send()     non-blocking; a full queue is a status, not a wait
 //   receive()  non-blocking; false when nothing is pending
 // SocketcandBus and SocketCanBus also allocate nothing in send()/receive()
-// after open() (tests prove it); SimBus, for unit tests only, queues in a
-// std::deque and may allocate.
+// after open() (tests prove it); SimBus, for unit tests only, queues in
+// fixed inboxes and allocates nothing after set-up either.
 // Errors come back as status; bus state (error passive, bus-off, lost) too.
 
 #include <cstdint>

@@ -1,7 +1,7 @@
 #pragma once
 // CanBus on a Linux SocketCAN interface (can0, vcan0, ...): a PF_CAN / SOCK_RAW
-// / CAN_RAW socket. Needs a kernel with AF_CAN (these development VMs have
-// none: the code builds here and its tests skip; it runs on the RT box).
+// / CAN_RAW socket. Needs a kernel with AF_CAN (without one the code still
+// builds and its tests skip with a message).
 //   open()     not real-time: creates and binds the socket, sets the receive
 //              filters, CAN FD (CAN_RAW_FD_FRAMES) if asked for, all error
 //              frame classes (CAN_RAW_ERR_FILTER) and receive timestamps

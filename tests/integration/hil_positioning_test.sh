@@ -10,7 +10,7 @@
 #     cell-sim's ground truth must show the plug moved by (3, 0, 0) mm in the
 #     jack's frame (within 0.3 mm, 0.5 deg), the run settled and held;
 #   table1: the paper's Table I goal, (10, 10, 10) mm, (0, 0, 0) deg relative to
-#     the jack, judged against the target (0.1 mm, 0.05 deg per axis);
+#     the jack, judged against the target (0.1 mm, 0.05 deg per axis);
 #     VVS_HIL_GUARD="MM DEG" (CI): fail only beyond this, reporting a trial
 #     between the target and the guard as outside the target;
 #   tracking: the Table II experiment: the jack moves along the Table II path

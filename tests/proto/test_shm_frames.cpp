@@ -427,8 +427,8 @@ class Stalls {
 // only two slots (so it laps the reader all the time) while this process reads. Every
 // frame read must be whole: both images and both timestamps agree with one frame index.
 // Checked by breaking the seqlock on purpose (reader without the re-check; writer
-// without the odd mark): either gets torn frames reported here within one run on the
-// 2-core VM.
+// without the odd mark): either gets torn frames reported here within one run, even
+// on two cores.
 TEST(ShmFrames, FramesFromAWriterProcessAreNeverTorn) {
   NameGuard n("torn");
   const int width = 640, height = 480;

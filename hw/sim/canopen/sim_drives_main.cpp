@@ -1,7 +1,7 @@
 // sim-drives: the seven CiA 402 drives of a servo-controller configuration,
 // simulated, each its own node (own connection) on the configured buses, in
-// real time. Until cell-sim hosts them, this is the drives' stand-in for the
-// hardware-in-the-loop tests against fakecan-hub.
+// real time: the drives on their own, without the rest of the cell (cell-sim
+// hosts the same drives with the arm and the cameras).
 //   sim-drives --config servo-controller.yaml [--start-deg 0,30,0,-75,0,45,0]
 //              [--fault JOINT:CODE:AFTER_MS] [--silence JOINT:AFTER_MS]
 //              [--faults-on-sigusr1]

@@ -1,7 +1,7 @@
 // SocketCanBus: the frame conversion and the open() errors run everywhere; the
 // bus itself needs a kernel with AF_CAN and a vcan0 that is up, e.g.
 //   sudo modprobe vcan && sudo ip link add vcan0 type vcan && sudo ip link set vcan0 up
-// and skips without one (these development VMs have no AF_CAN).
+// and skips, saying so, on a kernel without AF_CAN.
 #include <cerrno>
 #include <chrono>
 #include <cstring>
