@@ -199,13 +199,13 @@ std::string normalize_shm_name(std::string_view name) {
 
 const char* to_string(ShmReadStatus s) {
   switch (s) {
-    case ShmReadStatus::kFrame:
+    case ShmReadStatus::frame:
       return "frame";
-    case ShmReadStatus::kTimeout:
+    case ShmReadStatus::timeout:
       return "timeout";
-    case ShmReadStatus::kWriterClosed:
+    case ShmReadStatus::writer_closed:
       return "writer closed";
-    case ShmReadStatus::kWriterStale:
+    case ShmReadStatus::writer_stale:
       return "writer stale";
   }
   return "?";
@@ -406,7 +406,7 @@ ShmFrameReader ShmFrameReader::open(std::string_view name_in, Options options) {
   const int fd = ::shm_open(name.c_str(), O_RDONLY, 0);
   if (fd < 0) {
     if (errno == ENOENT) {
-      throw ShmOpenError(R::kNotFound, who + " not found (is its writer running?)");
+      throw ShmOpenError(R::not_found, who + " not found (is its writer running?)");
     }
     throw os_error("shm_open(O_RDONLY)", name);
   }
@@ -418,12 +418,12 @@ ShmFrameReader ShmFrameReader::open(std::string_view name_in, Options options) {
   if (::fstat(fd, &st) != 0) throw os_error("fstat", name);
   const auto size = static_cast<std::size_t>(st.st_size);
   if (size == 0) {
-    throw ShmOpenError(R::kNotReady, who + " has size 0: its writer is still creating it");
+    throw ShmOpenError(R::not_ready, who + " has size 0: its writer is still creating it");
   }
   if (size < L::kDataOffset) {
-    throw ShmOpenError(R::kIncompatible, who + " is " + std::to_string(size) +
-                                             " bytes, smaller than a frame header (" +
-                                             std::to_string(L::kDataOffset) + "): not ours");
+    throw ShmOpenError(R::incompatible, who + " is " + std::to_string(size) +
+                                            " bytes, smaller than a frame header (" +
+                                            std::to_string(L::kDataOffset) + "): not ours");
   }
 
   // The header page first: nothing else is mapped until it has been checked.
@@ -439,10 +439,10 @@ ShmFrameReader ShmFrameReader::open(std::string_view name_in, Options options) {
     h.magic = magic;
   }
   const auto bad = [&](const std::string& why) {
-    return ShmOpenError(R::kIncompatible, who + ": " + why);
+    return ShmOpenError(R::incompatible, who + ": " + why);
   };
   if (h.magic == 0) {
-    throw ShmOpenError(R::kNotReady,
+    throw ShmOpenError(R::not_ready,
                        who +
                            " has no header yet: its writer is still creating it (or the "
                            "object is not a frame object)");
@@ -593,7 +593,7 @@ bool ShmFrameReader::try_copy_newest(ShmFrame& out) {
 }
 
 ShmReadStatus ShmFrameReader::wait_next(int timeout_ms, ShmFrame& out) {
-  if (base_ == nullptr) return ShmReadStatus::kWriterClosed;
+  if (base_ == nullptr) return ShmReadStatus::writer_closed;
   if (out.width != width_ || out.height != height_ || out.stride != stride_ ||
       out.pixels.size() != L::kCameras * stride_ * static_cast<std::size_t>(height_)) {
     prepare(out);  // the only allocation, on a fresh or foreign ShmFrame
@@ -603,18 +603,18 @@ ShmReadStatus ShmFrameReader::wait_next(int timeout_ms, ShmFrame& out) {
       clock_ns(CLOCK_MONOTONIC) + std::int64_t{std::max(timeout_ms, 0)} * 1'000'000;
   for (;;) {
     const std::uint32_t closed = shared(h.closed).load(std::memory_order_acquire);
-    if (closed == L::kReplaced) return ShmReadStatus::kWriterClosed;
+    if (closed == L::kReplaced) return ShmReadStatus::writer_closed;
     // Read the futex word before looking for a frame: a publish after this load changes
     // it, so the FUTEX_WAIT below returns at once instead of missing that frame.
     const std::uint32_t wake = shared(h.wake).load(std::memory_order_acquire);
-    if (try_copy_newest(out)) return ShmReadStatus::kFrame;
+    if (try_copy_newest(out)) return ShmReadStatus::frame;
     // Closed was read before the copy: every frame published before closing was seen.
-    if (closed != L::kOpen) return ShmReadStatus::kWriterClosed;
+    if (closed != L::kOpen) return ShmReadStatus::writer_closed;
 
     const std::int64_t now = clock_ns(CLOCK_MONOTONIC);
     const std::int64_t beat = shared(h.heartbeat_ns).load(std::memory_order_relaxed);
-    if (now - beat > stale_timeout_ns_) return ShmReadStatus::kWriterStale;
-    if (now >= deadline) return ShmReadStatus::kTimeout;
+    if (now - beat > stale_timeout_ns_) return ShmReadStatus::writer_stale;
+    if (now >= deadline) return ShmReadStatus::timeout;
     // Wake up in time to call the writer stale if it stays silent.
     const std::int64_t until_stale = beat + stale_timeout_ns_ - now + 1'000'000;
     futex_wait(&h.wake, wake, std::min(deadline - now, until_stale));

@@ -38,11 +38,11 @@
 //   geometry, never from shared fields that another process could change.
 //
 // Writer restart: create() flags an existing object of the same name "replaced" (its
-// readers get kWriterClosed at once, instead of waiting for a stale heartbeat) and
+// readers get writer_closed at once, instead of waiting for a stale heartbeat) and
 // unlinks it before making a fresh one with a new session id. The reader's answer to
-// kWriterClosed is to open the name again; after kWriterStale, to retry opening now and
+// writer_closed is to open the name again; after writer_stale, to retry opening now and
 // then (it finds the same dead object, session_id() unchanged, until a new writer
-// replaces it; a reader still on the dead object then gets kWriterClosed). Two live
+// replaces it; a reader still on the dead object then gets writer_closed). Two live
 // writers on one name is a configuration error that is not detected: the second one
 // simply takes the name.
 //
@@ -157,10 +157,10 @@ struct ShmFrame {
 };
 
 enum class ShmReadStatus {
-  kFrame,         // `out` holds a frame newer than the last one returned
-  kTimeout,       // no new frame within the timeout; the writer is alive
-  kWriterClosed,  // the writer ended (or was replaced by a new one): open the name again
-  kWriterStale,   // no sign of life from the writer for the stale timeout (killed?)
+  frame,          // `out` holds a frame newer than the last one returned
+  timeout,        // no new frame within the timeout; the writer is alive
+  writer_closed,  // the writer ended (or was replaced by a new one): open the name again
+  writer_stale,   // no sign of life from the writer for the stale timeout (killed?)
 };
 const char* to_string(ShmReadStatus s);
 
@@ -168,9 +168,9 @@ const char* to_string(ShmReadStatus s);
 class ShmOpenError : public std::runtime_error {
  public:
   enum class Reason {
-    kNotFound,      // no object of that name: the writer is not running
-    kNotReady,      // the writer is still creating it: retry shortly
-    kIncompatible,  // foreign, truncated, other version or inconsistent: do not retry
+    not_found,     // no object of that name: the writer is not running
+    not_ready,     // the writer is still creating it: retry shortly
+    incompatible,  // foreign, truncated, other version or inconsistent: do not retry
   };
   ShmOpenError(Reason reason, const std::string& message)
       : std::runtime_error(message), reason_(reason) {}
@@ -239,7 +239,7 @@ class ShmFrameWriter {
 class ShmFrameReader {
  public:
   struct Options {
-    // No frame and no heartbeat for this long: kWriterStale. Writers publish at camera
+    // No frame and no heartbeat for this long: writer_stale. Writers publish at camera
     // rate (10-100 Hz), so a second is many missed frames and no false alarm on a
     // loaded machine.
     int stale_timeout_ms = 1000;
@@ -263,7 +263,7 @@ class ShmFrameReader {
 
   // Copies the newest complete frame newer than the last one returned into `out`,
   // waiting up to timeout_ms (0: just look) for one. A frame published before the
-  // writer closed is still returned before kWriterClosed. No allocation once `out` is
+  // writer closed is still returned before writer_closed. No allocation once `out` is
   // prepared, no lock; sleeps in FUTEX_WAIT, never blocks the writer. Not real-time
   // (it may retry a copy the writer overtook), which is fine for the vision server.
   ShmReadStatus wait_next(int timeout_ms, ShmFrame& out);

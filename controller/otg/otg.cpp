@@ -280,19 +280,37 @@ void Otg::step_project() noexcept {
   const auto& l = config_.limits;
   const double a_max = l.max_acceleration_m_s2 * acceleration_scale_;
   const double al_max = l.max_angular_acceleration_rad_s2 * acceleration_scale_;
-  // Feed-forward of the packet's velocity Δ/T̂, and feedback on the remaining
-  // displacement against what the feed-forward still delivers: a steady stream
-  // moves at a steady speed, and when packets stop the hand settles on their sum.
-  // In a stream, a command may come up to half a period late (the jitter the
-  // paper allows for; at most kLateS): until then the feed-forward goes on, the
-  // hand passing the target as planned, and only then settles on it. The first
-  // command of a stream (a single one) goes straight for its target.
+  Vector3d v_goal, w_goal;
+  goal_twist(a_max, al_max, v_goal, w_goal);
+  scale_to_limits(v_goal, w_goal);
+  const Vector3d v_before = state_.velocity_m_s, w_before = state_.angular_velocity_rad_s;
+  track_velocity(state_.velocity_m_s, state_.acceleration_m_s2, v_goal, l.max_velocity_m_s, a_max,
+                 l.max_jerk_m_s3, dt);
+  track_velocity(state_.angular_velocity_rad_s, state_.angular_acceleration_rad_s2, w_goal,
+                 l.max_angular_velocity_rad_s, al_max, l.max_angular_jerk_rad_s3, dt);
+  // Trapezoidal integration of the velocity over the period.
+  state_.position_m += 0.5 * (v_before + state_.velocity_m_s) * dt;
+  state_.rotation =
+      exp_so3(0.5 * (w_before + state_.angular_velocity_rad_s) * dt) * state_.rotation;
+  snap_when_settled();
+}
+
+// Feed-forward of the packet's velocity Δ/T̂, and feedback on the remaining
+// displacement against what the feed-forward still delivers: a steady stream
+// moves at a steady speed, and when packets stop the hand settles on their sum.
+// In a stream, a command may come up to half a period late (the jitter the
+// paper allows for; at most kLateS): until then the feed-forward goes on, the
+// hand passing the target as planned, and only then settles on it. The first
+// command of a stream (a single one) goes straight for its target.
+void Otg::goal_twist(double a_max, double al_max, Vector3d& v_goal,
+                     Vector3d& w_goal) const noexcept {
   constexpr double kLateS = 0.05;
+  const double dt = config_.period_s;
+  const auto& l = config_.limits;
   const double T = std::max(period_estimate_s_, dt);
   const double since = time_s_ - last_packet_s_ - dt;
   const bool due = stream_packets_ > 1 && since < T + std::min(0.5 * T, kLateS);
   const Vector3d r = remaining_position_m(), ro = remaining_rotation_rad();
-  Vector3d v_goal = Vector3d::Zero(), w_goal = Vector3d::Zero();
   if (due) {
     // The feedback's time constant: the sender's period, but never shorter than
     // the jerk-limited tracking can follow without overshooting (3 ramps to full
@@ -301,23 +319,26 @@ void Otg::step_project() noexcept {
     const double left = T - since;
     v_goal = v_ff_ + (r - v_ff_ * left) / tau;
     w_goal = w_ff_ + (ro - w_ff_ * left) / tau;
-  } else {
-    // Overdue: straight at the target, at the speed from which a stop at half the
-    // acceleration limit and a quarter of the jerk limit still ends on it (the rest
-    // leaves the jerk-limited tracking room to follow without passing it), and
-    // close to it within two periods.
-    auto settle = [dt](const Vector3d& rem, double a, double j) noexcept {
-      const double d = rem.norm();
-      return d > 0
-                 ? Vector3d(rem / d * std::min(stoppable_speed(d, 0.5 * a, 0.25 * j), d / (2 * dt)))
-                 : Vector3d::Zero();
-    };
-    v_goal = settle(r, a_max, l.max_jerk_m_s3);
-    w_goal = settle(ro, al_max, l.max_angular_jerk_rad_s3);
+    return;
   }
+  // Overdue: straight at the target, at the speed from which a stop at half the
+  // acceleration limit and a quarter of the jerk limit still ends on it (the rest
+  // leaves the jerk-limited tracking room to follow without passing it), and
+  // close to it within two periods.
+  auto settle = [dt](const Vector3d& rem, double a, double j) noexcept {
+    const double d = rem.norm();
+    return d > 0 ? Vector3d(rem / d * std::min(stoppable_speed(d, 0.5 * a, 0.25 * j), d / (2 * dt)))
+                 : Vector3d::Zero();
+  };
+  v_goal = settle(r, a_max, l.max_jerk_m_s3);
+  w_goal = settle(ro, al_max, l.max_angular_jerk_rad_s3);
+}
+
+// One scale for the whole twist (its direction kept, linear and angular
+// synchronised): the speed caps and the joints' speeds.
+void Otg::scale_to_limits(Vector3d& v_goal, Vector3d& w_goal) const noexcept {
+  const auto& l = config_.limits;
   const double v_cap = l.max_velocity_m_s, w_cap = l.max_angular_velocity_rad_s;
-  // One scale for the whole twist (its direction kept, linear and angular
-  // synchronised): the speed caps and the joints' speeds.
   double s = 1.0;
   if (v_goal.norm() > v_cap) s = v_cap / v_goal.norm();
   if (w_goal.norm() > w_cap) s = std::min(s, w_cap / w_goal.norm());
@@ -330,17 +351,13 @@ void Otg::step_project() noexcept {
   }
   v_goal *= s;
   w_goal *= s;
-  const Vector3d v_before = state_.velocity_m_s, w_before = state_.angular_velocity_rad_s;
-  track_velocity(state_.velocity_m_s, state_.acceleration_m_s2, v_goal, l.max_velocity_m_s, a_max,
-                 l.max_jerk_m_s3, dt);
-  track_velocity(state_.angular_velocity_rad_s, state_.angular_acceleration_rad_s2, w_goal,
-                 l.max_angular_velocity_rad_s, al_max, l.max_angular_jerk_rad_s3, dt);
-  // Trapezoidal integration of the velocity over the period.
-  state_.position_m += 0.5 * (v_before + state_.velocity_m_s) * dt;
-  state_.rotation =
-      exp_so3(0.5 * (w_before + state_.angular_velocity_rad_s) * dt) * state_.rotation;
-  // Settled: within 10 nm (nrad) of the target and all but still; the last step
-  // onto it is far below what any drive resolves, and within the jerk limit.
+}
+
+// Settled: within 10 nm (nrad) of the target and all but still; the last step
+// onto it is far below what any drive resolves, and within the jerk limit.
+void Otg::snap_when_settled() noexcept {
+  const double dt = config_.period_s;
+  const auto& l = config_.limits;
   if (remaining_position_m().norm() < 1e-8 && remaining_rotation_rad().norm() < 1e-8 &&
       state_.velocity_m_s.norm() < 1e-6 && state_.angular_velocity_rad_s.norm() < 1e-6 &&
       state_.acceleration_m_s2.norm() < l.max_jerk_m_s3 * dt &&

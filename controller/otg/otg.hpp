@@ -118,6 +118,12 @@ class Otg {
  private:
   void step_paper() noexcept;
   void step_project() noexcept;
+  // step_project's parts: the twist to head for, scaled to the speed limits,
+  // and the snap onto the target once within it and all but still.
+  void goal_twist(double a_max, double al_max, Eigen::Vector3d& v_goal,
+                  Eigen::Vector3d& w_goal) const noexcept;
+  void scale_to_limits(Eigen::Vector3d& v_goal, Eigen::Vector3d& w_goal) const noexcept;
+  void snap_when_settled() noexcept;
   void step_stop() noexcept;
 
   OtgConfig config_;

@@ -92,11 +92,11 @@ cv::Ptr<cv::aruco::CharucoBoard> make_charuco_board(const Board& b) {
 }
 
 int Board::corner_count() const {
-  return kind == Kind::kChessboard ? cols * rows : (cols - 1) * (rows - 1);
+  return kind == Kind::chessboard ? cols * rows : (cols - 1) * (rows - 1);
 }
 
 cv::Point3f Board::corner(int id) const {
-  if (kind == Kind::kChessboard)
+  if (kind == Kind::chessboard)
     return {static_cast<float>((id % cols) * square_m), static_cast<float>((id / cols) * square_m),
             0.f};
   // OpenCV's ChArUco numbering (checked against CharucoBoard::chessboardCorners in the tests).
@@ -112,7 +112,7 @@ std::vector<cv::Point3f> Board::corners(const std::vector<int>& ids) const {
 }
 
 cv::Point2d Board::area_min() const {
-  return kind == Kind::kChessboard ? cv::Point2d(-square_m, -square_m) : cv::Point2d(0, 0);
+  return kind == Kind::chessboard ? cv::Point2d(-square_m, -square_m) : cv::Point2d(0, 0);
 }
 
 cv::Point2d Board::area_max() const {
@@ -127,10 +127,10 @@ Board parse_board(std::string_view spec) {
   b.spec = std::string(spec);
   if (fields[0] == "chessboard") {
     if (fields.size() != 3) refuse(spec, "a chessboard has 3 fields");
-    b.kind = Board::Kind::kChessboard;
+    b.kind = Board::Kind::chessboard;
   } else if (fields[0] == "charuco") {
     if (fields.size() != 5) refuse(spec, "a ChArUco board has 5 fields");
-    b.kind = Board::Kind::kCharuco;
+    b.kind = Board::Kind::charuco;
   } else {
     refuse(spec, "unknown board type '" + std::string(fields[0]) + "'");
   }
@@ -139,7 +139,7 @@ Board parse_board(std::string_view spec) {
   b.cols = parse_count(spec, size[0], "COLS");
   b.rows = parse_count(spec, size[1], "ROWS");
   b.square_m = parse_mm(spec, fields[2], "SQUARE");
-  if (b.kind == Board::Kind::kChessboard) {
+  if (b.kind == Board::Kind::chessboard) {
     // A board with both counts odd or both even looks the same after a half
     // turn, so the corner numbering (and hand_T_board) could flip between views.
     if ((b.cols + b.rows) % 2 == 0)
@@ -175,7 +175,7 @@ std::optional<BoardDetection> detect_board(const Board& board, const cv::Mat& gr
   };
   if (grey.empty() || grey.type() != CV_8UC1) return fail("not an 8-bit grey image");
   BoardDetection d;
-  if (board.kind == Board::Kind::kChessboard) {
+  if (board.kind == Board::Kind::chessboard) {
     std::vector<cv::Point2f> corners;
     // The quick search first; EXHAUSTIVE (several times slower) only when it fails
     // (small or steeply tilted boards). The corners are refined below either way.
@@ -232,11 +232,11 @@ BoardImage draw_board(const Board& board, int pixels_per_square, double margin_s
   const int margin = static_cast<int>(std::lround(margin_squares * pixels_per_square));
   const cv::Point2d a = board.area_min();
   out.origin = a - cv::Point2d(margin, margin) / out.pixels_per_metre;
-  const int squares_x = board.kind == Board::Kind::kChessboard ? board.cols + 1 : board.cols;
-  const int squares_y = board.kind == Board::Kind::kChessboard ? board.rows + 1 : board.rows;
+  const int squares_x = board.kind == Board::Kind::chessboard ? board.cols + 1 : board.cols;
+  const int squares_y = board.kind == Board::Kind::chessboard ? board.rows + 1 : board.rows;
   const cv::Size size(squares_x * pixels_per_square + 2 * margin,
                       squares_y * pixels_per_square + 2 * margin);
-  if (board.kind == Board::Kind::kCharuco) {
+  if (board.kind == Board::Kind::charuco) {
     make_charuco_board(board)->draw(size, out.image, margin, 1);
     return out;
   }

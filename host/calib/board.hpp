@@ -29,8 +29,8 @@
 namespace vvs::calib {
 
 struct Board {
-  enum class Kind { kChessboard, kCharuco };
-  Kind kind = Kind::kChessboard;
+  enum class Kind { chessboard, charuco };
+  Kind kind = Kind::chessboard;
   int cols = 0, rows = 0;  // chessboard: inner corners; ChArUco: squares
   double square_m = 0;     // side of one square
   double marker_m = 0;     // ChArUco only

@@ -30,10 +30,10 @@ struct StereoFrame {
 };
 
 enum class ReadStatus {
-  kFrame,    // `out` holds a new pair
-  kTimeout,  // nothing within the timeout (a live camera may be slow or gone)
-  kEnd,      // a recorded source has no more frames
-  kFailed,   // the source broke (error() says why); it will not deliver again
+  frame,    // `out` holds a new pair
+  timeout,  // nothing within the timeout (a live camera may be slow or gone)
+  end,      // a recorded source has no more frames
+  failed,   // the source broke (error() says why); it will not deliver again
 };
 
 // Totals since the source opened.
@@ -49,7 +49,7 @@ class CameraSource {
   virtual ~CameraSource() = default;
   virtual std::string describe() const = 0;
   // Waits up to timeout_ms for the next pair. Never throws for camera trouble:
-  // kFailed with error() instead.
+  // failed with error() instead.
   virtual ReadStatus read(StereoFrame& out, int timeout_ms) = 0;
   virtual SourceCounters counters() const = 0;
   virtual std::string error() const { return {}; }

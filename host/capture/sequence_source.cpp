@@ -33,8 +33,8 @@ std::string SequenceSource::describe() const {
 }
 
 ReadStatus SequenceSource::read(StereoFrame& out, int timeout_ms) {
-  if (!error_.empty()) return ReadStatus::kFailed;
-  if (next_ >= last_) return ReadStatus::kEnd;
+  if (!error_.empty()) return ReadStatus::failed;
+  if (next_ >= last_) return ReadStatus::end;
   if (start_mono_ns_ == 0) {
     start_mono_ns_ = monotonic_ns();
     start_wall_ns_ = wall_time_ns();
@@ -45,7 +45,7 @@ ReadStatus SequenceSource::read(StereoFrame& out, int timeout_ms) {
     const std::int64_t wait = due - monotonic_ns();
     if (wait > static_cast<std::int64_t>(timeout_ms) * 1'000'000) {
       std::this_thread::sleep_for(std::chrono::milliseconds(timeout_ms));
-      return ReadStatus::kTimeout;
+      return ReadStatus::timeout;
     }
     if (wait > 0) std::this_thread::sleep_for(std::chrono::nanoseconds(wait));
   }
@@ -53,13 +53,13 @@ ReadStatus SequenceSource::read(StereoFrame& out, int timeout_ms) {
     reader_.images(next_, out.left, out.right);
   } catch (const std::exception& e) {
     error_ = e.what();
-    return ReadStatus::kFailed;
+    return ReadStatus::failed;
   }
   out.left_time_ns = out.right_time_ns =
       options_.realtime ? start_wall_ns_ + offset_ns : wall_time_ns();
   out.sequence_frame = next_++;
   out.index = ++counters_.pairs;
-  return ReadStatus::kFrame;
+  return ReadStatus::frame;
 }
 
 }  // namespace vvs::capture

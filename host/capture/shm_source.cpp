@@ -26,7 +26,7 @@ bool ShmSource::try_open(int timeout_ms) {
       reader_.emplace(camera::ShmFrameReader::open(name_, {stale_timeout_ms_}));
       break;
     } catch (const camera::ShmOpenError& e) {
-      if (e.reason() == camera::ShmOpenError::Reason::kIncompatible) {
+      if (e.reason() == camera::ShmOpenError::Reason::incompatible) {
         error_ = e.what();
         return false;
       }
@@ -52,30 +52,30 @@ bool ShmSource::try_open(int timeout_ms) {
 }
 
 ReadStatus ShmSource::read(StereoFrame& out, int timeout_ms) {
-  if (!error_.empty()) return ReadStatus::kFailed;
+  if (!error_.empty()) return ReadStatus::failed;
   if (!reader_ && !try_open(timeout_ms)) {
-    if (!error_.empty()) return ReadStatus::kFailed;
+    if (!error_.empty()) return ReadStatus::failed;
     if (closed_session_ != 0 && monotonic_ns() - closed_at_ns_ > kRestartGraceNs)
-      return ReadStatus::kEnd;
-    return ReadStatus::kTimeout;
+      return ReadStatus::end;
+    return ReadStatus::timeout;
   }
   switch (reader_->wait_next(timeout_ms, frame_)) {
-    case camera::ShmReadStatus::kFrame:
+    case camera::ShmReadStatus::frame:
       break;
-    case camera::ShmReadStatus::kTimeout:
-      return ReadStatus::kTimeout;
-    case camera::ShmReadStatus::kWriterStale:
+    case camera::ShmReadStatus::timeout:
+      return ReadStatus::timeout;
+    case camera::ShmReadStatus::writer_stale:
       // Killed: the camera is lost for now (the reader answers at once, so wait
       // here rather than spin). A new writer flags this object replaced, which
-      // a later read sees as kWriterClosed.
+      // a later read sees as writer_closed.
       std::this_thread::sleep_for(std::chrono::milliseconds(std::min(timeout_ms, 20)));
-      return ReadStatus::kTimeout;
-    case camera::ShmReadStatus::kWriterClosed:
+      return ReadStatus::timeout;
+    case camera::ShmReadStatus::writer_closed:
       // Replaced by a new writer (the next reads open it), or ended (they end).
       closed_session_ = reader_->session_id();
       closed_at_ns_ = monotonic_ns();
       reader_.reset();
-      return ReadStatus::kTimeout;
+      return ReadStatus::timeout;
   }
   counters_.missed += frame_.missed;
   out.left.create(height_, width_, CV_8UC1);
@@ -90,7 +90,7 @@ ReadStatus ShmSource::read(StereoFrame& out, int timeout_ms) {
   out.index = frame_.index;
   out.sequence_frame = static_cast<int>(frame_.index);  // joins the writer's ground-truth log
   ++counters_.pairs;
-  return ReadStatus::kFrame;
+  return ReadStatus::frame;
 }
 
 }  // namespace vvs::capture

@@ -4,7 +4,7 @@
 // restart: until a writer is there, and while it is silent or stale, read()
 // times out (the pipeline holds: camera lost); a writer that replaced the old
 // one is reopened; a writer that closed, with no new one within kRestartGrace,
-// ends the source (kEnd). Only a new session counts: the closing writer's own
+// ends the source (end). Only a new session counts: the closing writer's own
 // object, still there until it is unlinked, is never read twice. A writer of
 // another size than the calibration, or a foreign object, fails the source.
 

@@ -125,13 +125,13 @@ ReadStatus VideoCaptureSource::read(StereoFrame& out, int timeout_ms) {
       out = std::move(newest_);
       has_newest_ = false;
       ++counters_.pairs;
-      return ReadStatus::kFrame;
+      return ReadStatus::frame;
     }
-    return error_.empty() ? ReadStatus::kTimeout : ReadStatus::kFailed;
+    return error_.empty() ? ReadStatus::timeout : ReadStatus::failed;
   }
   {
     std::lock_guard lock(mutex_);
-    if (!error_.empty()) return ReadStatus::kFailed;
+    if (!error_.empty()) return ReadStatus::failed;
   }
   if (start_mono_ns_ == 0) {
     start_mono_ns_ = monotonic_ns();
@@ -143,24 +143,24 @@ ReadStatus VideoCaptureSource::read(StereoFrame& out, int timeout_ms) {
     const std::int64_t wait = start_mono_ns_ + offset_ns - monotonic_ns();
     if (wait > static_cast<std::int64_t>(timeout_ms) * 1'000'000) {
       std::this_thread::sleep_for(std::chrono::milliseconds(timeout_ms));
-      return ReadStatus::kTimeout;
+      return ReadStatus::timeout;
     }
     if (wait > 0) std::this_thread::sleep_for(std::chrono::nanoseconds(wait));
   }
   const bool got_left = capture_[0].read(raw_[0]);
   const bool got_right = capture_[1].read(raw_[1]);
-  if (!got_left && !got_right) return ReadStatus::kEnd;
+  if (!got_left && !got_right) return ReadStatus::end;
   if (got_left != got_right) {
     fail(std::string("the ") + (got_left ? "right" : "left") + " stream ended at frame " +
          std::to_string(frame_) + " while the other goes on");
-    return ReadStatus::kFailed;
+    return ReadStatus::failed;
   }
-  if (!to_grey(0, raw_[0], out.left) || !to_grey(1, raw_[1], out.right)) return ReadStatus::kFailed;
+  if (!to_grey(0, raw_[0], out.left) || !to_grey(1, raw_[1], out.right)) return ReadStatus::failed;
   out.left_time_ns = out.right_time_ns = start_wall_ns_ + offset_ns;
   out.sequence_frame = static_cast<int>(frame_++);
   std::lock_guard lock(mutex_);
   out.index = ++counters_.pairs;
-  return ReadStatus::kFrame;
+  return ReadStatus::frame;
 }
 
 SourceCounters VideoCaptureSource::counters() const {

@@ -96,12 +96,79 @@ struct PaperVvs::Impl {
     }
   }
 
+  using Costs = std::array<double, 16>;  // per hypothesis of the batch
+
+  // The batch: the pose `x`, then ± steps (WLS: x y z α β γ in Σ_L; hybrid:
+  // x y in Σ_L, x y in Σ_R, α β γ).
+  void push_hypotheses(const Eigen::Isometry3d& x, bool hybrid) {
+    hyp.assign(1, x);
+    const auto push_t = [&](const Eigen::Vector3d& d) {
+      for (double s : {1.0, -1.0}) {
+        Eigen::Isometry3d p = x;
+        p.translation() += s * o.h_t * d;
+        hyp.push_back(p);
+      }
+    };
+    if (!hybrid) {
+      for (int a = 0; a < 3; ++a) push_t(Eigen::Vector3d::Unit(a));
+    } else {
+      const Eigen::Matrix3d left_R_right = rig.left_T_right.linear();
+      push_t(Eigen::Vector3d::UnitX());
+      push_t(Eigen::Vector3d::UnitY());
+      push_t(left_R_right * Eigen::Vector3d::UnitX());
+      push_t(left_R_right * Eigen::Vector3d::UnitY());
+    }
+    for (int a = 0; a < 3; ++a) {
+      for (double s : {1.0, -1.0}) {
+        Eigen::Isometry3d p = x;
+        p.linear() = small_rotation(s * o.h_r * Eigen::Vector3d::Unit(a)) * x.linear();
+        hyp.push_back(p);
+      }
+    }
+  }
+
+  // The central difference of the weighted cost over hypotheses `plus`, `plus + 1`.
+  static double slope(const Costs& f, std::size_t plus, double h) {
+    return (f[plus] - f[plus + 1]) / (2 * h);
+  }
+
+  struct TranslationStep {
+    Eigen::Vector3d next, step;  // the new position, and how far it is from the last
+  };
+
+  // WLS, (5): a gradient step on the weighted cost.
+  TranslationStep wls_translation(const Eigen::Vector3d& p, const Costs& f, double eta) const {
+    Eigen::Vector3d g;
+    for (int a = 0; a < 3; ++a) g(a) = slope(f, 1 + 2 * static_cast<std::size_t>(a), o.h_t);
+    const Eigen::Vector3d step = -eta * g;
+    return {p + step, step};
+  }
+
+  // Hybrid: each camera moves x, y in its own frame on its own SSD (9)-(12),
+  // and depth comes from the stereo geometry (13)-(14) (kept where it fails).
+  TranslationStep hybrid_translation(const Eigen::Vector3d& p_left, const Costs& fl,
+                                     const Costs& fr, double eta) const {
+    const Eigen::Vector2d gl(slope(fl, 1, o.h_t), slope(fl, 3, o.h_t));
+    const Eigen::Vector2d gr(slope(fr, 5, o.h_t), slope(fr, 7, o.h_t));
+    const Eigen::Vector3d p_right = rig.right_T_left * p_left;
+    const Eigen::Vector2d xy_left = p_left.head<2>() - eta * gl;
+    const Eigen::Vector2d xy_right = p_right.head<2>() - eta * gr;
+    const HybridDepth d = o.mode == "hybrid"
+                              ? hybrid_depth_paper(rig.left_T_right, xy_left.x(), xy_left.y(),
+                                                   xy_right.x(), xy_right.y())
+                              : hybrid_depth_lsq(rig.left_T_right, xy_left.x(), xy_left.y(),
+                                                 xy_right.x(), xy_right.y());
+    const Eigen::Vector3d next(xy_left.x(), xy_left.y(), d.ok ? d.z_left : p_left.z());
+    return {next, next - p_left};
+  }
+
+  // One frame of part i: steps on the weighted SSD of both cameras (weights
+  // `w`, the paper's (7)) until a step is below min_step or the iteration cap.
   void track_part(int i, const std::array<double, 2>& w, PartEstimate& out) {
     const auto ii = static_cast<std::size_t>(i);
     Eigen::Isometry3d x = pose[ii], best = x;
     double best_f = 1e300;
     const bool hybrid = o.mode != "wls";
-    const Eigen::Matrix3d r_lr = rig.left_T_right.linear();
     // Each frame starts from the configured step sizes, as (5)'s η: carried over,
     // a size shrunk while converging on one frame kept the next frame's first
     // step below min_step, and the estimate stayed put while the part moved.
@@ -109,78 +176,30 @@ struct PaperVvs::Impl {
     eta_r[ii] = o.eta_r;
     int it = 0;
     for (; it < o.max_iterations; ++it) {
-      // The batch: current pose, then ± steps (WLS: x y z α β γ in Σ_L;
-      // hybrid: x y in Σ_L, x y in Σ_R, α β γ).
-      hyp.assign(1, x);
-      const auto push_t = [&](const Eigen::Vector3d& d) {
-        for (double s : {1.0, -1.0}) {
-          Eigen::Isometry3d p = x;
-          p.translation() += s * o.h_t * d;
-          hyp.push_back(p);
-        }
-      };
-      if (!hybrid) {
-        for (int a = 0; a < 3; ++a) push_t(Eigen::Vector3d::Unit(a));
-      } else {
-        push_t(Eigen::Vector3d::UnitX());
-        push_t(Eigen::Vector3d::UnitY());
-        push_t(r_lr * Eigen::Vector3d::UnitX());
-        push_t(r_lr * Eigen::Vector3d::UnitY());
-      }
-      for (int a = 0; a < 3; ++a) {
-        for (double s : {1.0, -1.0}) {
-          Eigen::Isometry3d p = x;
-          p.linear() = small_rotation(s * o.h_r * Eigen::Vector3d::Unit(a)) * x.linear();
-          hyp.push_back(p);
-        }
-      }
-      std::array<double, 16> fl{}, fr{};
+      push_hypotheses(x, hybrid);
+      Costs fl{}, fr{}, f{};
       costs(i, 0, fl);
       costs(i, 1, fr);
       out.renders += 2 * static_cast<int>(hyp.size());
-      const auto f = [&](std::size_t k) { return w[0] * fl[k] + w[1] * fr[k]; };
-      if (f(0) > best_f) {  // the last step made it worse: undo, smaller steps
+      for (std::size_t k = 0; k < hyp.size(); ++k) f[k] = w[0] * fl[k] + w[1] * fr[k];
+      if (f[0] > best_f) {  // the last step made it worse: undo, smaller steps
         x = best;
         eta_t[ii] *= 0.5;
         eta_r[ii] *= 0.5;
         continue;
       }
       best = x;
-      best_f = f(0);
+      best_f = f[0];
       eta_t[ii] *= 1.1;
       eta_r[ii] *= 1.1;
-      const std::size_t rot0 = hybrid ? 9 : 7;
+      const std::size_t first_rotation = hybrid ? 9 : 7;
       Eigen::Vector3d g_r;
       for (int a = 0; a < 3; ++a)
-        g_r(a) = (f(rot0 + 2 * static_cast<std::size_t>(a)) -
-                  f(rot0 + 2 * static_cast<std::size_t>(a) + 1)) /
-                 (2 * o.h_r);
-      Eigen::Vector3d step_t;
-      if (!hybrid) {
-        Eigen::Vector3d g_t;
-        for (int a = 0; a < 3; ++a)
-          g_t(a) =
-              (f(1 + 2 * static_cast<std::size_t>(a)) - f(2 + 2 * static_cast<std::size_t>(a))) /
-              (2 * o.h_t);
-        step_t = -eta_t[ii] * g_t;
-        x.translation() += step_t;
-      } else {
-        // Each camera moves x, y in its own frame on its own SSD (9)-(12)...
-        const Eigen::Vector2d gl((fl[1] - fl[2]) / (2 * o.h_t), (fl[3] - fl[4]) / (2 * o.h_t));
-        const Eigen::Vector2d gr((fr[5] - fr[6]) / (2 * o.h_t), (fr[7] - fr[8]) / (2 * o.h_t));
-        const Eigen::Vector3d pl = x.translation();
-        const Eigen::Vector3d pr = rig.right_T_left * pl;
-        const Eigen::Vector2d xyl = pl.head<2>() - eta_t[ii] * gl;
-        const Eigen::Vector2d xyr = pr.head<2>() - eta_t[ii] * gr;
-        // ...and depth comes from the stereo geometry (13)-(14).
-        const HybridDepth d =
-            o.mode == "hybrid"
-                ? hybrid_depth_paper(rig.left_T_right, xyl.x(), xyl.y(), xyr.x(), xyr.y())
-                : hybrid_depth_lsq(rig.left_T_right, xyl.x(), xyl.y(), xyr.x(), xyr.y());
-        const Eigen::Vector3d next(xyl.x(), xyl.y(), d.ok ? d.z_left : pl.z());
-        step_t = next - pl;
-        x.translation() = next;
-      }
+        g_r(a) = slope(f, first_rotation + 2 * static_cast<std::size_t>(a), o.h_r);
+      const TranslationStep t = hybrid ? hybrid_translation(x.translation(), fl, fr, eta_t[ii])
+                                       : wls_translation(x.translation(), f, eta_t[ii]);
+      x.translation() = t.next;
+      const Eigen::Vector3d& step_t = t.step;
       const Eigen::Vector3d step_r = -eta_r[ii] * g_r;
       x.linear() = small_rotation(step_r) * x.linear();
       if (step_t.norm() < o.min_step_t && step_r.norm() < o.min_step_r) {

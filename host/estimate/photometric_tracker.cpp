@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -695,46 +696,79 @@ struct PhotometricTracker::Impl {
     return views[static_cast<std::size_t>(j)][static_cast<std::size_t>(l)];
   }
 
-  // Renders part `i` at `x` in camera j, level l, and picks the template points.
+  // The template of part i in camera j at pyramid level l, rendered at `x`
+  // (Σ_L): intensity and depth per pixel as the camera would integrate them,
+  // with what the camera shows where the part is not, and its points (the
+  // strongest gradients on the part). Steps below, in order.
   void render_template(int i, int j, int l, const Eigen::Isometry3d& x) {
     PartState& s = parts[static_cast<std::size_t>(i)];
     Template& t = s.templates[static_cast<std::size_t>(j)][static_cast<std::size_t>(l)];
-    View& v = view(j, l);
+    const View& v = view(j, l);
     t.points.clear();
     t.rendered_at = x;
     t.valid = true;
-    const Eigen::Isometry3d xj = e[static_cast<std::size_t>(j)] * x;
-    // The window: the projected bounding box, a margin, clipped to the image.
-    double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
+    const Eigen::Isometry3d camera_T_part = e[static_cast<std::size_t>(j)] * x;
+    const std::optional<render::Window> win = template_window(s, v, camera_T_part);
+    if (!win) return;
+    const bool others = render_area_averages(i, j, l, *win, camera_T_part, x, t);
+    const cv::Mat& image = raw[static_cast<std::size_t>(j)][static_cast<std::size_t>(l)];
+    const GreyMap other_grey_map = others ? map_other_parts(image, *win) : GreyMap{};
+    fill_off_the_part(image, *win, other_grey_map);
+    if (o.smoothing_sigma > 0)
+      cv::GaussianBlur(intensity, intensity, cv::Size(), o.smoothing_sigma, 0,
+                       cv::BORDER_REPLICATE);
+    cv::Sobel(intensity, tgrad_x, CV_32F, 1, 0, 3, 0.125);
+    cv::Sobel(intensity, tgrad_y, CV_32F, 0, 1, 3, 0.125);
+    pick_points(v, *win, camera_T_part, t);
+  }
+
+  // The part's projected bounding box with a margin, clipped to the image;
+  // none when the part is behind or at the camera, or out of the image.
+  static std::optional<render::Window> template_window(const PartState& s, const View& v,
+                                                       const Eigen::Isometry3d& camera_T_part) {
+    constexpr double kNearestM = 0.03;
+    constexpr int kMarginPx = 3, kMinSizePx = 4;
+    double u_min = 1e9, v_min = 1e9, u_max = -1e9, v_max = -1e9;
     for (int c = 0; c < 8; ++c) {
-      const Eigen::Vector3d p =
-          xj * s.bounds.corner(static_cast<Eigen::AlignedBox3f::CornerType>(c)).cast<double>();
-      if (p.z() < 0.03) return;  // behind or at the camera: no template
-      const Eigen::Vector2d u = v.k.project(p);
-      x0 = std::min(x0, u.x()), y0 = std::min(y0, u.y());
-      x1 = std::max(x1, u.x()), y1 = std::max(y1, u.y());
+      const Eigen::Vector3d corner =
+          camera_T_part *
+          s.bounds.corner(static_cast<Eigen::AlignedBox3f::CornerType>(c)).cast<double>();
+      if (corner.z() < kNearestM) return std::nullopt;
+      const Eigen::Vector2d pixel = v.k.project(corner);
+      u_min = std::min(u_min, pixel.x()), v_min = std::min(v_min, pixel.y());
+      u_max = std::max(u_max, pixel.x()), v_max = std::max(v_max, pixel.y());
     }
-    const int wx0 = std::max(0, static_cast<int>(std::floor(x0)) - 3);
-    const int wy0 = std::max(0, static_cast<int>(std::floor(y0)) - 3);
-    const int wx1 = std::min(v.k.width, static_cast<int>(std::ceil(x1)) + 4);
-    const int wy1 = std::min(v.k.height, static_cast<int>(std::ceil(y1)) + 4);
-    if (wx1 - wx0 < 4 || wy1 - wy0 < 4) return;  // out of the image
-    const render::Window win{wx0, wy0, wx1 - wx0, wy1 - wy0};
-    const int ss = o.template_supersample;
-    // The other started parts at their estimates are drawn too: where one of
-    // them is in front, this part is hidden, and those samples are not its.
+    const int left = std::max(0, static_cast<int>(std::floor(u_min)) - kMarginPx);
+    const int top = std::max(0, static_cast<int>(std::floor(v_min)) - kMarginPx);
+    const int right = std::min(v.k.width, static_cast<int>(std::ceil(u_max)) + kMarginPx + 1);
+    const int bottom = std::min(v.k.height, static_cast<int>(std::ceil(v_max)) + kMarginPx + 1);
+    if (right - left < kMinSizePx || bottom - top < kMinSizePx) return std::nullopt;
+    return render::Window{left, top, right - left, bottom - top};
+  }
+
+  // Renders the window at template_supersample² samples per pixel and area-
+  // averages them: `intensity` (this part's render, its learned appearance
+  // applied), `coverage` by the part, `depth` where covered (a sum, divided
+  // out in fill_off_the_part). The other started parts are drawn at their
+  // estimates too: where one is in front, this part is hidden, and those
+  // samples are not its; their own render goes to other_grey / other_cov.
+  // True when there are other parts.
+  bool render_area_averages(int i, int j, int l, const render::Window& win,
+                            const Eigen::Isometry3d& camera_T_part, const Eigen::Isometry3d& x,
+                            Template& t) {
+    View& v = view(j, l);
+    const int supersample = o.template_supersample;
     scene.clear();
-    scene.push_back({i, xj});
+    scene.push_back({i, camera_T_part});
     t.others_at.clear();
     for (std::size_t k = 0; k < parts.size(); ++k) {
       if (static_cast<int>(k) == i || !parts[k].started) continue;
       scene.push_back({static_cast<int>(k), e[static_cast<std::size_t>(j)] * parts[k].pose});
       t.others_at.push_back(parts[k].pose);
     }
-    v.renderer->render(scene, {win.x0 * ss, win.y0 * ss, win.width * ss, win.height * ss});
+    v.renderer->render(scene, {win.x0 * supersample, win.y0 * supersample, win.width * supersample,
+                               win.height * supersample});
     ++renders;
-    // Area averages over each pixel's ss x ss samples: intensity, coverage by
-    // the part, and depth where covered.
     v.renderer->read_intensity(fine_grey);
     v.renderer->read_depth(fine_depth);
     v.renderer->read_mask(fine_ids);
@@ -742,7 +776,7 @@ struct PhotometricTracker::Impl {
     cv::compare(fine_ids, cv::Scalar(i + 1), fine_mask, cv::CMP_EQ);
     cv::bitwise_not(fine_mask, not_mask);
     const bool others = scene.size() > 1;
-    if (others) {  // samples on another part count as off this one...
+    if (others) {  // samples on another part count as off this one
       cv::compare(fine_ids, cv::Scalar(0), other_mask, cv::CMP_GT);
       other_mask.setTo(0, fine_mask);
       cv::bitwise_and(fine_grey, other_mask, other_fine);
@@ -751,7 +785,7 @@ struct PhotometricTracker::Impl {
         v.renderer->read_faces(fine_faces);
         map_others(i, j, l, win);
       }
-      cv::resize(fine_f, other_grey, size, 0, 0, cv::INTER_AREA);  // sum / ss²
+      cv::resize(fine_f, other_grey, size, 0, 0, cv::INTER_AREA);  // sum / supersample²
       other_mask.convertTo(fine_f, CV_32F, 1.0 / 255);
       cv::resize(fine_f, other_cov, size, 0, 0, cv::INTER_AREA);
       fine_grey.setTo(0, not_mask);
@@ -766,82 +800,100 @@ struct PhotometricTracker::Impl {
     }
     cv::resize(fine_f, intensity, size, 0, 0, cv::INTER_AREA);
     cv::resize(fine_depth, depth, size, 0, 0, cv::INTER_AREA);
-    const cv::Mat& img = raw[static_cast<std::size_t>(j)][static_cast<std::size_t>(l)];
-    // ...and their render, mapped to the image's grey levels (a line fitted
-    // where a pixel is wholly on another part), says what is behind a
-    // silhouette pixel where that is another part: beside the jack the plug's
-    // silhouette pixels were 5-10 grey levels off when guessed from their
-    // neighbours, and pulled its pose 0.03-0.05 deg off.
+    return others;
+  }
+
+  // Render grey levels to image grey levels: image = gain · render + offset.
+  struct GreyMap {
     double gain = 0, offset = 0;
-    bool mapped = false;
-    if (others) {
-      double n = 0, sx = 0, sy = 0, sxx = 0, sxy = 0;
-      for (int y = 0; y < win.height; ++y) {
-        const float* oc = other_cov.ptr<float>(y);
-        const float* og = other_grey.ptr<float>(y);
-        const float* i_row = img.ptr<float>(y + win.y0) + win.x0;
-        for (int q = 0; q < win.width; ++q) {
-          if (oc[q] < 1) continue;
-          n += 1, sx += og[q], sy += i_row[q], sxx += og[q] * og[q], sxy += og[q] * i_row[q];
-        }
-      }
-      const double vx = sxx - sx * sx / std::max(n, 1.0);
-      if (n >= 20 && vx > n) {  // enough pixels and contrast (σ > 1 grey level)
-        gain = (sxy - sx * sy / n) / vx;
-        offset = (sy - gain * sx) / n;
-        mapped = gain > 0.5 && gain < 2;
+    bool valid = false;
+  };
+
+  // The other parts' render mapped to the image's grey levels, a line fitted
+  // where a pixel is wholly on another part: it says what is behind a
+  // silhouette pixel where that is another part (beside the jack, the plug's
+  // silhouette pixels were 5-10 grey levels off when guessed from their
+  // neighbours, and pulled its pose 0.03-0.05 deg off).
+  GreyMap map_other_parts(const cv::Mat& image, const render::Window& win) const {
+    constexpr double kMinPixels = 20;
+    double n = 0, sum_render = 0, sum_image = 0, sum_rr = 0, sum_ri = 0;
+    for (int y = 0; y < win.height; ++y) {
+      const float* cover_row = other_cov.ptr<float>(y);
+      const float* render_row = other_grey.ptr<float>(y);
+      const float* image_row = image.ptr<float>(y + win.y0) + win.x0;
+      for (int q = 0; q < win.width; ++q) {
+        if (cover_row[q] < 1) continue;
+        const float r = render_row[q], m = image_row[q];
+        n += 1, sum_render += r, sum_image += m, sum_rr += r * r, sum_ri += r * m;
       }
     }
-    // Off the part, the template shows what the camera shows there (the render
-    // is black): the image where no sample hit the part. A silhouette pixel's
-    // own image value already holds part of the part: the rest of it is the
-    // other parts' mapped render where they cover it, and elsewhere the mean
-    // of its neighbours wholly off all parts (or off this one). Then the same
-    // smoothing as the images.
+    GreyMap map;
+    const double render_variance = sum_rr - sum_render * sum_render / std::max(n, 1.0);
+    if (n >= kMinPixels && render_variance > n) {  // enough pixels and contrast (σ > 1 grey level)
+      map.gain = (sum_ri - sum_render * sum_image / n) / render_variance;
+      map.offset = (sum_image - map.gain * sum_render) / n;
+      map.valid = map.gain > 0.5 && map.gain < 2;
+    }
+    return map;
+  }
+
+  // Off the part, the template shows what the camera shows there (the render
+  // is black): the image where no sample hit the part. A silhouette pixel's
+  // own image value already holds part of the part: the rest of it is the
+  // other parts' mapped render where they cover it, and elsewhere the mean of
+  // its neighbours wholly off all parts (or off this one). Depth becomes the
+  // covered samples' mean.
+  void fill_off_the_part(const cv::Mat& image, const render::Window& win, const GreyMap& other) {
     for (int y = 0; y < win.height; ++y) {
-      float* t_row = intensity.ptr<float>(y);
-      float* d_row = depth.ptr<float>(y);
-      const float* c_row = coverage.ptr<float>(y);
-      const float* i_row = img.ptr<float>(y + win.y0) + win.x0;
+      float* template_row = intensity.ptr<float>(y);
+      float* depth_row = depth.ptr<float>(y);
+      const float* cover_row = coverage.ptr<float>(y);
+      const float* image_row = image.ptr<float>(y + win.y0) + win.x0;
       for (int q = 0; q < win.width; ++q) {
-        const float c = c_row[q];
-        if (c >= 1) continue;
-        d_row[q] = c > 0 ? d_row[q] / c : 0;  // the covered samples' mean
-        if (c <= 0) {
-          t_row[q] += i_row[q];
+        const float cover = cover_row[q];
+        if (cover >= 1) continue;
+        depth_row[q] = cover > 0 ? depth_row[q] / cover : 0;
+        if (cover <= 0) {
+          template_row[q] += image_row[q];
           continue;
         }
-        const float oc = mapped ? other_cov.at<float>(y, q) : 0.0f;
-        float sum = 0, sum_free = 0;
-        int n = 0, n_free = 0;
-        for (int dy = -1; dy <= 1; ++dy) {
-          for (int dx = -1; dx <= 1; ++dx) {
-            const int yy = y + dy, xx = q + dx;
-            if (yy < 0 || xx < 0 || yy >= win.height || xx >= win.width) continue;
-            if (coverage.at<float>(yy, xx) > 0) continue;
-            const float b = img.at<float>(yy + win.y0, xx + win.x0);
-            sum += b, ++n;
-            if (mapped && other_cov.at<float>(yy, xx) <= 0) sum_free += b, ++n_free;
-          }
-        }
-        float background = i_row[q];
-        if (n_free > 0)
-          background = sum_free / static_cast<float>(n_free);
-        else if (n > 0)
-          background = sum / static_cast<float>(n);
-        const float rest = std::max(0.0f, 1 - c - oc);
-        t_row[q] += rest * background;
-        if (oc > 0)
-          t_row[q] += static_cast<float>(gain) * other_grey.at<float>(y, q) +
-                      static_cast<float>(offset) * oc;
+        const float other_cover = other.valid ? other_cov.at<float>(y, q) : 0.0f;
+        const float rest = std::max(0.0f, 1 - cover - other_cover);
+        template_row[q] += rest * background_near(image, win, y, q, other.valid, image_row[q]);
+        if (other_cover > 0)
+          template_row[q] += static_cast<float>(other.gain) * other_grey.at<float>(y, q) +
+                             static_cast<float>(other.offset) * other_cover;
       }
     }
-    if (o.smoothing_sigma > 0)
-      cv::GaussianBlur(intensity, intensity, cv::Size(), o.smoothing_sigma, 0,
-                       cv::BORDER_REPLICATE);
-    cv::Sobel(intensity, tgrad_x, CV_32F, 1, 0, 3, 0.125);
-    cv::Sobel(intensity, tgrad_y, CV_32F, 0, 1, 3, 0.125);
-    // One candidate per cell: the strongest gradient on a pixel mostly on the part.
+  }
+
+  // The mean image value of the 8-neighbours of window pixel (y, q) that are
+  // wholly off this part, preferring those also off the other parts
+  // (`off_others`); `own` where there are none.
+  float background_near(const cv::Mat& image, const render::Window& win, int y, int q,
+                        bool off_others, float own) const {
+    float sum = 0, sum_free = 0;
+    int n = 0, n_free = 0;
+    for (int dy = -1; dy <= 1; ++dy) {
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int yy = y + dy, xx = q + dx;
+        if (yy < 0 || xx < 0 || yy >= win.height || xx >= win.width) continue;
+        if (coverage.at<float>(yy, xx) > 0) continue;
+        const float b = image.at<float>(yy + win.y0, xx + win.x0);
+        sum += b, ++n;
+        if (off_others && other_cov.at<float>(yy, xx) <= 0) sum_free += b, ++n_free;
+      }
+    }
+    if (n_free > 0) return sum_free / static_cast<float>(n_free);
+    if (n > 0) return sum / static_cast<float>(n);
+    return own;
+  }
+
+  // One candidate per cell of cell_px: the strongest template gradient on a
+  // pixel mostly on the part; at most max_points of them, evenly spread,
+  // back-projected into the part's frame at their depth.
+  void pick_points(const View& v, const render::Window& win, const Eigen::Isometry3d& camera_T_part,
+                   Template& t) {
     candidates.clear();
     const int cell = o.cell_px;
     for (int cy = 0; cy < win.height; cy += cell) {
@@ -851,8 +903,8 @@ struct PhotometricTracker::Impl {
           for (int xx = cx; xx < std::min(cx + cell, win.width); ++xx) {
             if (coverage.at<float>(y, xx) < 0.5f || depth.at<float>(y, xx) <= 0) continue;
             const float gx = tgrad_x.at<float>(y, xx), gy = tgrad_y.at<float>(y, xx);
-            const float m = std::sqrt(gx * gx + gy * gy);
-            if (m > best.magnitude) best = {m, xx, y};
+            const float magnitude = std::sqrt(gx * gx + gy * gy);
+            if (magnitude > best.magnitude) best = {magnitude, xx, y};
           }
         }
         if (best.x >= 0 && best.magnitude >= o.min_gradient) candidates.push_back(best);
@@ -860,13 +912,14 @@ struct PhotometricTracker::Impl {
     }
     const std::size_t n = candidates.size();
     const std::size_t keep = std::min(n, static_cast<std::size_t>(o.max_points));
-    const Eigen::Isometry3d part_T_camera = xj.inverse();
+    const Eigen::Isometry3d part_T_camera = camera_T_part.inverse();
     for (std::size_t q = 0; q < keep; ++q) {
-      const Candidate& c = candidates[q * n / keep];  // evenly spread over the part
+      const Candidate& c = candidates[q * n / keep];
       const double z = depth.at<float>(c.y, c.x);
       const double u = c.x + win.x0, w = c.y + win.y0;
-      const Eigen::Vector3d pc((u - v.k.cx) * z / v.k.fx, (w - v.k.cy) * z / v.k.fy, z);
-      t.points.push_back({(part_T_camera * pc).cast<float>(), intensity.at<float>(c.y, c.x)});
+      const Eigen::Vector3d in_camera((u - v.k.cx) * z / v.k.fx, (w - v.k.cy) * z / v.k.fy, z);
+      t.points.push_back(
+          {(part_T_camera * in_camera).cast<float>(), intensity.at<float>(c.y, c.x)});
     }
   }
 
@@ -1160,25 +1213,48 @@ struct PhotometricTracker::Impl {
     return best_x;
   }
 
+  // One frame of part i: from where it should be, fit, judge, remember.
   void track_part(int i, PartEstimate& out) {
     PartState& s = parts[static_cast<std::size_t>(i)];
     renders = 0;
-    Eigen::Isometry3d x = s.pose;
-    if (s.lost) {
-      x = search(i);
-      s.reset_photometric(o.levels);
-    } else if (o.predict && s.has_prev && !s.predicted) {
-      const Eigen::Isometry3d step = s.pose * s.prev.inverse();
-      x = step * s.pose;
-    }
-    int iterations = 0;
-    Eval last;
-    // The full-resolution level alone first: faster, and free of a coarse
-    // level's own small bias. Coarse to fine after a re-init search, or where
-    // the fine level alone did not reach a good fit (a start far off, fast
-    // motion), then from the last pose again.
-    bool fine_ok = false;
     const bool searched = s.lost;
+    Eigen::Isometry3d x = start_pose(i);
+    Eval last;
+    bool fine_ok = false;
+    int iterations = fit(i, searched, x, last, fine_ok);
+    iterations += learn_first_look(i, x, last);
+    iterations += rerender_at_result(i, fine_ok, x, last);
+    const Verdict verdict = judge(i, x, out);
+    out.iterations = iterations;
+    out.renders = renders;
+    remember(i, x, verdict);
+    out.tracked = verdict.tracked;
+    out.camera_T_part = s.pose;
+  }
+
+  // Where the fit starts: the re-initialisation search for a lost part, else
+  // the last pose (moved by predict_motion()), or its constant-velocity
+  // extrapolation where `predict` is on.
+  Eigen::Isometry3d start_pose(int i) {
+    PartState& s = parts[static_cast<std::size_t>(i)];
+    if (s.lost) {
+      const Eigen::Isometry3d found = search(i);
+      s.reset_photometric(o.levels);
+      return found;
+    }
+    if (o.predict && s.has_prev && !s.predicted) return s.pose * s.prev.inverse() * s.pose;
+    return s.pose;
+  }
+
+  // The full-resolution level alone first: faster, and free of a coarse
+  // level's own small bias. Coarse to fine after a re-init search, or where
+  // the fine level alone did not reach a good fit (a start far off, fast
+  // motion), then from the last pose again. `fine_ok`: the fine level alone
+  // sufficed. Returns the iterations.
+  int fit(int i, bool searched, Eigen::Isometry3d& x, Eval& last, bool& fine_ok) {
+    const PartState& s = parts[static_cast<std::size_t>(i)];
+    int iterations = 0;
+    fine_ok = false;
     if (!searched) {
       iterations += refine(i, 0, x, last);
       // Still moving at the iteration cap: a fit stopped short may look
@@ -1194,30 +1270,53 @@ struct PhotometricTracker::Impl {
     }
     if (!fine_ok)
       for (int l = o.levels - 1; l >= 0; --l) iterations += refine(i, l, x, last);
-    // The first good fit replaces the first look's appearance by one measured
-    // at the result, and refines with it.
-    if (o.learn_appearance && s.provisional &&
-        std::min(last.correlation[0], last.correlation[1]) >= o.min_correlation) {
-      for (int j = 0; j < kCameras; ++j) render_template(i, j, 0, x);
-      learn(i, x, 1.0);
-      s.provisional = false;
-      for (int j = 0; j < kCameras; ++j) render_template(i, j, 0, x);
-      iterations += refine(i, 0, x, last);
-    }
-    // Templates rendered far from the result (after a coarse start) are
-    // rendered again there: their off-part fill came from the wrong place.
-    // So are those of a part that has come (nearly) to rest: warped from up to
-    // refresh_* away, they bias the pose (0.1-0.2 deg on the plug), and at rest
-    // the render is paid once rather than every frame.
+    return iterations;
+  }
+
+  // The first good fit replaces the first look's appearance by one measured
+  // at the result, and refines with it. Returns the iterations.
+  int learn_first_look(int i, Eigen::Isometry3d& x, Eval& last) {
+    PartState& s = parts[static_cast<std::size_t>(i)];
+    if (!o.learn_appearance || !s.provisional ||
+        std::min(last.correlation[0], last.correlation[1]) < o.min_correlation)
+      return 0;
+    for (int j = 0; j < kCameras; ++j) render_template(i, j, 0, x);
+    learn(i, x, 1.0);
+    s.provisional = false;
+    for (int j = 0; j < kCameras; ++j) render_template(i, j, 0, x);
+    return refine(i, 0, x, last);
+  }
+
+  // Templates rendered far from the result (after a coarse start) are
+  // rendered again there: their off-part fill came from the wrong place. So
+  // are those of a part that has come (nearly) to rest: warped from up to
+  // refresh_* away, they bias the pose (0.1-0.2 deg on the plug), and at rest
+  // the render is paid once rather than every frame. Returns the iterations.
+  int rerender_at_result(int i, bool fine_ok, Eigen::Isometry3d& x, Eval& last) {
+    const PartState& s = parts[static_cast<std::size_t>(i)];
     const bool settling =
         fine_ok && !moved(x, s.last_frame, o.refresh_translation_m / 4, o.refresh_rotation_rad / 4);
+    int iterations = 0;
     for (int k = 0; (!fine_ok || settling) && k < o.final_rerenders; ++k) {
-      const Template& t0 = s.templates[0][0];
-      if (!moved(x, t0.rendered_at, o.final_translation_m, o.final_rotation_rad)) break;
+      const Template& full_left = s.templates[0][0];
+      if (!moved(x, full_left.rendered_at, o.final_translation_m, o.final_rotation_rad)) break;
       for (int j = 0; j < kCameras; ++j) render_template(i, j, 0, x);
       iterations += refine(i, 0, x, last);
     }
-    // The final scale and covariance at the converged pose.
+    return iterations;
+  }
+
+  struct Verdict {
+    bool tracked = false;
+    bool clean = false;  // tracked with a fit as good as usual: fit to learn from
+    double correlation = 0;
+  };
+
+  // The scale and covariance at the converged pose, into `out`, and whether
+  // the fit counts as tracked: finite, correlated, enough valid points and
+  // inliers, and certain enough.
+  Verdict judge(int i, const Eigen::Isometry3d& x, PartEstimate& out) {
+    const PartState& s = parts[static_cast<std::size_t>(i)];
     Eval final_eval;
     evaluate(i, 0, x, s.a[0], s.b[0], nullptr, final_eval);
     Mat10 h = final_eval.h;
@@ -1225,29 +1324,33 @@ struct PhotometricTracker::Impl {
     const Mat10 cov = h.ldlt().solve(Mat10::Identity());
     out.covariance = cov.topLeftCorner<6, 6>();
     out.noise_sigma = final_eval.sigma;
-    for (std::size_t j = 0; j < 2; ++j) {
-      const double v0 = final_eval.sigma[0] * final_eval.sigma[0];
-      const double v1 = final_eval.sigma[1] * final_eval.sigma[1];
-      out.weight[j] = (j == 0 ? v1 : v0) / (v0 + v1);  // the paper's (7), for comparison
-    }
-    const double position_std = out.position_std();
-    const double rotation_std = out.rotation_std();
-    const double correlation = std::min(final_eval.correlation[0], final_eval.correlation[1]);
-    const bool ok = final_eval.total > 0 && x.matrix().allFinite() && out.covariance.allFinite() &&
-                    correlation >= o.min_correlation &&
-                    final_eval.valid >= o.min_valid_fraction * final_eval.total &&
-                    final_eval.inliers >= o.min_inlier_fraction * final_eval.valid &&
-                    position_std <= o.max_position_std_m && rotation_std <= o.max_rotation_std_rad;
-    out.iterations = iterations;
-    out.renders = renders;
-    if (ok) {
-      // Learning from a fit worse than usual (an occluder arriving, a
-      // highlight) would teach the template what hides the part.
-      const bool clean = final_eval.inliers >= 0.9 * final_eval.valid &&
-                         correlation >= s.typical_correlation - 0.02;
-      if (o.learn_appearance && clean) learn(i, x, o.appearance_rate);
+    const double var_left = final_eval.sigma[0] * final_eval.sigma[0];
+    const double var_right = final_eval.sigma[1] * final_eval.sigma[1];
+    out.weight[0] = var_right / (var_left + var_right);  // the paper's (7), for comparison
+    out.weight[1] = var_left / (var_left + var_right);
+    Verdict v;
+    v.correlation = std::min(final_eval.correlation[0], final_eval.correlation[1]);
+    v.tracked = final_eval.total > 0 && x.matrix().allFinite() && out.covariance.allFinite() &&
+                v.correlation >= o.min_correlation &&
+                final_eval.valid >= o.min_valid_fraction * final_eval.total &&
+                final_eval.inliers >= o.min_inlier_fraction * final_eval.valid &&
+                out.position_std() <= o.max_position_std_m &&
+                out.rotation_std() <= o.max_rotation_std_rad;
+    // Learning from a fit worse than usual (an occluder arriving, a
+    // highlight) would teach the template what hides the part.
+    v.clean = v.tracked && final_eval.inliers >= 0.9 * final_eval.valid &&
+              v.correlation >= s.typical_correlation - 0.02;
+    return v;
+  }
+
+  // What the next frame starts from: the result if tracked (and where the
+  // part last stood still), else the last good pose, lost.
+  void remember(int i, const Eigen::Isometry3d& x, const Verdict& v) {
+    PartState& s = parts[static_cast<std::size_t>(i)];
+    if (v.tracked) {
+      if (o.learn_appearance && v.clean) learn(i, x, o.appearance_rate);
       s.typical_correlation =
-          s.measured ? 0.9 * s.typical_correlation + 0.1 * correlation : correlation;
+          s.measured ? 0.9 * s.typical_correlation + 0.1 * v.correlation : v.correlation;
       if (s.measured && !s.lost &&
           !moved(x, s.last_frame, o.refresh_translation_m, o.refresh_rotation_rad)) {
         s.rest = x;
@@ -1267,8 +1370,6 @@ struct PhotometricTracker::Impl {
     }
     s.last_frame = s.pose;
     s.predicted = false;
-    out.tracked = ok;
-    out.camera_T_part = s.pose;
   }
 };
 

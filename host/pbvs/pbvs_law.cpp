@@ -52,7 +52,7 @@ double effective_gain(const PbvsParameters& k, const Eigen::Matrix<double, 6, 1>
 
 PbvsOutput pbvs_step(const PbvsParameters& k, const PbvsInput& in) {
   PbvsOutput out;
-  if (k.orientation == OrientationError::kSo3) {
+  if (k.orientation == OrientationError::so3) {
     const Eigen::Isometry3d goal = in.left_T_f * in.f_T_goal;
     out.error.head<3>() = in.left_T_m.translation() - goal.translation();
     out.error.tail<3>() = rotation_vector(in.left_T_m.linear() * goal.linear().transpose());

@@ -5,10 +5,10 @@
 //   [Δp; Δo] = −λ · diag(R_Lᵀ, R_Lᵀ) · [[I₃, S(T)], [0, I₃]] · e
 // with T = T_M^H expressed in Σ_L (the hand-to-object vector; the caller
 // rotates it from Σ_H with the hand's current orientation), and the error e:
-//   kSo3 (default): the goal is the transform X* = X_F · X_r (the taught
+//   so3 (default): the goal is the transform X* = X_F · X_r (the taught
 //        relative pose composed as a transform); e = [p_M − p*; θu(R_M R*ᵀ)],
 //        θu the rotation vector, valid for any angle;
-//   kPaper: the paper's arithmetic, s* = [p_F + p_r; o_F + o_r] with o the
+//   paper: the paper's arithmetic, s* = [p_F + p_r; o_F + o_r] with o the
 //        roll, pitch, yaw angles (R = Rz Ry Rx) added and subtracted as vectors;
 //        only valid for small angles.
 // The output is in the robot base frame Σ: Δp in metres, Δo a rotation vector.
@@ -18,7 +18,7 @@
 
 namespace vvs::pbvs {
 
-enum class OrientationError { kSo3, kPaper };
+enum class OrientationError { so3, paper };
 
 struct PbvsParameters {
   double gain = 0.5;  // λ, per command
@@ -31,7 +31,7 @@ struct PbvsParameters {
   double fine_m = 0.001;
   double fine_rad = 0.5 * 3.14159265358979323846 / 180;
   Eigen::Matrix3d base_to_left = Eigen::Matrix3d::Identity();  // R_L: Σ -> Σ_L
-  OrientationError orientation = OrientationError::kSo3;
+  OrientationError orientation = OrientationError::so3;
 };
 
 struct PbvsInput {

@@ -320,7 +320,7 @@ Created create_on_device(std::optional<int> index, bool debug) {
       Created created;
       attempt.run(display, debug, created.info);
       std::tie(created.display, created.context) = attempt.commit();
-      created.info.platform = EglPlatform::kDevice;
+      created.info.platform = EglPlatform::device;
       created.info.device_index = i;
       created.info.device_count = count;
       created.info.device_description = description;
@@ -353,7 +353,7 @@ Created create_surfaceless(bool debug) {
     Created created;
     attempt.run(display, debug, created.info);
     std::tie(created.display, created.context) = attempt.commit();
-    created.info.platform = EglPlatform::kSurfaceless;
+    created.info.platform = EglPlatform::surfaceless;
     return created;
   } catch (const std::runtime_error& e) {
     throw fail(e.what());
@@ -362,14 +362,14 @@ Created create_surfaceless(bool debug) {
 
 Created create(const GlContextOptions& options) {
   switch (options.platform) {
-    case EglPlatform::kDevice:
+    case EglPlatform::device:
       return create_on_device(options.device_index, options.debug_context);
-    case EglPlatform::kSurfaceless:
+    case EglPlatform::surfaceless:
       if (options.device_index)
         throw std::invalid_argument(
             "a device index needs the EGL platform 'device' or 'auto', not 'surfaceless'");
       return create_surfaceless(options.debug_context);
-    case EglPlatform::kAuto:
+    case EglPlatform::automatic:
       break;
   }
   std::string device_error;
@@ -391,20 +391,20 @@ Created create(const GlContextOptions& options) {
 }  // namespace
 
 EglPlatform parse_egl_platform(std::string_view name) {
-  if (name == "auto") return EglPlatform::kAuto;
-  if (name == "device") return EglPlatform::kDevice;
-  if (name == "surfaceless") return EglPlatform::kSurfaceless;
+  if (name == "auto") return EglPlatform::automatic;
+  if (name == "device") return EglPlatform::device;
+  if (name == "surfaceless") return EglPlatform::surfaceless;
   throw std::invalid_argument("EGL platform '" + std::string(name) +
                               "': expected auto, device or surfaceless");
 }
 
 std::string_view to_string(EglPlatform platform) {
   switch (platform) {
-    case EglPlatform::kAuto:
+    case EglPlatform::automatic:
       return "auto";
-    case EglPlatform::kDevice:
+    case EglPlatform::device:
       return "device";
-    case EglPlatform::kSurfaceless:
+    case EglPlatform::surfaceless:
       return "surfaceless";
   }
   return "?";
@@ -413,7 +413,7 @@ std::string_view to_string(EglPlatform platform) {
 std::string describe(const GlInfo& info) {
   std::ostringstream out;
   out << "platform: " << to_string(info.platform) << '\n';
-  if (info.platform == EglPlatform::kDevice) {
+  if (info.platform == EglPlatform::device) {
     out << "device: " << info.device_index << " of " << info.device_count;
     if (!info.device_description.empty()) out << " (" << info.device_description << ')';
     out << '\n';

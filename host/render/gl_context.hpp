@@ -5,7 +5,7 @@
 //
 // Platforms: the EGL device platform (EGL_EXT_platform_device, what NVIDIA's headless
 // driver offers) is preferred; Mesa's surfaceless platform (EGL_MESA_platform_surfaceless,
-// llvmpipe in CI) is the fallback. `EglPlatform::kAuto` tries them in that order.
+// llvmpipe in CI) is the fallback. `EglPlatform::automatic` tries them in that order.
 //
 // Thread rule: the context is current on exactly one thread at a time, its owner. The
 // constructor makes it current on the constructing thread; release() (on the owner) and
@@ -29,16 +29,16 @@
 
 namespace vvs::render {
 
-enum class EglPlatform { kAuto, kDevice, kSurfaceless };
+enum class EglPlatform { automatic, device, surfaceless };
 
 // "auto", "device", "surfaceless"; throws std::invalid_argument naming the allowed values.
 EglPlatform parse_egl_platform(std::string_view name);
 std::string_view to_string(EglPlatform platform);
 
 struct GlContextOptions {
-  EglPlatform platform = EglPlatform::kAuto;
+  EglPlatform platform = EglPlatform::automatic;
   // Device platform only: use this device (index into eglQueryDevicesEXT) instead of the
-  // first one that works. With kAuto it selects the device tried before the fallback.
+  // first one that works. With automatic it selects the device tried before the fallback.
   std::optional<int> device_index;
   // Create the context with the debug flag: drivers then report more through KHR_debug
   // (see GlContext::enable_debug_output). Slower; for diagnosis.
@@ -47,10 +47,10 @@ struct GlContextOptions {
 
 // What the context reports, recorded once at construction (reading it touches no GL).
 struct GlInfo {
-  EglPlatform platform = EglPlatform::kAuto;  // the one in use: kDevice or kSurfaceless
-  int device_index = -1;                      // device platform: the device in use
-  int device_count = 0;                       // device platform: devices EGL enumerated
-  std::string device_description;             // e.g. "/dev/dri/card0", "software (Mesa)"
+  EglPlatform platform = EglPlatform::automatic;  // the one in use: device or surfaceless
+  int device_index = -1;                          // device platform: the device in use
+  int device_count = 0;                           // device platform: devices EGL enumerated
+  std::string device_description;                 // e.g. "/dev/dri/card0", "software (Mesa)"
   int egl_major = 0;
   int egl_minor = 0;
   std::string egl_vendor;

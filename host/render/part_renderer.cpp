@@ -299,13 +299,13 @@ void PartRenderer::render_batch(int part, const std::vector<Eigen::Isometry3d>& 
 
 PixelFormat pixel_format(Target target) {
   switch (target) {
-    case Target::kColor:
+    case Target::color:
       return {GL_RGB, GL_UNSIGNED_BYTE, CV_8UC3};
-    case Target::kDepth:
+    case Target::depth:
       return {GL_RED, GL_FLOAT, CV_32FC1};
-    case Target::kFace:
+    case Target::face:
       return {GL_RED_INTEGER, GL_UNSIGNED_SHORT, CV_16UC1};
-    case Target::kMask:
+    case Target::mask:
       break;
   }
   return {GL_RED_INTEGER, GL_UNSIGNED_BYTE, CV_8UC1};

@@ -34,7 +34,7 @@ namespace vvs::render {
 // The render targets, and how each comes back: CV_8UC3 RGB, CV_32FC1 metres
 // (0 where nothing is), CV_8UC1 part ids, CV_16UC1 faces (1 + the triangle's
 // index in its part's mesh, at most 65535; 0 where nothing is).
-enum class Target { kColor, kDepth, kMask, kFace };
+enum class Target { color, depth, mask, face };
 struct PixelFormat {
   GLenum format, type;
   int cv_type;
@@ -69,10 +69,10 @@ class PartRenderer {
   // The last render's images, window-sized; `layer` picks a batch element.
   // Synchronous (the GPU finishes first); AsyncReadback overlaps the copy.
   void read(Target target, cv::Mat& out, int layer = 0);
-  void read_color(cv::Mat& rgb, int layer = 0) { read(Target::kColor, rgb, layer); }
-  void read_depth(cv::Mat& depth_m, int layer = 0) { read(Target::kDepth, depth_m, layer); }
-  void read_mask(cv::Mat& ids, int layer = 0) { read(Target::kMask, ids, layer); }
-  void read_faces(cv::Mat& faces, int layer = 0) { read(Target::kFace, faces, layer); }
+  void read_color(cv::Mat& rgb, int layer = 0) { read(Target::color, rgb, layer); }
+  void read_depth(cv::Mat& depth_m, int layer = 0) { read(Target::depth, depth_m, layer); }
+  void read_mask(cv::Mat& ids, int layer = 0) { read(Target::mask, ids, layer); }
+  void read_faces(cv::Mat& faces, int layer = 0) { read(Target::face, faces, layer); }
   void read_intensity(cv::Mat& grey, int layer = 0);  // CV_8UC1
 
   Window full_window() const { return {0, 0, camera_.width, camera_.height}; }
@@ -81,10 +81,10 @@ class PartRenderer {
   // RGBA8 colour, R8UI mask and R32F depth array textures, the window and the
   // layers used.
   GLuint texture(Target target) const {
-    return target == Target::kColor   ? color_
-           : target == Target::kDepth ? depth_
-           : target == Target::kMask  ? mask_
-                                      : face_;
+    return target == Target::color   ? color_
+           : target == Target::depth ? depth_
+           : target == Target::mask  ? mask_
+                                     : face_;
   }
   GLuint color_texture() const { return color_; }
   GLuint mask_texture() const { return mask_; }

@@ -22,7 +22,7 @@ struct FrameRecord {
   int sequence_frame = -1;
   std::int64_t capture_time_ns = 0;
   const char* mode = "";  // SERVO or HOLD
-  HoldReason hold = HoldReason::kNone;
+  HoldReason hold = HoldReason::none;
   bool settled = false;
   double cycle_s = 0, estimate_s = 0, latency_s = 0;
   const estimate::PartEstimate* parts[2] = {nullptr, nullptr};

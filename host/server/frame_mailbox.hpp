@@ -49,19 +49,19 @@ class FrameMailbox {
     }
     ready_.notify_one();
   }
-  // Estimation thread: kFrame with the newest pair, kTimeout, or why it closed.
+  // Estimation thread: frame with the newest pair, timeout, or why it closed.
   capture::ReadStatus take(capture::StereoFrame& out, double timeout_s) {
     std::unique_lock lock(mutex_);
     ready_.wait_for(lock, std::chrono::duration<double>(timeout_s),
-                    [&] { return full_ || closed_ != capture::ReadStatus::kFrame; });
+                    [&] { return full_ || closed_ != capture::ReadStatus::frame; });
     if (full_) {
       std::swap(slot_, out);
       full_ = false;
       lock.unlock();
       taken_.notify_one();
-      return capture::ReadStatus::kFrame;
+      return capture::ReadStatus::frame;
     }
-    return closed_ != capture::ReadStatus::kFrame ? closed_ : capture::ReadStatus::kTimeout;
+    return closed_ != capture::ReadStatus::frame ? closed_ : capture::ReadStatus::timeout;
   }
   std::uint64_t overwritten() const {
     std::lock_guard lock(mutex_);
@@ -75,7 +75,7 @@ class FrameMailbox {
   bool stopped_ = false;
   capture::StereoFrame slot_;
   bool full_ = false;
-  capture::ReadStatus closed_ = capture::ReadStatus::kFrame;  // kFrame: still open
+  capture::ReadStatus closed_ = capture::ReadStatus::frame;  // frame: still open
   std::uint64_t overwritten_ = 0;
 };
 

@@ -50,7 +50,7 @@ FrameStep::FrameStep(const host::VisionConfig& config, VisionSetup& setup, pbvs:
       nominal_cycle_s_(nominal_cycle_s),
       limits_{config.pbvs.max_position_std_m, config.pbvs.max_rotation_std_rad},
       cycle_limits_{config.pbvs.min_image_cycle_s, config.pbvs.max_image_cycle_s},
-      held_by_hand_(config.m.initial == host::PartConfig::Initial::kHand),
+      held_by_hand_(config.m.initial == host::PartConfig::Initial::hand),
       feed_forward_(config.pbvs.feed_forward_tau_s > 0),
       cycle_(static_cast<std::size_t>(config.pbvs.cycle_window), nominal_cycle_s),
       f_velocity_(feed_forward_ ? config.pbvs.feed_forward_tau_s : 1.0),
@@ -70,7 +70,7 @@ double FrameStep::image_cycle_s() const {
 
 void FrameStep::camera_gap() {
   ++tally_.camera_timeouts;
-  ++tally_.holds[HoldReason::kCameraLost];
+  ++tally_.holds[HoldReason::camera_lost];
   cycle_ = host::CycleAverage(static_cast<std::size_t>(v_.pbvs.cycle_window), cycle_.seconds());
   f_velocity_.reset();
 }
@@ -134,7 +134,7 @@ void FrameStep::gate_frame(const std::optional<Eigen::Isometry3d>& left_T_hand) 
   // The controller refuses a SERVO whose T is outside its limits: such a frame
   // holds instead, until T is back within them.
   cycle_hold_ = cycle_gate(rec_.cycle_s, cycle_limits_);
-  if ((cycle_hold_ != HoldReason::kNone) != cycle_holding_) {
+  if ((cycle_hold_ != HoldReason::none) != cycle_holding_) {
     cycle_holding_ = !cycle_holding_;
     if (cycle_holding_)
       spdlog::warn("image cycle T {:.1f} ms above pbvs.max_image_cycle_ms ({:.0f} ms): holding",
@@ -144,12 +144,12 @@ void FrameStep::gate_frame(const std::optional<Eigen::Isometry3d>& left_T_hand) 
                    rec_.cycle_s * 1e3);
   }
   rec_.hold = gate(est_[0], est_[1], limits_);
-  if (rec_.hold == HoldReason::kNone && v_.pbvs.max_hand_disagreement_m > 0 && left_T_hand) {
+  if (rec_.hold == HoldReason::none && v_.pbvs.max_hand_disagreement_m > 0 && left_T_hand) {
     const Eigen::Vector3d from_hand = (*left_T_hand * v_.pbvs.hand_T_m).translation();
     rec_.hand_disagreement_m =
         hand_agreement_.update(est_[0].camera_T_part.translation(), from_hand);
     if (*rec_.hand_disagreement_m > v_.pbvs.max_hand_disagreement_m)
-      rec_.hold = HoldReason::kHandDisagrees;
+      rec_.hold = HoldReason::hand_disagrees;
   }
 }
 
@@ -166,14 +166,14 @@ void FrameStep::apply_law() {
   in.hand_to_m_left = left_R_hand * v_.pbvs.hand_T_m.translation();
   const pbvs::PbvsOutput out = pbvs::pbvs_step(v_.pbvs.law, in);
   rec_.error = out.error;
-  if (rec_.hold == HoldReason::kNone && !(out.dp.allFinite() && out.dw.allFinite()))
-    rec_.hold = HoldReason::kNotFinite;
-  if (rec_.hold == HoldReason::kNone) rec_.hold = cycle_hold_;
+  if (rec_.hold == HoldReason::none && !(out.dp.allFinite() && out.dw.allFinite()))
+    rec_.hold = HoldReason::not_finite;
+  if (rec_.hold == HoldReason::none) rec_.hold = cycle_hold_;
   if (est_[1].tracked)
     f_velocity_.update(rec_.capture_time_ns, est_[1].camera_T_part);
   else
     f_velocity_.reset();
-  if (rec_.hold != HoldReason::kNone) return;
+  if (rec_.hold != HoldReason::none) return;
   rec_.dp = out.dp;
   rec_.dw = out.dw;
   // The goal moves with ObjectF over the cycle this command runs for.
@@ -194,7 +194,7 @@ void FrameStep::apply_law() {
 // A hold empties the window.
 void FrameStep::update_settle_window() {
   tally_.settled_run = rec_.settled ? tally_.settled_run + 1 : 0;
-  if (rec_.hold != HoldReason::kNone) {
+  if (rec_.hold != HoldReason::none) {
     recent_n_ = 0;
     return;
   }
@@ -223,7 +223,7 @@ void FrameStep::record_truth(int sequence_frame) {
 }
 
 void FrameStep::count() {
-  const bool moves = rec_.hold == HoldReason::kNone;
+  const bool moves = rec_.hold == HoldReason::none;
   rec_.mode = moves ? "SERVO" : "HOLD";
   if (moves) {
     ++tally_.servo;
@@ -237,7 +237,7 @@ void FrameStep::count() {
 }
 
 vvs::v1::Envelope FrameStep::command(std::uint64_t sequence) const {
-  const bool moves = rec_.hold == HoldReason::kNone;
+  const bool moves = rec_.hold == HoldReason::none;
   return make_command(sequence, moves ? vvs::v1::COMMAND_MODE_SERVO : vvs::v1::COMMAND_MODE_HOLD,
                       rec_.capture_time_ns, rec_.cycle_s, rec_.dp, rec_.dw,
                       est_[0].tracked && est_[1].tracked, est_[0].iterations + est_[1].iterations);

@@ -98,7 +98,7 @@ class FrameStep {
 
   host::CycleAverage cycle_;
   bool cycle_holding_ = false;
-  HoldReason cycle_hold_ = HoldReason::kNone;
+  HoldReason cycle_hold_ = HoldReason::none;
   HandAgreement hand_agreement_;
   pbvs::PartVelocity f_velocity_;
   std::optional<Eigen::Isometry3d> hand_at_last_frame_;

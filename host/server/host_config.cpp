@@ -17,10 +17,10 @@ CameraConfig read_cameras(ConfigSection s) {
   CameraConfig c;
   const auto source = s.choice("source", {"sequence", "video", "shared_memory"});
   if (source == "sequence") {
-    c.kind = CameraConfig::Kind::kSequence;
+    c.kind = CameraConfig::Kind::sequence;
     c.sequence = s.path("sequence");
   } else if (source == "video") {
-    c.kind = CameraConfig::Kind::kVideo;
+    c.kind = CameraConfig::Kind::video;
     // Device numbers stay as written; files and patterns are relative to the config.
     const auto stream = [&](std::string_view key) {
       const std::string t = s.text(key);
@@ -29,17 +29,17 @@ CameraConfig read_cameras(ConfigSection s) {
     c.left = stream("left");
     c.right = stream("right");
   } else {
-    c.kind = CameraConfig::Kind::kSharedMemory;
+    c.kind = CameraConfig::Kind::shared_memory;
     c.shared_memory = s.text("shared_memory");
   }
   // Keys only some sources use are refused for the others: never silently ignored.
   const auto only_for = [&](std::string_view key, bool used, std::string_view which) {
     if (!used && s.has(key)) s.fail(key, "applies to " + std::string(which) + " only");
   };
-  const bool video = c.kind == CameraConfig::Kind::kVideo;
-  const bool sequence = c.kind == CameraConfig::Kind::kSequence;
+  const bool video = c.kind == CameraConfig::Kind::video;
+  const bool sequence = c.kind == CameraConfig::Kind::sequence;
   only_for("fps", video, "source: video (a sequence has its own rate)");
-  only_for("realtime", c.kind != CameraConfig::Kind::kSharedMemory, "recorded sources");
+  only_for("realtime", c.kind != CameraConfig::Kind::shared_memory, "recorded sources");
   only_for("max_skew_ms", video, "source: video (live devices)");
   only_for("first_frame", sequence, "source: sequence");
   only_for("frames", sequence, "source: sequence");
@@ -57,20 +57,20 @@ PartConfig read_part(ConfigSection s, bool may_start_at_hand, bool has_truth) {
   p.description = s.path("description");
   const auto initial = s.choice("initial", {"pose", "base_pose", "sequence_truth", "hand"});
   if (initial == "base_pose") {
-    p.initial = PartConfig::Initial::kBasePose;
+    p.initial = PartConfig::Initial::base_pose;
     p.base_T_part = read_pose_mm_deg(s, 10'000.0);
   } else if (initial == "pose") {
-    p.initial = PartConfig::Initial::kPose;
+    p.initial = PartConfig::Initial::pose;
     p.left_T_part = read_pose_mm_deg(s, 10'000.0);
     if (p.left_T_part.translation().z() <= 0)
       s.fail("position_mm", "must be in front of the camera (z > 0)");
   } else if (initial == "sequence_truth") {
     if (!has_truth) s.fail("initial", "sequence_truth needs cameras.source: sequence");
-    p.initial = PartConfig::Initial::kSequenceTruth;
+    p.initial = PartConfig::Initial::sequence_truth;
   } else {
     if (!may_start_at_hand)
       s.fail("initial", "only ObjectM (held by the hand) can start at the hand");
-    p.initial = PartConfig::Initial::kHand;
+    p.initial = PartConfig::Initial::hand;
   }
   return p;
 }
@@ -85,8 +85,8 @@ PbvsConfig read_pbvs(ConfigSection root) {
   p.law.fine_m = s.number("fine_mm", 0.001, 100.0, 1.0) * 1e-3;
   p.law.fine_rad = s.number("fine_deg", 0.001, 30.0, 0.5) * kDeg;
   p.law.orientation = s.choice("orientation_error", {"so3", "paper"}, "so3") == "paper"
-                          ? pbvs::OrientationError::kPaper
-                          : pbvs::OrientationError::kSo3;
+                          ? pbvs::OrientationError::paper
+                          : pbvs::OrientationError::so3;
   p.taught_pose = s.path("taught_pose");
   p.hand_T_m = read_pose_mm_deg(s.section("hand_T_m"), 2000.0);
   // Inline, or the file `vvs-calibrate hand-eye` writes; exactly one.
@@ -123,14 +123,14 @@ OverlayConfig read_overlay(ConfigSection s) {
   OverlayConfig o;
   const auto mode = s.choice("mode", {"off", "auto", "window", "images", "video"});
   using M = OverlayConfig::Mode;
-  o.mode = mode == "off"      ? M::kOff
-           : mode == "auto"   ? M::kAuto
-           : mode == "window" ? M::kWindow
-           : mode == "images" ? M::kImages
-                              : M::kVideo;
-  if (o.mode == M::kImages || o.mode == M::kVideo || (o.mode == M::kAuto && s.has("path")))
+  o.mode = mode == "off"      ? M::off
+           : mode == "auto"   ? M::automatic
+           : mode == "window" ? M::window
+           : mode == "images" ? M::images
+                              : M::video;
+  if (o.mode == M::images || o.mode == M::video || (o.mode == M::automatic && s.has("path")))
     o.path = s.path("path");
-  if (o.mode == M::kAuto && o.path.empty())
+  if (o.mode == M::automatic && o.path.empty())
     s.fail("path", "auto needs a path for when there is no display");
   o.every = static_cast<int>(s.integer("every", 1, 10'000, 1));
   return o;
@@ -140,7 +140,7 @@ VisionConfig read_vision(ConfigSection root) {
   VisionConfig v;
   v.calibration = root.path("calibration");
   v.cameras = read_cameras(root.section("cameras"));
-  const bool has_truth = v.cameras.kind == CameraConfig::Kind::kSequence;
+  const bool has_truth = v.cameras.kind == CameraConfig::Kind::sequence;
   auto parts = root.section("parts");
   v.m = read_part(parts.section("M"), true, has_truth);
   v.f = read_part(parts.section("F"), false, has_truth);

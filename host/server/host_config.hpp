@@ -30,11 +30,11 @@ struct TestStreamConfig {
 
 // Where the stereo pairs come from (host/capture/).
 struct CameraConfig {
-  enum class Kind { kSequence, kVideo, kSharedMemory };
-  Kind kind = Kind::kSequence;
-  std::filesystem::path sequence;  // kSequence: a folder as vvs-synth writes it
-  std::string left, right;         // kVideo: device, file or printf pattern each
-  std::string shared_memory;       // kSharedMemory: the frame object's name
+  enum class Kind { sequence, video, shared_memory };
+  Kind kind = Kind::sequence;
+  std::filesystem::path sequence;  // sequence: a folder as vvs-synth writes it
+  std::string left, right;         // video: device, file or printf pattern each
+  std::string shared_memory;       // shared_memory: the frame object's name
   double fps = 25;                 // recorded video streams' frame rate
   bool realtime = true;            // recorded sources: pace at their frame rate
   double max_skew_s = 0.005;       // live cameras: pairs further apart are dropped
@@ -44,11 +44,11 @@ struct CameraConfig {
 
 // A part and where its tracking starts.
 struct PartConfig {
-  enum class Initial { kPose, kBasePose, kSequenceTruth, kHand };
+  enum class Initial { pose, base_pose, sequence_truth, hand };
   std::filesystem::path description;  // hw/parts/*.yaml
-  Initial initial = Initial::kPose;
-  Eigen::Isometry3d left_T_part = Eigen::Isometry3d::Identity();  // kPose: in Σ_L
-  Eigen::Isometry3d base_T_part = Eigen::Isometry3d::Identity();  // kBasePose: a fixture's pose
+  Initial initial = Initial::pose;
+  Eigen::Isometry3d left_T_part = Eigen::Isometry3d::Identity();  // pose: in Σ_L
+  Eigen::Isometry3d base_T_part = Eigen::Isometry3d::Identity();  // base_pose: a fixture's pose
 };
 
 struct PbvsConfig {
@@ -75,9 +75,9 @@ struct PbvsConfig {
 };
 
 struct OverlayConfig {
-  enum class Mode { kOff, kAuto, kWindow, kImages, kVideo };
-  Mode mode = Mode::kOff;
-  std::filesystem::path path;  // kImages: a folder; kVideo: an .avi file (MJPG)
+  enum class Mode { off, automatic, window, images, video };
+  Mode mode = Mode::off;
+  std::filesystem::path path;  // images: a folder; video: an .avi file (MJPG)
   int every = 1;               // draw every n-th frame
 };
 

@@ -28,12 +28,12 @@ Overlay::Overlay(const host::OverlayConfig& config, render::GlContext& gl,
                  const camera::StereoCalibration& rig, const std::vector<parts::Mesh>& meshes)
     : config_(config), rig_(rig) {
   using M = OverlayConfig::Mode;
-  window_ = config.mode == M::kWindow || (config.mode == M::kAuto && has_display());
-  if (config.mode == M::kWindow && !has_display())
+  window_ = config.mode == M::window || (config.mode == M::automatic && has_display());
+  if (config.mode == M::window && !has_display())
     throw std::runtime_error("overlay: mode window, but there is no display (DISPLAY is unset)");
-  if (!window_ && config.mode == M::kAuto) config_.mode = M::kImages;
-  if (config_.mode == M::kImages) std::filesystem::create_directories(config_.path);
-  if (config_.mode == M::kVideo) {
+  if (!window_ && config.mode == M::automatic) config_.mode = M::images;
+  if (config_.mode == M::images) std::filesystem::create_directories(config_.path);
+  if (config_.mode == M::video) {
     const cv::Size size(rig.left.width + rig.right.width,
                         std::max(rig.left.height, rig.right.height));
     if (!video_.open(config_.path.string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 25, size))
@@ -47,7 +47,7 @@ Overlay::Overlay(const host::OverlayConfig& config, render::GlContext& gl,
 
 std::string Overlay::describe() const {
   if (window_) return "a window";
-  if (config_.mode == OverlayConfig::Mode::kVideo) return "video " + config_.path.string();
+  if (config_.mode == OverlayConfig::Mode::video) return "video " + config_.path.string();
   return "images in " + config_.path.string();
 }
 
@@ -72,8 +72,7 @@ void Overlay::outline(render::PartRenderer& r, const std::vector<render::SceneIt
 void Overlay::draw(std::uint64_t frame, const cv::Mat& left, const cv::Mat& right,
                    const std::vector<estimate::PartEstimate>& estimates,
                    const std::string& caption) {
-  if (config_.mode == OverlayConfig::Mode::kOff ||
-      frame % static_cast<std::uint64_t>(config_.every))
+  if (config_.mode == OverlayConfig::Mode::off || frame % static_cast<std::uint64_t>(config_.every))
     return;
   std::vector<render::SceneItem> scene;
   for (std::size_t i = 0; i < estimates.size(); ++i)
@@ -87,7 +86,7 @@ void Overlay::draw(std::uint64_t frame, const cv::Mat& left, const cv::Mat& righ
   if (window_) {
     cv::imshow("vision-server", canvas_);
     cv::waitKey(1);
-  } else if (config_.mode == OverlayConfig::Mode::kVideo) {
+  } else if (config_.mode == OverlayConfig::Mode::video) {
     video_.write(canvas_);
   } else {
     char name[32];

@@ -6,25 +6,25 @@ namespace vvs::server {
 
 const char* to_string(HoldReason reason) {
   switch (reason) {
-    case HoldReason::kNone:
+    case HoldReason::none:
       return "none";
-    case HoldReason::kLostM:
+    case HoldReason::lost_m:
       return "ObjectM lost";
-    case HoldReason::kLostF:
+    case HoldReason::lost_f:
       return "ObjectF lost";
-    case HoldReason::kUncertainM:
+    case HoldReason::uncertain_m:
       return "ObjectM uncertain";
-    case HoldReason::kUncertainF:
+    case HoldReason::uncertain_f:
       return "ObjectF uncertain";
-    case HoldReason::kNotFinite:
+    case HoldReason::not_finite:
       return "displacement not finite";
-    case HoldReason::kCameraLost:
+    case HoldReason::camera_lost:
       return "camera lost";
-    case HoldReason::kStarting:
+    case HoldReason::starting:
       return "starting";
-    case HoldReason::kHandDisagrees:
+    case HoldReason::hand_disagrees:
       return "ObjectM disagrees with the hand";
-    case HoldReason::kCycleTooLong:
+    case HoldReason::cycle_too_long:
       return "image cycle too long";
   }
   return "?";
@@ -40,17 +40,17 @@ bool uncertain(const estimate::PartEstimate& e, const GateLimits& limits) {
 
 HoldReason gate(const estimate::PartEstimate& m, const estimate::PartEstimate& f,
                 const GateLimits& limits) {
-  if (!m.tracked || !m.camera_T_part.matrix().allFinite()) return HoldReason::kLostM;
-  if (!f.tracked || !f.camera_T_part.matrix().allFinite()) return HoldReason::kLostF;
-  if (uncertain(m, limits)) return HoldReason::kUncertainM;
-  if (uncertain(f, limits)) return HoldReason::kUncertainF;
-  return HoldReason::kNone;
+  if (!m.tracked || !m.camera_T_part.matrix().allFinite()) return HoldReason::lost_m;
+  if (!f.tracked || !f.camera_T_part.matrix().allFinite()) return HoldReason::lost_f;
+  if (uncertain(m, limits)) return HoldReason::uncertain_m;
+  if (uncertain(f, limits)) return HoldReason::uncertain_f;
+  return HoldReason::none;
 }
 
 HoldReason cycle_gate(double& cycle_s, const CycleLimits& limits) {
-  if (!(cycle_s <= limits.max_s)) return HoldReason::kCycleTooLong;  // NaN included
+  if (!(cycle_s <= limits.max_s)) return HoldReason::cycle_too_long;  // NaN included
   cycle_s = std::max(cycle_s, limits.min_s);
-  return HoldReason::kNone;
+  return HoldReason::none;
 }
 
 double limit_step(Eigen::Vector3d& dp, Eigen::Vector3d& dw, double max_m, double max_rad) {

@@ -12,16 +12,16 @@
 namespace vvs::server {
 
 enum class HoldReason {
-  kNone,
-  kLostM,       // the estimator lost ObjectM
-  kLostF,       // ... ObjectF
-  kUncertainM,  // tracked, but the covariance is above the gate
-  kUncertainF,
-  kNotFinite,      // the law produced NaN/inf (never sent)
-  kCameraLost,     // no stereo pair within the camera timeout
-  kStarting,       // before the first estimate
-  kHandDisagrees,  // ObjectM's estimate does not move as the hand holding it does
-  kCycleTooLong,   // T above the controller's limit: it would refuse the SERVO
+  none,
+  lost_m,       // the estimator lost ObjectM
+  lost_f,       // ... ObjectF
+  uncertain_m,  // tracked, but the covariance is above the gate
+  uncertain_f,
+  not_finite,      // the law produced NaN/inf (never sent)
+  camera_lost,     // no stereo pair within the camera timeout
+  starting,        // before the first estimate
+  hand_disagrees,  // ObjectM's estimate does not move as the hand holding it does
+  cycle_too_long,  // T above the controller's limit: it would refuse the SERVO
 };
 const char* to_string(HoldReason reason);
 
@@ -30,7 +30,7 @@ struct GateLimits {
   double max_rotation_std_rad = 0.01;
 };
 
-// kNone when both parts are tracked within the limits. Estimators that report
+// none when both parts are tracked within the limits. Estimators that report
 // no covariance (all zeros) are gated on tracking alone.
 HoldReason gate(const estimate::PartEstimate& m, const estimate::PartEstimate& f,
                 const GateLimits& limits);
@@ -44,8 +44,8 @@ struct CycleLimits {
 
 // Makes `cycle_s` (T) one the controller takes: below the minimum it is raised to
 // it (the displacement then spans a longer cycle: the hand moves slower, never
-// faster); above the maximum (or not finite) the frame holds, kCycleTooLong, and T
-// stays as measured. kNone otherwise. Frames whose T is back within the limit servo.
+// faster); above the maximum (or not finite) the frame holds, cycle_too_long, and T
+// stays as measured. none otherwise. Frames whose T is back within the limit servo.
 HoldReason cycle_gate(double& cycle_s, const CycleLimits& limits);
 
 // Scales dp and dw by one factor so that |dp| <= max_m and |dw| <= max_rad,

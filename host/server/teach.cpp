@@ -85,14 +85,14 @@ int teach(const host::HostConfig& config, const proto::Link* link, const TeachOp
     frame.right = read_grey(options.right_image, setup.rig.right);
   } else {
     const auto st = setup.source->read(frame, static_cast<int>(v.cameras.timeout_s * 1e3));
-    if (st != capture::ReadStatus::kFrame)
+    if (st != capture::ReadStatus::frame)
       throw std::runtime_error(
           "no stereo pair from " + setup.source->describe() +
-          (st == capture::ReadStatus::kFailed ? ": " + setup.source->error() : std::string()));
+          (st == capture::ReadStatus::failed ? ": " + setup.source->error() : std::string()));
   }
 
   std::unique_ptr<ControllerLink> ctl;
-  if (v.m.initial == PartConfig::Initial::kHand) {
+  if (v.m.initial == PartConfig::Initial::hand) {
     if (link == nullptr)
       throw std::runtime_error("teach: ObjectM starts at the hand: needs the link");
     ctl = std::make_unique<ControllerLink>(*link, std::filesystem::path{});
@@ -108,7 +108,7 @@ int teach(const host::HostConfig& config, const proto::Link* link, const TeachOp
   std::vector<estimate::PartEstimate> est;
   for (int k = 0; k < options.passes; ++k) setup.estimator->track(left, right, est);
   const GateLimits limits{v.pbvs.max_position_std_m, v.pbvs.max_rotation_std_rad};
-  if (const HoldReason why = gate(est[0], est[1], limits); why != HoldReason::kNone) {
+  if (const HoldReason why = gate(est[0], est[1], limits); why != HoldReason::none) {
     std::fprintf(stderr, "vision-server teach: refused (%s); %s is unchanged\n", to_string(why),
                  out.c_str());
     return 1;

@@ -53,13 +53,13 @@ class CaptureThread {
  public:
   CaptureThread(const host::VisionConfig& v, capture::CameraSource& source)
       : source_(source),
-        mailbox_(!v.cameras.realtime && v.cameras.kind != CameraConfig::Kind::kSharedMemory &&
-                 !(v.cameras.kind == CameraConfig::Kind::kVideo &&
+        mailbox_(!v.cameras.realtime && v.cameras.kind != CameraConfig::Kind::shared_memory &&
+                 !(v.cameras.kind == CameraConfig::Kind::video &&
                    capture::is_live_device(v.cameras.left))),
         thread_([this] { run(); }) {}
   ~CaptureThread() { stop(); }
   FrameMailbox& mailbox() { return mailbox_; }
-  // Why the source failed (after take() reported kFailed).
+  // Why the source failed (after take() reported failed).
   std::string error() const { return error_.empty() ? source_.error() : error_; }
   void stop() {
     if (!thread_.joinable()) return;
@@ -74,16 +74,16 @@ class CaptureThread {
       capture::StereoFrame frame;
       while (!stop_) {
         const auto st = source_.read(frame, 100);
-        if (st == capture::ReadStatus::kFrame) {
+        if (st == capture::ReadStatus::frame) {
           if (!mailbox_.put(frame)) return;
-        } else if (st != capture::ReadStatus::kTimeout) {
+        } else if (st != capture::ReadStatus::timeout) {
           mailbox_.close(st);
           return;
         }
       }
     } catch (const std::exception& e) {  // no exception may end a thread (std::terminate)
       error_ = e.what();
-      mailbox_.close(capture::ReadStatus::kFailed);
+      mailbox_.close(capture::ReadStatus::failed);
     }
   }
   capture::CameraSource& source_;
@@ -109,14 +109,14 @@ LoopEnd frame_loop(const host::VisionConfig& v, const RunOptions& options, Frame
     while (!stop_requested()) {
       if (ctl.status().faulted) return {true, {}};  // no motion command after a fault
       const auto st = capture.mailbox().take(frame, v.cameras.timeout_s);
-      if (st == capture::ReadStatus::kTimeout) {
+      if (st == capture::ReadStatus::timeout) {
         step.camera_gap();
         spdlog::warn("no stereo pair for {:.0f} ms: holding", v.cameras.timeout_s * 1e3);
         ctl.send(still_command(++sequence, vvs::v1::COMMAND_MODE_HOLD, step.image_cycle_s()));
         continue;
       }
-      if (st == capture::ReadStatus::kEnd) return {};
-      if (st == capture::ReadStatus::kFailed)
+      if (st == capture::ReadStatus::end) return {};
+      if (st == capture::ReadStatus::failed)
         return {false, "camera source failed: " + capture.error()};
       const FrameRecord& rec = step.step(frame, reported_hand(ctl));
       // A fault reported while this frame was estimated: no motion command.
@@ -125,7 +125,7 @@ LoopEnd frame_loop(const host::VisionConfig& v, const RunOptions& options, Frame
       ctl.send(step.command(sequence));
       log.write(rec);
       if (overlay) {
-        const bool moves = rec.hold == HoldReason::kNone;
+        const bool moves = rec.hold == HoldReason::none;
         char caption[160];
         std::snprintf(caption, sizeof caption,
                       "frame %llu  %s%s%s  |e| %.2f mm %.2f deg  T %.1f ms",
@@ -197,7 +197,7 @@ int run_pipeline(const host::HostConfig& config, const proto::Link& link,
                              setup.parts[0].name + " and " + setup.parts[1].name);
   FrameLog log(v.frames_csv);
   std::optional<Overlay> overlay;
-  if (v.overlay.mode != OverlayConfig::Mode::kOff)
+  if (v.overlay.mode != OverlayConfig::Mode::off)
     overlay.emplace(v.overlay, *setup.gl, setup.rig,
                     std::vector<parts::Mesh>{setup.parts[0].mesh, setup.parts[1].mesh});
   ControllerLink ctl(link, v.controller_csv);

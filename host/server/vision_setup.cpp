@@ -18,10 +18,10 @@ using host::VisionConfig;
 std::unique_ptr<capture::CameraSource> open_camera_source(const host::CameraConfig& c, int width,
                                                           int height) {
   switch (c.kind) {
-    case CameraConfig::Kind::kSequence:
+    case CameraConfig::Kind::sequence:
       return std::make_unique<capture::SequenceSource>(
           capture::SequenceSourceOptions{c.sequence, c.realtime, c.first, c.frames});
-    case CameraConfig::Kind::kVideo: {
+    case CameraConfig::Kind::video: {
       capture::VideoSourceOptions o;
       o.left = c.left;
       o.right = c.right;
@@ -32,7 +32,7 @@ std::unique_ptr<capture::CameraSource> open_camera_source(const host::CameraConf
       o.max_skew_ns = static_cast<std::int64_t>(c.max_skew_s * 1e9);
       return std::make_unique<capture::VideoCaptureSource>(o);
     }
-    case CameraConfig::Kind::kSharedMemory:
+    case CameraConfig::Kind::shared_memory:
       return std::make_unique<capture::ShmSource>(c.shared_memory, width, height);
   }
   throw std::logic_error("open_camera_source");
@@ -50,7 +50,7 @@ VisionSetup set_up(const host::VisionConfig& config, bool open_source) {
   s.estimator = estimate::make_estimator(config.estimator, *s.gl, s.rig, meshes);
   s.undistort[0] = std::make_unique<camera::Undistorter>(s.rig.left);
   s.undistort[1] = std::make_unique<camera::Undistorter>(s.rig.right);
-  if (config.cameras.kind == CameraConfig::Kind::kSequence) {
+  if (config.cameras.kind == CameraConfig::Kind::sequence) {
     s.sequence.emplace(config.cameras.sequence);
     for (int i = 0; i < 2; ++i) {
       const auto& name = s.parts[static_cast<std::size_t>(i)].name;
@@ -74,11 +74,11 @@ Eigen::Isometry3d initial_pose(const host::VisionConfig& config, const VisionSet
                                int index, const std::optional<Eigen::Isometry3d>& base_T_hand) {
   const PartConfig& p = index == 0 ? config.m : config.f;
   switch (p.initial) {
-    case PartConfig::Initial::kPose:
+    case PartConfig::Initial::pose:
       return p.left_T_part;
-    case PartConfig::Initial::kBasePose:
+    case PartConfig::Initial::base_pose:
       return config.pbvs.base_T_left.inverse() * p.base_T_part;
-    case PartConfig::Initial::kSequenceTruth: {
+    case PartConfig::Initial::sequence_truth: {
       synth::FrameTruth truth;
       if (!setup.sequence || !setup.sequence->truth(config.cameras.first, truth))
         throw std::runtime_error("frame " + std::to_string(config.cameras.first) +
@@ -86,7 +86,7 @@ Eigen::Isometry3d initial_pose(const host::VisionConfig& config, const VisionSet
       const int k = setup.sequence->part_index(setup.parts[static_cast<std::size_t>(index)].name);
       return truth.camera_T_part[static_cast<std::size_t>(k)];
     }
-    case PartConfig::Initial::kHand:
+    case PartConfig::Initial::hand:
       if (!base_T_hand)
         throw std::runtime_error(
             "ObjectM starts at the hand, but the controller has reported no hand pose");

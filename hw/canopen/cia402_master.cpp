@@ -173,11 +173,25 @@ DriveStatus Cia402Master::status() const noexcept {
 
 void Cia402Master::bus_cycle(std::int64_t now) noexcept {
   bus_cycles_.fetch_add(1, std::memory_order_relaxed);
-  const bool first = bus_cycles_.load(std::memory_order_relaxed) == 1;
+  check_pdos_arrived(bus_cycles_.load(std::memory_order_relaxed) == 1);
+  for (int ji = 0; ji < kin::kJoints; ++ji) send_rpdo(ji);
+  send_sync();
+  if (now >= next_heartbeat_ns_) {
+    auto hb = make_frame(kHeartbeatBase + config_.master_node_id, 1);
+    hb.data[0] = static_cast<std::uint8_t>(NmtState::operational);
+    for (std::size_t b = 0; b < buses_.size(); ++b) send(b, hb);
+    // Twice per period: the drives' consumers watch this heartbeat alone (CiA
+    // 301), and one lost frame must not stop a drive.
+    const auto period = static_cast<std::int64_t>(config_.heartbeat_period_s * 0.5e9);
+    next_heartbeat_ns_ = std::max(next_heartbeat_ns_ + period, now);
+  }
+}
+
+// Each SYNC asks every drive for a TPDO; it should be here by the next one.
+void Cia402Master::check_pdos_arrived(bool first_cycle) noexcept {
   for (int ji = 0; ji < kin::kJoints; ++ji) {
     Joint& j = joints_[static_cast<std::size_t>(ji)];
-    // Each SYNC asks every drive for a TPDO; it should be here by the next one.
-    if (!first) {
+    if (!first_cycle) {
       if (j.pdo_this_cycle) {
         j.missed_in_row = 0;
       } else {
@@ -188,56 +202,54 @@ void Cia402Master::bus_cycle(std::int64_t now) noexcept {
     }
     j.pdo_this_cycle = false;
   }
-  for (int ji = 0; ji < kin::kJoints; ++ji) {
-    Joint& j = joints_[static_cast<std::size_t>(ji)];
-    const auto st = cia402::decode_state(j.statusword);
-    switch (mode_) {
-      case Mode::running:
-        j.controlword = cia402::kCmdEnableOperation;
-        break;
-      case Mode::enabling:
-        j.target = j.position;  // hold where it stands until the core takes over
-        if (st == cia402::State::fault)
-          j.controlword =
-              (j.controlword & 0x80) ? cia402::kCmdDisableVoltage : cia402::kCmdFaultReset;
-        else if (st == cia402::State::quick_stop_active && std::abs(velocity_[ji]) > kAtRest)
-          j.controlword = cia402::kCmdQuickStop;  // still braking: power stays on
-        else
-          j.controlword = cia402::next_command_towards_enabled(st);
-        break;
-      case Mode::stopping:
-        j.target = j.position;
-        j.controlword = cia402::kCmdQuickStop;
-        break;
-      default:
-        j.target = j.position;
-        j.controlword = cia402::kCmdDisableVoltage;
-        break;
-    }
-    auto f = make_frame(kRpdo1Base + j.node, 6);
-    put_u16(&f.data[0], j.controlword);
-    put_u32(&f.data[2], static_cast<std::uint32_t>(j.target));
-    refused_this_cycle_ = false;
-    send(j.bus, f);
-    if (refused_this_cycle_) refused_rpdo_[j.bus] = 1;
+}
+
+// Joint ji's controlword for the master's mode (the power state machine
+// while enabling) and its target, in its RPDO.
+void Cia402Master::send_rpdo(int ji) noexcept {
+  Joint& j = joints_[static_cast<std::size_t>(ji)];
+  const auto st = cia402::decode_state(j.statusword);
+  switch (mode_) {
+    case Mode::running:
+      j.controlword = cia402::kCmdEnableOperation;
+      break;
+    case Mode::enabling:
+      j.target = j.position;  // hold where it stands until the core takes over
+      if (st == cia402::State::fault)
+        j.controlword =
+            (j.controlword & 0x80) ? cia402::kCmdDisableVoltage : cia402::kCmdFaultReset;
+      else if (st == cia402::State::quick_stop_active && std::abs(velocity_[ji]) > kAtRest)
+        j.controlword = cia402::kCmdQuickStop;  // still braking: power stays on
+      else
+        j.controlword = cia402::next_command_towards_enabled(st);
+      break;
+    case Mode::stopping:
+      j.target = j.position;
+      j.controlword = cia402::kCmdQuickStop;
+      break;
+    default:
+      j.target = j.position;
+      j.controlword = cia402::kCmdDisableVoltage;
+      break;
   }
+  auto f = make_frame(kRpdo1Base + j.node, 6);
+  put_u16(&f.data[0], j.controlword);
+  put_u32(&f.data[2], static_cast<std::uint32_t>(j.target));
+  refused_this_cycle_ = false;
+  send(j.bus, f);
+  if (refused_this_cycle_) refused_rpdo_[j.bus] = 1;
+}
+
+// SYNC on every bus; a bus that refuses frames for pdo_loss_cycles in a row
+// (its RPDOs or its SYNC: either would leave a drive on a stale target) faults.
+void Cia402Master::send_sync() noexcept {
   for (std::size_t b = 0; b < buses_.size(); ++b) {
     refused_this_cycle_ = false;
     send(b, make_frame(kSyncId, 0));
-    // RPDOs refused while SYNC goes out would leave a drive on a stale target.
     refused_in_row_[b] = refused_this_cycle_ || refused_rpdo_[b] ? refused_in_row_[b] + 1 : 0;
     refused_rpdo_[b] = 0;
     if (refused_in_row_[b] >= config_.pdo_loss_cycles)
       raise(FaultKind::send_failed, -1, static_cast<std::uint32_t>(b));
-  }
-  if (now >= next_heartbeat_ns_) {
-    auto hb = make_frame(kHeartbeatBase + config_.master_node_id, 1);
-    hb.data[0] = static_cast<std::uint8_t>(NmtState::operational);
-    for (std::size_t b = 0; b < buses_.size(); ++b) send(b, hb);
-    // Twice per period: the drives' consumers watch this heartbeat alone (CiA
-    // 301), and one lost frame must not stop a drive.
-    const auto period = static_cast<std::int64_t>(config_.heartbeat_period_s * 0.5e9);
-    next_heartbeat_ns_ = std::max(next_heartbeat_ns_ + period, now);
   }
 }
 

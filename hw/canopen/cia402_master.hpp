@@ -114,6 +114,10 @@ class Cia402Master final : public drives::DriveSystem {
 
   void dispatch(std::size_t bus, const can::CanFrame& f, std::int64_t now) noexcept;
   void bus_cycle(std::int64_t now) noexcept;
+  // bus_cycle's parts: TPDOs missed since the last SYNC, each joint's RPDO, SYNC.
+  void check_pdos_arrived(bool first_cycle) noexcept;
+  void send_rpdo(int joint) noexcept;
+  void send_sync() noexcept;
   void raise(FaultKind k, int joint, std::uint32_t detail) noexcept;
   void send(std::size_t bus, const can::CanFrame& f) noexcept;
   void pump_until(bool (Cia402Master::*done)() const, double timeout_s, const char* what);

@@ -223,9 +223,9 @@ void readback(benchmark::State& state, bool async) {
         pbo.finish(tickets[1], depth);
         pbo.finish(tickets[2], mask);
       }
-      tickets[0] = pbo.start(r.renderer, render::Target::kColor);
-      tickets[1] = pbo.start(r.renderer, render::Target::kDepth);
-      tickets[2] = pbo.start(r.renderer, render::Target::kMask);
+      tickets[0] = pbo.start(r.renderer, render::Target::color);
+      tickets[1] = pbo.start(r.renderer, render::Target::depth);
+      tickets[2] = pbo.start(r.renderer, render::Target::mask);
     } else {
       r.renderer.read_color(rgb);
       r.renderer.read_depth(depth);

@@ -60,7 +60,7 @@ void BM_ReadCopy640x480(benchmark::State& state) {
     w.publish(left.data(), right.data(), 640, t, t + 1);
     ++t;
     state.ResumeTiming();
-    if (r.wait_next(0, f) != ShmReadStatus::kFrame) state.SkipWithError("no frame");
+    if (r.wait_next(0, f) != ShmReadStatus::frame) state.SkipWithError("no frame");
     benchmark::DoNotOptimize(f.pixels.data());
   }
   state.SetBytesProcessed(std::int64_t(state.iterations()) * 2 * 640 * 480);
@@ -88,8 +88,8 @@ void BM_HandOff640x480(benchmark::State& state) {
     ShmFrame f;
     r.prepare(f);
     ShmReadStatus s;
-    while ((s = r.wait_next(1000, f)) != ShmReadStatus::kWriterClosed) {
-      if (s == ShmReadStatus::kFrame) copied.store(f.index + 1, std::memory_order_release);
+    while ((s = r.wait_next(1000, f)) != ShmReadStatus::writer_closed) {
+      if (s == ShmReadStatus::frame) copied.store(f.index + 1, std::memory_order_release);
     }
   });
   std::vector<std::uint8_t> left(640 * 480, 10), right(640 * 480, 20);

@@ -208,7 +208,7 @@ TEST(ShmFrames, CreateRefusesOutOfRangeArguments) {
     EXPECT_NE(std::string(e.what()).find("slots 99"), std::string::npos) << e.what();
   }
   // Nothing was created by the refused calls.
-  expect_refused(n.name, Reason::kNotFound, "not found");
+  expect_refused(n.name, Reason::not_found, "not found");
   EXPECT_THROW(ShmFrameReader::open(n.name, {.stale_timeout_ms = 0}), std::invalid_argument);
 }
 
@@ -244,7 +244,7 @@ TEST(ShmFrames, RoundTripsPixelsAndTimestamps) {
     const std::int64_t before = wall_ns();
     EXPECT_EQ(w.publish(left.px.data(), right.px.data(), 45, 1000 + std::int64_t(k), -5), k);
     const std::int64_t after = wall_ns();
-    ASSERT_EQ(r.wait_next(kHangGuardMs, f), Status::kFrame);
+    ASSERT_EQ(r.wait_next(kHangGuardMs, f), Status::frame);
     EXPECT_EQ(f.index, k);
     EXPECT_EQ(f.missed, 0u);
     EXPECT_EQ(f.capture_ns[0], 1000 + std::int64_t(k));
@@ -263,7 +263,7 @@ TEST(ShmFrames, RoundTripsPixelsAndTimestamps) {
         ASSERT_EQ(f.right()[i], want_r) << "frame " << k << " row " << y << " col " << x;
       }
     }
-    EXPECT_EQ(r.wait_next(0, f), Status::kTimeout);  // nothing newer
+    EXPECT_EQ(r.wait_next(0, f), Status::timeout);  // nothing newer
   }
   EXPECT_EQ(w.published(), 8u);
 }
@@ -273,9 +273,9 @@ TEST(ShmFrames, NoFrameYetTimesOut) {
   auto w = ShmFrameWriter::create(n.name, 16, 16, 2);
   auto r = ShmFrameReader::open(n.name);
   ShmFrame f;
-  EXPECT_EQ(r.wait_next(0, f), Status::kTimeout);
-  EXPECT_EQ(r.wait_next(20, f), Status::kTimeout);
-  EXPECT_EQ(r.wait_next(-3, f), Status::kTimeout);
+  EXPECT_EQ(r.wait_next(0, f), Status::timeout);
+  EXPECT_EQ(r.wait_next(20, f), Status::timeout);
+  EXPECT_EQ(r.wait_next(-3, f), Status::timeout);
 }
 
 TEST(ShmFrames, ASlowReaderCountsMissedFramesAndGetsTheNewest) {
@@ -287,27 +287,27 @@ TEST(ShmFrames, ASlowReaderCountsMissedFramesAndGetsTheNewest) {
   // Published before the reader's first look: it gets the newest, nothing counted missed
   // (frames before a reader's first frame were never its to miss).
   for (std::uint64_t k = 0; k < 3; ++k) publish_pattern(w, left, right, k);
-  ASSERT_EQ(r.wait_next(0, f), Status::kFrame);
+  ASSERT_EQ(r.wait_next(0, f), Status::frame);
   EXPECT_EQ(f.index, 2u);
   EXPECT_EQ(f.missed, 0u);
   // Ten more while the reader is busy: more than the ring holds.
   for (std::uint64_t k = 3; k < 13; ++k) publish_pattern(w, left, right, k);
-  ASSERT_EQ(r.wait_next(0, f), Status::kFrame);
+  ASSERT_EQ(r.wait_next(0, f), Status::frame);
   EXPECT_EQ(f.index, 12u);
   EXPECT_EQ(f.missed, 9u);
   EXPECT_TRUE(all_equal(f.left(), f.width, f.height, f.stride, left_value(12)));
   EXPECT_TRUE(all_equal(f.right(), f.width, f.height, f.stride, right_value(12)));
   EXPECT_EQ(f.capture_ns[0], left_time(12));
   EXPECT_EQ(f.capture_ns[1], right_time(12));
-  EXPECT_EQ(r.wait_next(0, f), Status::kTimeout);
+  EXPECT_EQ(r.wait_next(0, f), Status::timeout);
   publish_pattern(w, left, right, 13);
-  ASSERT_EQ(r.wait_next(0, f), Status::kFrame);
+  ASSERT_EQ(r.wait_next(0, f), Status::frame);
   EXPECT_EQ(f.index, 13u);
   EXPECT_EQ(f.missed, 0u);
   // A second reader has its own count.
   auto r2 = ShmFrameReader::open(n.name);
   ShmFrame f2;
-  ASSERT_EQ(r2.wait_next(0, f2), Status::kFrame);
+  ASSERT_EQ(r2.wait_next(0, f2), Status::frame);
   EXPECT_EQ(f2.index, 13u);
   EXPECT_EQ(f2.missed, 0u);
 }
@@ -323,7 +323,7 @@ TEST(ShmFrames, PreparedBuffersAreReusedFrameAfterFrame) {
   Image left(640, 480, 640), right(640, 480, 640);
   for (std::uint64_t k = 0; k < 10; ++k) {
     publish_pattern(w, left, right, k);
-    ASSERT_EQ(r.wait_next(kHangGuardMs, f), Status::kFrame);
+    ASSERT_EQ(r.wait_next(kHangGuardMs, f), Status::frame);
     EXPECT_EQ(f.pixels.data(), data);
     EXPECT_EQ(f.pixels.capacity(), capacity);
   }
@@ -355,7 +355,7 @@ TEST(ShmFrames, APublishWakesASleepingReader) {
   Image left(32, 32, 32), right(32, 32, 32);
   publish_pattern(w, left, right, 0);
   reader.join();
-  EXPECT_EQ(status.load(), int(Status::kFrame));
+  EXPECT_EQ(status.load(), int(Status::frame));
 }
 
 // The cross-process test's pattern: in frame k, every pixel of left row r is
@@ -477,12 +477,12 @@ TEST(ShmFrames, FramesFromAWriterProcessAreNeverTorn) {
   for (;;) {
     const bool sleep = received % 64 == 63;
     s = r.wait_next(sleep ? kHangGuardMs : 0, f);
-    if (s == Status::kTimeout && !sleep &&
+    if (s == Status::timeout && !sleep &&
         std::chrono::steady_clock::now() - last_frame_at <
             std::chrono::milliseconds(kHangGuardMs)) {
       continue;
     }
-    if (s != Status::kFrame) break;
+    if (s != Status::frame) break;
     last_frame_at = std::chrono::steady_clock::now();
     if (received == 0) first = f.index;
     if (received > 0) {
@@ -495,7 +495,7 @@ TEST(ShmFrames, FramesFromAWriterProcessAreNeverTorn) {
     ++received;
   }
   stalls.reset();
-  EXPECT_EQ(s, Status::kWriterClosed) << to_string(s);
+  EXPECT_EQ(s, Status::writer_closed) << to_string(s);
   const int status = child.wait();
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
   EXPECT_EQ(bad, 0u);
@@ -517,17 +517,17 @@ TEST(ShmFrames, AClosedWriterIsReportedAfterItsLastFrame) {
     r = ShmFrameReader::open(n.name);
     Image left(64, 8, 64), right(64, 8, 64);
     publish_pattern(w, left, right, 0);
-    ASSERT_EQ(r->wait_next(0, f), Status::kFrame);
+    ASSERT_EQ(r->wait_next(0, f), Status::frame);
     publish_pattern(w, left, right, 1);
   }
   // The name is gone, the mapping is not: the frame published before closing still
   // comes, then the close.
-  expect_refused(n.name, Reason::kNotFound, "not found");
-  ASSERT_EQ(r->wait_next(kHangGuardMs, f), Status::kFrame);
+  expect_refused(n.name, Reason::not_found, "not found");
+  ASSERT_EQ(r->wait_next(kHangGuardMs, f), Status::frame);
   EXPECT_EQ(f.index, 1u);
   EXPECT_TRUE(all_equal(f.left(), 64, 8, f.stride, left_value(1)));
-  EXPECT_EQ(r->wait_next(kHangGuardMs, f), Status::kWriterClosed);
-  EXPECT_EQ(r->wait_next(0, f), Status::kWriterClosed);
+  EXPECT_EQ(r->wait_next(kHangGuardMs, f), Status::writer_closed);
+  EXPECT_EQ(r->wait_next(0, f), Status::writer_closed);
 }
 
 TEST(ShmFrames, AKilledWriterIsReportedStaleThenItsReplacementClosesIt) {
@@ -556,20 +556,20 @@ TEST(ShmFrames, AKilledWriterIsReportedStaleThenItsReplacementClosesIt) {
   ASSERT_EQ(::read(ready.read_end(), &c, 1), 1);
   auto r = ShmFrameReader::open(n.name, {.stale_timeout_ms = 200});
   ShmFrame f;
-  for (int i = 0; i < 3; ++i) ASSERT_EQ(r.wait_next(kHangGuardMs, f), Status::kFrame);
+  for (int i = 0; i < 3; ++i) ASSERT_EQ(r.wait_next(kHangGuardMs, f), Status::frame);
   ASSERT_EQ(::kill(child.pid, SIGKILL), 0);
   const int status = child.wait();
   EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) << status;
   // At most one frame published between the last read and the kill, then silence.
   Status s = r.wait_next(kHangGuardMs, f);
-  if (s == Status::kFrame) s = r.wait_next(kHangGuardMs, f);
-  EXPECT_EQ(s, Status::kWriterStale) << to_string(s);
-  EXPECT_EQ(r.wait_next(0, f), Status::kWriterStale);  // at once, no second wait
+  if (s == Status::frame) s = r.wait_next(kHangGuardMs, f);
+  EXPECT_EQ(s, Status::writer_stale) << to_string(s);
+  EXPECT_EQ(r.wait_next(0, f), Status::writer_stale);  // at once, no second wait
   // The dead writer's object is still there; a new writer takes the name over and the
   // old object's readers are told to reopen.
   const std::uint64_t old_session = r.session_id();
   auto w2 = ShmFrameWriter::create(n.name, 32, 32, 4);
-  EXPECT_EQ(r.wait_next(0, f), Status::kWriterClosed);
+  EXPECT_EQ(r.wait_next(0, f), Status::writer_closed);
   r = ShmFrameReader::open(n.name);
   EXPECT_NE(r.session_id(), old_session);
   EXPECT_EQ(r.session_id(), w2.session_id());
@@ -583,16 +583,16 @@ TEST(ShmFrames, AWriterRestartIsDetected) {
   auto w1 = std::make_optional(ShmFrameWriter::create(n.name, 16, 4, 2));
   auto r = ShmFrameReader::open(n.name);
   publish_pattern(*w1, left, right, 0);
-  ASSERT_EQ(r.wait_next(0, f), Status::kFrame);
+  ASSERT_EQ(r.wait_next(0, f), Status::frame);
   const std::uint64_t s1 = w1->session_id();
   w1.reset();
   auto w2 = ShmFrameWriter::create(n.name, 16, 4, 2);
   EXPECT_NE(w2.session_id(), s1);
-  EXPECT_EQ(r.wait_next(kHangGuardMs, f), Status::kWriterClosed);
+  EXPECT_EQ(r.wait_next(kHangGuardMs, f), Status::writer_closed);
   r = ShmFrameReader::open(n.name);
   EXPECT_EQ(r.session_id(), w2.session_id());
   publish_pattern(w2, left, right, 0);
-  ASSERT_EQ(r.wait_next(0, f), Status::kFrame);
+  ASSERT_EQ(r.wait_next(0, f), Status::frame);
   EXPECT_EQ(f.index, 0u);  // a new session counts from 0 again
   EXPECT_EQ(f.missed, 0u);
 
@@ -602,7 +602,7 @@ TEST(ShmFrames, AWriterRestartIsDetected) {
   EXPECT_TRUE(w2.replaced());
   EXPECT_FALSE(w3.replaced());
   publish_pattern(w2, left, right, 1);
-  EXPECT_EQ(r.wait_next(0, f), Status::kWriterClosed);
+  EXPECT_EQ(r.wait_next(0, f), Status::writer_closed);
   // The replaced writer's end must not unlink the new writer's object.
   { [[maybe_unused]] auto gone = std::move(w2); }
   r = ShmFrameReader::open(n.name);
@@ -611,16 +611,16 @@ TEST(ShmFrames, AWriterRestartIsDetected) {
 
 TEST(ShmFrames, ForeignAndBrokenObjectsAreRefusedWithAClearError) {
   NameGuard n("foreign");
-  expect_refused(n.name, Reason::kNotFound, "not found");
+  expect_refused(n.name, Reason::not_found, "not found");
 
   make_raw_object(n.name, {}, 0);  // a writer between shm_open and ftruncate
-  expect_refused(n.name, Reason::kNotReady, "size 0");
+  expect_refused(n.name, Reason::not_ready, "size 0");
   make_raw_object(n.name, std::vector<std::uint8_t>(100, 0xab), 100);
-  expect_refused(n.name, Reason::kIncompatible, "smaller than a frame header");
+  expect_refused(n.name, Reason::incompatible, "smaller than a frame header");
   make_raw_object(n.name, std::vector<std::uint8_t>(8192, 0xab), 8192);
-  expect_refused(n.name, Reason::kIncompatible, "not a frame object");
+  expect_refused(n.name, Reason::incompatible, "not a frame object");
   make_raw_object(n.name, {}, 1 << 20);  // header not written yet
-  expect_refused(n.name, Reason::kNotReady, "no header yet");
+  expect_refused(n.name, Reason::not_ready, "no header yet");
 
   // Broken copies of a real header.
   std::vector<std::uint8_t> page;
@@ -637,27 +637,27 @@ TEST(ShmFrames, ForeignAndBrokenObjectsAreRefusedWithAClearError) {
   auto broken = page;
   patch(broken, offsetof(L::ShmFramesHeader, version), std::uint32_t{99});
   make_raw_object(n.name, broken, total);
-  expect_refused(n.name, Reason::kIncompatible, "layout version 99");
+  expect_refused(n.name, Reason::incompatible, "layout version 99");
 
   make_raw_object(n.name, page, total - L::kPlaneAlign);
-  expect_refused(n.name, Reason::kIncompatible, "truncated");
+  expect_refused(n.name, Reason::incompatible, "truncated");
   make_raw_object(n.name, page, L::kDataOffset);
-  expect_refused(n.name, Reason::kIncompatible, "truncated");
+  expect_refused(n.name, Reason::incompatible, "truncated");
 
   broken = page;
   patch(broken, offsetof(L::ShmFramesHeader, width), std::uint32_t{641});
   make_raw_object(n.name, broken, total);
-  expect_refused(n.name, Reason::kIncompatible, "inconsistent header");
+  expect_refused(n.name, Reason::incompatible, "inconsistent header");
 
   broken = page;
   patch(broken, offsetof(L::ShmFramesHeader, slots), std::uint32_t{1000});
   make_raw_object(n.name, broken, total);
-  expect_refused(n.name, Reason::kIncompatible, "out of range");
+  expect_refused(n.name, Reason::incompatible, "out of range");
 
   broken = page;
   patch(broken, offsetof(L::ShmFramesHeader, cameras), std::uint32_t{3});
   make_raw_object(n.name, broken, total);
-  expect_refused(n.name, Reason::kIncompatible, "cameras 3");
+  expect_refused(n.name, Reason::incompatible, "cameras 3");
 
   // A writer replaces a foreign object of its name rather than failing.
   make_raw_object(n.name, std::vector<std::uint8_t>(8192, 0xab), 8192);
@@ -674,8 +674,8 @@ TEST(ShmFrames, MovedObjectsKeepWorking) {
   Image left(8, 8, 8), right(8, 8, 8);
   publish_pattern(w2, left, right, 0);
   ShmFrame f;
-  EXPECT_EQ(r2.wait_next(0, f), Status::kFrame);
-  EXPECT_EQ(r.wait_next(0, f), Status::kWriterClosed);  // NOLINT: moved-from is defined
+  EXPECT_EQ(r2.wait_next(0, f), Status::frame);
+  EXPECT_EQ(r.wait_next(0, f), Status::writer_closed);  // NOLINT: moved-from is defined
   EXPECT_THROW(w.publish(left.px.data(), right.px.data(), 8, 0, 0), std::invalid_argument);
 }
 

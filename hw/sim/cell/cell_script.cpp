@@ -19,7 +19,7 @@ CellScript load_cell_script(const std::filesystem::path& file) {
     int kinds = 0;
     if (auto d = e.optional_section("drive_fault")) {
       ++kinds;
-      ev.kind = CellEvent::Kind::kDriveFault;
+      ev.kind = CellEvent::Kind::drive_fault;
       ev.joint = static_cast<int>(d->integer("joint", 1, 7)) - 1;
       const std::string code = d->text("code");
       char* end = nullptr;
@@ -31,22 +31,22 @@ CellScript load_cell_script(const std::filesystem::path& file) {
     }
     if (auto d = e.optional_section("drive_silent")) {
       ++kinds;
-      ev.kind = CellEvent::Kind::kDriveSilent;
+      ev.kind = CellEvent::Kind::drive_silent;
       ev.joint = static_cast<int>(d->integer("joint", 1, 7)) - 1;
     }
     if (e.has("camera_dropout_ms")) {
       ++kinds;
-      ev.kind = CellEvent::Kind::kCameraDropout;
+      ev.kind = CellEvent::Kind::camera_dropout;
       ev.duration_s = e.number("camera_dropout_ms", 1.0, 600'000.0) * 1e-3;
     }
     if (e.has("occlusion_ms")) {
       ++kinds;
-      ev.kind = CellEvent::Kind::kOcclusion;
+      ev.kind = CellEvent::Kind::occlusion;
       ev.duration_s = e.number("occlusion_ms", 1.0, 600'000.0) * 1e-3;
     }
     if (e.has("object_f_motion")) {
       ++kinds;
-      ev.kind = CellEvent::Kind::kObjectFMotion;
+      ev.kind = CellEvent::Kind::object_f_motion;
       ev.motion = e.text("object_f_motion");
       try {
         synth::motion_duration(ev.motion);
@@ -56,7 +56,7 @@ CellScript load_cell_script(const std::filesystem::path& file) {
     }
     kinds_of.emplace_back(e, kinds);
     const bool drive =
-        ev.kind == CellEvent::Kind::kDriveFault || ev.kind == CellEvent::Kind::kDriveSilent;
+        ev.kind == CellEvent::Kind::drive_fault || ev.kind == CellEvent::Kind::drive_silent;
     (drive ? script.drive : script.camera).push_back(ev);
   }
   doc.finish();

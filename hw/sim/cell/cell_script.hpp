@@ -19,8 +19,8 @@
 namespace vvs::cell {
 
 struct CellEvent {
-  enum class Kind { kDriveFault, kDriveSilent, kCameraDropout, kOcclusion, kObjectFMotion };
-  Kind kind = Kind::kDriveFault;
+  enum class Kind { drive_fault, drive_silent, camera_dropout, occlusion, object_f_motion };
+  Kind kind = Kind::drive_fault;
   double at_s = 0;
   int joint = 0;           // 0-based (drive events)
   std::uint16_t code = 0;  // drive_fault: the CiA 402 error code

@@ -100,7 +100,7 @@ int main(int argc, char** argv) {
     const vvs::drives::JointSnapshot* joints = nullptr;
     if (modbus) {
       for (const auto& e : script.drive)
-        if (e.kind == vvs::cell::CellEvent::Kind::kDriveSilent)
+        if (e.kind == vvs::cell::CellEvent::Kind::drive_silent)
           throw std::runtime_error(script_file.string() +
                                    ": drive_silent: a Modbus gateway has no silent axis; use "
                                    "drive_fault, or the CANopen backend");
@@ -191,7 +191,7 @@ int main(int argc, char** argv) {
           const std::int64_t now = clock.now_ns();
           const double script_s = script_time(now);
           while (auto* e = script_s < 0 ? nullptr : vvs::cell::next_due(script.drive, script_s)) {
-            if (e->kind == vvs::cell::CellEvent::Kind::kDriveFault) {
+            if (e->kind == vvs::cell::CellEvent::Kind::drive_fault) {
               rack->inject_fault(e->joint, e->code);
             } else {
               rack->set_silent(e->joint, true);
@@ -233,9 +233,9 @@ int main(int argc, char** argv) {
           }
         }
         while (auto* e = script_s < 0 ? nullptr : vvs::cell::next_due(script.camera, script_s)) {
-          if (e->kind == vvs::cell::CellEvent::Kind::kCameraDropout) {
+          if (e->kind == vvs::cell::CellEvent::Kind::camera_dropout) {
             dark_until = scene_s + e->duration_s;
-          } else if (e->kind == vvs::cell::CellEvent::Kind::kOcclusion) {
+          } else if (e->kind == vvs::cell::CellEvent::Kind::occlusion) {
             occluded_until = scene_s + e->duration_s;
           } else {
             effects.motion = e->motion;

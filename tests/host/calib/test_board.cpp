@@ -29,14 +29,14 @@ void expect_refused(const std::string& spec, const std::string& part) {
 
 TEST(Board, ParsesBothKinds) {
   const Board c = parse_board("chessboard:9x6:25");
-  EXPECT_EQ(c.kind, Board::Kind::kChessboard);
+  EXPECT_EQ(c.kind, Board::Kind::chessboard);
   EXPECT_EQ(c.cols, 9);
   EXPECT_EQ(c.rows, 6);
   EXPECT_DOUBLE_EQ(c.square_m, 0.025);
   EXPECT_EQ(c.corner_count(), 54);
   EXPECT_EQ(c.corner(10), cv::Point3f(0.025f, 0.025f, 0.f));
   const Board a = parse_board("charuco:8x6:30:22.5:DICT_5X5_100");
-  EXPECT_EQ(a.kind, Board::Kind::kCharuco);
+  EXPECT_EQ(a.kind, Board::Kind::charuco);
   EXPECT_EQ(a.cols, 8);
   EXPECT_EQ(a.rows, 6);
   EXPECT_DOUBLE_EQ(a.square_m, 0.030);

@@ -50,14 +50,14 @@ TEST_F(CameraSources, SequenceDeliversEveryFrameInOrderThenEnds) {
   StereoFrame f;
   cv::Mat l, r;
   for (int k = 0; k < 6; ++k) {
-    ASSERT_EQ(src.read(f, 100), ReadStatus::kFrame) << k;
+    ASSERT_EQ(src.read(f, 100), ReadStatus::frame) << k;
     EXPECT_EQ(f.sequence_frame, k);
     EXPECT_EQ(f.index, static_cast<std::uint64_t>(k + 1));
     reader.images(k, l, r);
     EXPECT_TRUE(same(f.left, l) && same(f.right, r)) << "frame " << k;
     EXPECT_EQ(f.left_time_ns, f.right_time_ns) << "one renderer: both cameras at once";
   }
-  EXPECT_EQ(src.read(f, 100), ReadStatus::kEnd);
+  EXPECT_EQ(src.read(f, 100), ReadStatus::end);
   EXPECT_EQ(src.counters().pairs, 6u);
 }
 
@@ -65,7 +65,7 @@ TEST_F(CameraSources, RealtimeSequenceStampsItsOwnFrameTimes) {
   vvs::capture::SequenceSource src({seq(), true, 2, 3});
   StereoFrame f;
   std::vector<std::int64_t> stamps;
-  while (src.read(f, 1000) == ReadStatus::kFrame) stamps.push_back(f.capture_time_ns());
+  while (src.read(f, 1000) == ReadStatus::frame) stamps.push_back(f.capture_time_ns());
   ASSERT_EQ(stamps.size(), 3u) << "frames 2, 3, 4";
   // The stamps follow the sequence's clock (25 frames/s), whatever the machine did.
   EXPECT_EQ(stamps[1] - stamps[0], 40'000'000);
@@ -88,13 +88,13 @@ TEST_F(CameraSources, ImagePatternsReadAsRecordedVideo) {
   cv::Mat l, r;
   std::int64_t first = 0;
   for (int k = 0; k < 6; ++k) {
-    ASSERT_EQ(src.read(f, 100), ReadStatus::kFrame) << k << ": " << src.error();
+    ASSERT_EQ(src.read(f, 100), ReadStatus::frame) << k << ": " << src.error();
     reader.images(k, l, r);
     EXPECT_TRUE(same(f.left, l) && same(f.right, r)) << "frame " << k;
     if (k == 0) first = f.capture_time_ns();
     EXPECT_EQ(f.capture_time_ns() - first, k * 20'000'000) << "frame number over fps";
   }
-  EXPECT_EQ(src.read(f, 100), ReadStatus::kEnd);
+  EXPECT_EQ(src.read(f, 100), ReadStatus::end);
 }
 
 TEST_F(CameraSources, AFrameOfTheWrongSizeFailsTheSourceByName) {
@@ -106,10 +106,10 @@ TEST_F(CameraSources, AFrameOfTheWrongSizeFailsTheSourceByName) {
   o.realtime = false;
   vvs::capture::VideoCaptureSource src(o);
   StereoFrame f;
-  EXPECT_EQ(src.read(f, 100), ReadStatus::kFailed);
+  EXPECT_EQ(src.read(f, 100), ReadStatus::failed);
   EXPECT_NE(src.error().find("frame is 640x480, the calibration is 320x240"), std::string::npos)
       << src.error();
-  EXPECT_EQ(src.read(f, 100), ReadStatus::kFailed) << "a failed source stays failed";
+  EXPECT_EQ(src.read(f, 100), ReadStatus::failed) << "a failed source stays failed";
 }
 
 TEST_F(CameraSources, ACameraThatStopsEarlyFailsTheSource) {
@@ -128,9 +128,9 @@ TEST_F(CameraSources, ACameraThatStopsEarlyFailsTheSource) {
   o.realtime = false;
   vvs::capture::VideoCaptureSource src(o);
   StereoFrame f;
-  EXPECT_EQ(src.read(f, 100), ReadStatus::kFrame);
-  EXPECT_EQ(src.read(f, 100), ReadStatus::kFrame);
-  EXPECT_EQ(src.read(f, 100), ReadStatus::kFailed);
+  EXPECT_EQ(src.read(f, 100), ReadStatus::frame);
+  EXPECT_EQ(src.read(f, 100), ReadStatus::frame);
+  EXPECT_EQ(src.read(f, 100), ReadStatus::failed);
   EXPECT_NE(src.error().find("the right stream ended at frame 2"), std::string::npos)
       << src.error();
 }
@@ -168,7 +168,7 @@ TEST(ShmSource, FollowsItsWriterAndNeverRepeatsAFrame) {
   const std::string name = "/vvs-test-shm-source-" + std::to_string(::getpid());
   vvs::capture::ShmSource src(name, 8, 4);
   StereoFrame f;
-  EXPECT_EQ(src.read(f, 10), ReadStatus::kTimeout) << "no writer yet: the camera is lost";
+  EXPECT_EQ(src.read(f, 10), ReadStatus::timeout) << "no writer yet: the camera is lost";
   std::vector<std::uint8_t> l(32), r(32);
   std::vector<std::uint64_t> seen;
   {
@@ -177,26 +177,26 @@ TEST(ShmSource, FollowsItsWriterAndNeverRepeatsAFrame) {
       std::fill(l.begin(), l.end(), static_cast<std::uint8_t>(k));
       std::fill(r.begin(), r.end(), static_cast<std::uint8_t>(k + 100));
       w.publish(l.data(), r.data(), 8, 1000 + k, 2000 + k);
-      ASSERT_EQ(src.read(f, 500), ReadStatus::kFrame) << k;
+      ASSERT_EQ(src.read(f, 500), ReadStatus::frame) << k;
       EXPECT_EQ(f.left.at<std::uint8_t>(3, 7), k);
       EXPECT_EQ(f.right.at<std::uint8_t>(0, 0), k + 100);
       EXPECT_EQ(f.left_time_ns, 1000 + k);
       EXPECT_EQ(f.right_time_ns, 2000 + k);
       seen.push_back(f.index);
     }
-    EXPECT_EQ(src.read(f, 10), ReadStatus::kTimeout) << "nothing new: no repeat";
+    EXPECT_EQ(src.read(f, 10), ReadStatus::timeout) << "nothing new: no repeat";
     // A new writer takes the name over: the source follows it.
     auto w2 = vvs::camera::ShmFrameWriter::create(name, 8, 4);
     w2.publish(l.data(), r.data(), 8, 5000, 5000);
-    ReadStatus st = ReadStatus::kTimeout;
-    for (int i = 0; i < 50 && st != ReadStatus::kFrame; ++i) st = src.read(f, 20);
-    ASSERT_EQ(st, ReadStatus::kFrame);
+    ReadStatus st = ReadStatus::timeout;
+    for (int i = 0; i < 50 && st != ReadStatus::frame; ++i) st = src.read(f, 20);
+    ASSERT_EQ(st, ReadStatus::frame);
     EXPECT_EQ(f.left_time_ns, 5000);
   }  // both writers close and leave
-  ReadStatus st = ReadStatus::kTimeout;
+  ReadStatus st = ReadStatus::timeout;
   int reads = 0;
-  for (; reads < 100 && st == ReadStatus::kTimeout; ++reads) st = src.read(f, 20);
-  EXPECT_EQ(st, ReadStatus::kEnd) << "after " << reads << " reads";
+  for (; reads < 100 && st == ReadStatus::timeout; ++reads) st = src.read(f, 20);
+  EXPECT_EQ(st, ReadStatus::end) << "after " << reads << " reads";
   EXPECT_EQ(src.counters().pairs, 4u);
   EXPECT_EQ(seen, (std::vector<std::uint64_t>{0, 1, 2}));
 }
@@ -206,7 +206,7 @@ TEST(ShmSource, AWriterOfAnotherSizeFailsTheSource) {
   auto w = vvs::camera::ShmFrameWriter::create(name, 16, 4);
   vvs::capture::ShmSource src(name, 8, 4);
   StereoFrame f;
-  EXPECT_EQ(src.read(f, 10), ReadStatus::kFailed);
+  EXPECT_EQ(src.read(f, 10), ReadStatus::failed);
   EXPECT_NE(src.error().find("frames are 16x4, the calibration is 8x4"), std::string::npos)
       << src.error();
 }

@@ -96,17 +96,17 @@ TEST(FrameMailbox, NewestWinsAndOverwritesAreCounted) {
     in.left = tagged(k);
     box.put(in);
   }
-  ASSERT_EQ(box.take(out, 0.01), vvs::capture::ReadStatus::kFrame);
+  ASSERT_EQ(box.take(out, 0.01), vvs::capture::ReadStatus::frame);
   EXPECT_EQ(out.index, 3u);
   EXPECT_EQ(out.left.at<std::uint8_t>(0, 0), 3);
   EXPECT_EQ(box.overwritten(), 2u);
-  EXPECT_EQ(box.take(out, 0.01), vvs::capture::ReadStatus::kTimeout);
+  EXPECT_EQ(box.take(out, 0.01), vvs::capture::ReadStatus::timeout);
   in.index = 4;
   box.put(in);
-  box.close(vvs::capture::ReadStatus::kEnd);
-  EXPECT_EQ(box.take(out, 0.01), vvs::capture::ReadStatus::kFrame) << "a pair before the end";
+  box.close(vvs::capture::ReadStatus::end);
+  EXPECT_EQ(box.take(out, 0.01), vvs::capture::ReadStatus::frame) << "a pair before the end";
   EXPECT_EQ(out.index, 4u);
-  EXPECT_EQ(box.take(out, 0.01), vvs::capture::ReadStatus::kEnd);
+  EXPECT_EQ(box.take(out, 0.01), vvs::capture::ReadStatus::end);
 }
 
 }  // namespace

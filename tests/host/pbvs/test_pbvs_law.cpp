@@ -102,7 +102,7 @@ TEST(PbvsLaw, TheGoalIsTheTaughtPoseComposedWithObjectF) {
   EXPECT_LT(so3.error.norm(), 1e-12);
   // The paper's arithmetic adds p_r in Σ_L (not in F's frame) and adds angle
   // triples: at this pose it sees an error that is not there.
-  k.orientation = OrientationError::kPaper;
+  k.orientation = OrientationError::paper;
   const PbvsOutput paper = pbvs_step(k, in);
   EXPECT_GT(paper.error.head<3>().norm(), 0.003);
 }
@@ -114,18 +114,18 @@ TEST(PbvsLaw, BothOrientationModesAgreeForSmallAnglesAndTheSo3ErrorIsTheTrueAngl
   const Eigen::Vector3d small(0.001, -0.002, 0.0015);
   in.left_T_m = pose({0, 0, 0.5}, from_rpy(small));
   const PbvsOutput so3 = pbvs_step(k, in);
-  k.orientation = OrientationError::kPaper;
+  k.orientation = OrientationError::paper;
   const PbvsOutput paper = pbvs_step(k, in);
   EXPECT_LT((so3.error.tail<3>() - paper.error.tail<3>()).norm(), 1e-5);
   // 120° about a skew axis: the SO(3) error's norm is the angle; the angle
   // triples' difference is not.
   const Eigen::Vector3d axis = Eigen::Vector3d(1, 2, -1).normalized();
   in.left_T_m = pose({0, 0, 0.5}, Eigen::AngleAxisd(2.0944, axis).toRotationMatrix());
-  k.orientation = OrientationError::kSo3;
+  k.orientation = OrientationError::so3;
   const PbvsOutput big = pbvs_step(k, in);
   EXPECT_NEAR(big.error.tail<3>().norm(), 2.0944, 1e-9);
   EXPECT_TRUE(big.error.tail<3>().normalized().isApprox(axis, 1e-9));
-  k.orientation = OrientationError::kPaper;
+  k.orientation = OrientationError::paper;
   EXPECT_GT(std::abs(pbvs_step(k, in).error.tail<3>().norm() - 2.0944), 0.1);
 }
 

@@ -103,7 +103,7 @@ TEST(GlContext, AutoGivesOpenGl45CoreWithCompute) {
   const GlContext context;
   const auto& info = context.info();
   EXPECT_TRUE(context.is_current());
-  EXPECT_TRUE(info.platform == EglPlatform::kDevice || info.platform == EglPlatform::kSurfaceless);
+  EXPECT_TRUE(info.platform == EglPlatform::device || info.platform == EglPlatform::surfaceless);
   EXPECT_TRUE(info.gl_major > 4 || (info.gl_major == 4 && info.gl_minor >= 5)) << info.gl_version;
   EXPECT_TRUE(info.core_profile);
   EXPECT_TRUE(info.compute_shaders);
@@ -189,19 +189,19 @@ TEST(GlContext, OneThreadHoldsOneContext) {
 
 TEST(GlContext, SurfacelessWorksWhenAskedFor) {
   GlContextOptions options;
-  options.platform = EglPlatform::kSurfaceless;
+  options.platform = EglPlatform::surfaceless;
   const GlContext context(options);
-  EXPECT_EQ(context.info().platform, EglPlatform::kSurfaceless);
+  EXPECT_EQ(context.info().platform, EglPlatform::surfaceless);
   EXPECT_EQ(context.info().device_index, -1);
   expect_compute_works(2);
 }
 
 TEST(GlContext, DeviceWorksOrNamesThePlatform) {
   GlContextOptions options;
-  options.platform = EglPlatform::kDevice;
+  options.platform = EglPlatform::device;
   try {
     const GlContext context(options);
-    EXPECT_EQ(context.info().platform, EglPlatform::kDevice);
+    EXPECT_EQ(context.info().platform, EglPlatform::device);
     EXPECT_GE(context.info().device_index, 0);
     EXPECT_LT(context.info().device_index, context.info().device_count);
     expect_compute_works(2);
@@ -212,7 +212,7 @@ TEST(GlContext, DeviceWorksOrNamesThePlatform) {
 
 TEST(GlContext, DeviceIndexOutOfRangeIsNamed) {
   GlContextOptions options;
-  options.platform = EglPlatform::kDevice;
+  options.platform = EglPlatform::device;
   options.device_index = 4096;
   try {
     const GlContext context(options);
@@ -230,7 +230,7 @@ TEST(GlContext, DeviceIndexOutOfRangeIsNamed) {
 
 TEST(GlContext, DeviceIndexWithSurfacelessIsRefused) {
   GlContextOptions options;
-  options.platform = EglPlatform::kSurfaceless;
+  options.platform = EglPlatform::surfaceless;
   options.device_index = 0;
   EXPECT_THROW(GlContext{options}, std::invalid_argument);
 }
@@ -242,7 +242,7 @@ TEST(GlContext, TwoContextsOnePerThreadBothWork) {
   const auto work = [&](int k) {
     try {
       GlContextOptions options;
-      options.platform = k == 0 ? EglPlatform::kAuto : EglPlatform::kSurfaceless;
+      options.platform = k == 0 ? EglPlatform::automatic : EglPlatform::surfaceless;
       GlContext context(options);
       ready.fetch_add(1);
       while (ready.load() < 2) std::this_thread::yield();  // both alive at once
@@ -274,7 +274,7 @@ TEST(GlContext, TwoContextsOnePerThreadBothWork) {
 // other.
 TEST(GlContext, DestroyingOneContextLeavesTheOtherWorking) {
   GlContextOptions options;
-  options.platform = EglPlatform::kSurfaceless;
+  options.platform = EglPlatform::surfaceless;
   GlContext kept(options);
   std::string error;
   std::thread other([&] {
@@ -332,16 +332,16 @@ TEST(GlCheck, DebugOutputReachesAUserSink) {
 }
 
 TEST(GlContextOptions, PlatformNamesParseStrictly) {
-  EXPECT_EQ(parse_egl_platform("auto"), EglPlatform::kAuto);
-  EXPECT_EQ(parse_egl_platform("device"), EglPlatform::kDevice);
-  EXPECT_EQ(parse_egl_platform("surfaceless"), EglPlatform::kSurfaceless);
+  EXPECT_EQ(parse_egl_platform("auto"), EglPlatform::automatic);
+  EXPECT_EQ(parse_egl_platform("device"), EglPlatform::device);
+  EXPECT_EQ(parse_egl_platform("surfaceless"), EglPlatform::surfaceless);
   try {
     parse_egl_platform("x11");
     FAIL();
   } catch (const std::invalid_argument& e) {
     EXPECT_THAT(e.what(), HasSubstr("expected auto, device or surfaceless"));
   }
-  EXPECT_EQ(to_string(EglPlatform::kSurfaceless), "surfaceless");
+  EXPECT_EQ(to_string(EglPlatform::surfaceless), "surfaceless");
 }
 
 }  // namespace

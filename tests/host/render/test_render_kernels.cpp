@@ -213,12 +213,12 @@ TEST_F(Kernels, AsyncReadbackEqualsTheSynchronousReadForEveryTarget) {
   const Window win{150, 100, 320, 260};
   r.render_batch(plug, poses, win);
   // Four copies in flight at once (colour, depth, mask of different layers).
-  const int t_color = readback.start(r, Target::kColor, 1);
-  const int t_depth = readback.start(r, Target::kDepth, 2);
-  const int t_mask = readback.start(r, Target::kMask, 0);
-  const int t_color0 = readback.start(r, Target::kColor, 0);
+  const int t_color = readback.start(r, Target::color, 1);
+  const int t_depth = readback.start(r, Target::depth, 2);
+  const int t_mask = readback.start(r, Target::mask, 0);
+  const int t_color0 = readback.start(r, Target::color, 0);
   EXPECT_EQ(readback.in_flight(), 4);
-  EXPECT_THROW(readback.start(r, Target::kMask, 0), std::logic_error);  // every slot busy
+  EXPECT_THROW(readback.start(r, Target::mask, 0), std::logic_error);  // every slot busy
   cv::Mat a_color, a_depth, a_mask, a_color0, s_color, s_depth, s_mask, s_color0;
   ctx.finish();
   EXPECT_TRUE(readback.ready(t_depth));
@@ -240,7 +240,7 @@ TEST_F(Kernels, AsyncReadbackEqualsTheSynchronousReadForEveryTarget) {
   EXPECT_GT(cv::norm(a_color, a_color0, cv::NORM_L1), 0.0);  // distinct layers really
   EXPECT_GT(cv::countNonZero(a_mask), 1000);
   // A render after start() does not change what the started read returns.
-  const int t = readback.start(r, Target::kMask, 0);
+  const int t = readback.start(r, Target::mask, 0);
   r.render({{plug, poses[1]}}, win);
   cv::Mat later;
   readback.finish(t, later);

@@ -96,7 +96,7 @@ struct FrameStepTest : ::testing::Test {
   }
 
   static bool next(vvs::server::VisionSetup& setup, vvs::capture::StereoFrame& frame) {
-    return setup.source->read(frame, 2000) == vvs::capture::ReadStatus::kFrame;
+    return setup.source->read(frame, 2000) == vvs::capture::ReadStatus::frame;
   }
 
   static constexpr std::int64_t kCycleNs = 40'000'000;  // the virtual clock's frame period
@@ -126,7 +126,7 @@ TEST_F(FrameStepTest, ServoesEveryFrameTowardsTheGoalAndTheControllerReceivesTha
     clock.advance(kCycleNs);
     const FrameRecord& rec = step.step(frame, std::nullopt);
     ++frames;
-    ASSERT_EQ(rec.hold, HoldReason::kNone) << "frame " << frames << ": " << to_string(rec.hold);
+    ASSERT_EQ(rec.hold, HoldReason::none) << "frame " << frames << ": " << to_string(rec.hold);
     EXPECT_STREQ(rec.mode, "SERVO");
     EXPECT_EQ(rec.sequence_frame, frames - 1);
     const double e = rec.error.head<3>().norm();
@@ -175,10 +175,10 @@ TEST_F(FrameStepTest, HoldsWithoutMotionWhenThePartsOrTheCameraAreLost) {
   vvs::capture::StereoFrame frame;
   ASSERT_TRUE(next(setup, frame));
   clock.advance(kCycleNs);
-  ASSERT_EQ(step.step(frame, std::nullopt).hold, HoldReason::kNone);
+  ASSERT_EQ(step.step(frame, std::nullopt).hold, HoldReason::none);
   ASSERT_TRUE(next(setup, frame));
   clock.advance(kCycleNs);
-  ASSERT_EQ(step.step(frame, std::nullopt).hold, HoldReason::kNone);
+  ASSERT_EQ(step.step(frame, std::nullopt).hold, HoldReason::none);
   const double cycle_s = step.image_cycle_s();
 
   step.camera_gap();
@@ -189,7 +189,7 @@ TEST_F(FrameStepTest, HoldsWithoutMotionWhenThePartsOrTheCameraAreLost) {
   frame.left.setTo(0);
   frame.right.setTo(0);
   const FrameRecord& rec = step.step(frame, std::nullopt);
-  EXPECT_EQ(rec.hold, HoldReason::kLostM);
+  EXPECT_EQ(rec.hold, HoldReason::lost_m);
   EXPECT_STREQ(rec.mode, "HOLD");
   EXPECT_EQ(rec.dp, Eigen::Vector3d::Zero());
   // The first frame after the gap starts the cycle average again: T is the last one.
@@ -203,8 +203,8 @@ TEST_F(FrameStepTest, HoldsWithoutMotionWhenThePartsOrTheCameraAreLost) {
   EXPECT_EQ(t.frames, 3u);
   EXPECT_EQ(t.servo, 2u);
   EXPECT_EQ(t.camera_timeouts, 1u);
-  EXPECT_EQ(t.holds.at(HoldReason::kCameraLost), 1u);
-  EXPECT_EQ(t.holds.at(HoldReason::kLostM), 1u);
+  EXPECT_EQ(t.holds.at(HoldReason::camera_lost), 1u);
+  EXPECT_EQ(t.holds.at(HoldReason::lost_m), 1u);
 }
 
 // ObjectM is in the hand: an estimate that stays put while the reported hand
@@ -219,7 +219,7 @@ TEST_F(FrameStepTest, HoldsWhenObjectMDoesNotMoveAsTheHandHoldingItMoves) {
   ASSERT_TRUE(next(setup, frame));
   clock.advance(kCycleNs);
   const FrameRecord& first = step.step(frame, hand);
-  EXPECT_EQ(first.hold, HoldReason::kNone);
+  EXPECT_EQ(first.hold, HoldReason::none);
   ASSERT_TRUE(first.hand_disagreement_m.has_value());
   EXPECT_EQ(*first.hand_disagreement_m, 0.0);  // the reference
 
@@ -227,7 +227,7 @@ TEST_F(FrameStepTest, HoldsWhenObjectMDoesNotMoveAsTheHandHoldingItMoves) {
   clock.advance(kCycleNs);
   hand.translation().y() += 0.010;
   const FrameRecord& second = step.step(frame, hand);
-  EXPECT_EQ(second.hold, HoldReason::kHandDisagrees);
+  EXPECT_EQ(second.hold, HoldReason::hand_disagrees);
   EXPECT_NEAR(*second.hand_disagreement_m, 0.010, 0.0005);
   EXPECT_EQ(step.command(2).command().mode(), vvs::v1::COMMAND_MODE_HOLD);
 }

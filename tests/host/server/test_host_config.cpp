@@ -84,12 +84,12 @@ TEST(HostConfig, CameraPipelineInSIUnits) {
   ASSERT_TRUE(c.vision);
   const auto& v = *c.vision;
   EXPECT_EQ(v.calibration, dir.path() / "rig.yaml");
-  EXPECT_EQ(v.cameras.kind, vvs::host::CameraConfig::Kind::kSequence);
+  EXPECT_EQ(v.cameras.kind, vvs::host::CameraConfig::Kind::sequence);
   EXPECT_EQ(v.cameras.sequence, dir.path() / "seq");
   EXPECT_DOUBLE_EQ(v.cameras.timeout_s, 0.5);
   EXPECT_EQ(v.cameras.frames, 20);
-  EXPECT_EQ(v.m.initial, vvs::host::PartConfig::Initial::kSequenceTruth);
-  EXPECT_EQ(v.f.initial, vvs::host::PartConfig::Initial::kPose);
+  EXPECT_EQ(v.m.initial, vvs::host::PartConfig::Initial::sequence_truth);
+  EXPECT_EQ(v.f.initial, vvs::host::PartConfig::Initial::pose);
   EXPECT_TRUE(v.f.left_T_part.translation().isApprox(Eigen::Vector3d(0.02, 0.01, 0.5)));
   EXPECT_TRUE((v.f.left_T_part.linear() * Eigen::Vector3d::UnitX())
                   .isApprox(-Eigen::Vector3d::UnitZ(), 1e-12))
@@ -101,7 +101,7 @@ TEST(HostConfig, CameraPipelineInSIUnits) {
   EXPECT_DOUBLE_EQ(v.pbvs.law.gain, 0.25);
   EXPECT_DOUBLE_EQ(v.pbvs.law.fine_gain, 0.0);       // the fine approach is off unless asked for
   EXPECT_DOUBLE_EQ(v.pbvs.feed_forward_tau_s, 0.0);  // so is the feed-forward
-  EXPECT_EQ(v.pbvs.law.orientation, vvs::pbvs::OrientationError::kPaper);
+  EXPECT_EQ(v.pbvs.law.orientation, vvs::pbvs::OrientationError::paper);
   EXPECT_DOUBLE_EQ(v.pbvs.max_step_m, 0.002);
   // T's limits default to the controller's defaults, computed as it does.
   EXPECT_EQ(v.pbvs.min_image_cycle_s, 1.0 * 1e-3);
@@ -111,7 +111,7 @@ TEST(HostConfig, CameraPipelineInSIUnits) {
   // R_L maps base-frame vectors into Σ_L: the camera's z (down) is the base's -z.
   EXPECT_TRUE(
       (v.pbvs.law.base_to_left * Eigen::Vector3d(0, 0, -1)).isApprox(Eigen::Vector3d::UnitZ()));
-  EXPECT_EQ(v.overlay.mode, vvs::host::OverlayConfig::Mode::kVideo);
+  EXPECT_EQ(v.overlay.mode, vvs::host::OverlayConfig::Mode::video);
   EXPECT_EQ(v.overlay.every, 3);
   EXPECT_EQ(v.frames_csv, dir.path() / "frames.csv");
   EXPECT_TRUE(v.controller_csv.empty());
@@ -130,9 +130,9 @@ TEST(HostConfig, ShippedCameraExampleIsValid) {
     text.replace(at, rel.size(), root + "/hw/");
   const auto c = vvs::host::load_host_config(dir.write("vision-server-cameras.yaml", text));
   ASSERT_TRUE(c.vision);
-  EXPECT_EQ(c.vision->cameras.kind, vvs::host::CameraConfig::Kind::kVideo);
+  EXPECT_EQ(c.vision->cameras.kind, vvs::host::CameraConfig::Kind::video);
   EXPECT_EQ(c.vision->cameras.left, "/dev/video0");
-  EXPECT_EQ(c.vision->m.initial, vvs::host::PartConfig::Initial::kHand);
+  EXPECT_EQ(c.vision->m.initial, vvs::host::PartConfig::Initial::hand);
 }
 
 // Each broken variant must be refused with the dotted key and the reason.

@@ -36,7 +36,7 @@ TEST(Overlay, OutlinesLieOnTheSilhouetteAndLostPartsAreRed) {
     est[i].tracked = i == 0;  // part 0 tracked (green), part 1 lost (red)
   }
   vvs::host::OverlayConfig config;
-  config.mode = vvs::host::OverlayConfig::Mode::kImages;
+  config.mode = vvs::host::OverlayConfig::Mode::images;
   config.path = dir.path() / "overlay";
   config.every = 2;
   vvs::server::Overlay overlay(config, gl, rig, meshes);
@@ -71,7 +71,7 @@ TEST(Overlay, OutlinesLieOnTheSilhouetteAndLostPartsAreRed) {
 
 TEST(StartPose, ObjectMStartsWhereTheHandHoldsIt) {
   vvs::host::VisionConfig config;
-  config.m.initial = vvs::host::PartConfig::Initial::kHand;
+  config.m.initial = vvs::host::PartConfig::Initial::hand;
   config.pbvs.base_T_left.translation() = Eigen::Vector3d(0.6, 0, 1.0);
   config.pbvs.base_T_left.linear() = vvs::pbvs::from_rpy({M_PI, 0, M_PI / 2});
   config.pbvs.hand_T_m.translation() = Eigen::Vector3d(0, 0, 0.1);
@@ -86,7 +86,7 @@ TEST(StartPose, ObjectMStartsWhereTheHandHoldsIt) {
   EXPECT_TRUE(in_base.isApprox(Eigen::Vector3d(0.55, 0.05, 0.5), 1e-12)) << in_base.transpose();
   EXPECT_NEAR(left_T_m.translation().z(), 0.5, 1e-12);
   EXPECT_THROW(vvs::server::initial_pose(config, setup, 0, std::nullopt), std::runtime_error);
-  config.f.initial = vvs::host::PartConfig::Initial::kPose;
+  config.f.initial = vvs::host::PartConfig::Initial::pose;
   config.f.left_T_part.translation() = Eigen::Vector3d(0.01, 0.02, 0.4);
   EXPECT_TRUE(
       vvs::server::initial_pose(config, setup, 1, std::nullopt).isApprox(config.f.left_T_part));

@@ -28,23 +28,23 @@ PartEstimate tracked(double position_std_m, double rotation_std_rad) {
 TEST(ServoGate, MovesOnlyWhenBothPartsAreTrackedAndCertain) {
   const GateLimits limits{0.001, 0.01};
   const PartEstimate good = tracked(0.0002, 0.002);
-  EXPECT_EQ(gate(good, good, limits), HoldReason::kNone);
+  EXPECT_EQ(gate(good, good, limits), HoldReason::none);
   PartEstimate lost = good;
   lost.tracked = false;
-  EXPECT_EQ(gate(lost, good, limits), HoldReason::kLostM);
-  EXPECT_EQ(gate(good, lost, limits), HoldReason::kLostF);
-  EXPECT_EQ(gate(tracked(0.002, 0.002), good, limits), HoldReason::kUncertainM);
-  EXPECT_EQ(gate(good, tracked(0.0002, 0.02), limits), HoldReason::kUncertainF);
+  EXPECT_EQ(gate(lost, good, limits), HoldReason::lost_m);
+  EXPECT_EQ(gate(good, lost, limits), HoldReason::lost_f);
+  EXPECT_EQ(gate(tracked(0.002, 0.002), good, limits), HoldReason::uncertain_m);
+  EXPECT_EQ(gate(good, tracked(0.0002, 0.02), limits), HoldReason::uncertain_f);
   PartEstimate nan = good;
   nan.camera_T_part.translation().x() = std::nan("");
-  EXPECT_EQ(gate(nan, good, limits), HoldReason::kLostM);
+  EXPECT_EQ(gate(nan, good, limits), HoldReason::lost_m);
   PartEstimate bad_cov = good;
   bad_cov.covariance(0, 0) = std::nan("");
-  EXPECT_EQ(gate(good, bad_cov, limits), HoldReason::kUncertainF);
+  EXPECT_EQ(gate(good, bad_cov, limits), HoldReason::uncertain_f);
   // Estimators without a covariance (the paper's) are gated on tracking alone.
   PartEstimate no_cov = good;
   no_cov.covariance.setZero();
-  EXPECT_EQ(gate(no_cov, no_cov, limits), HoldReason::kNone);
+  EXPECT_EQ(gate(no_cov, no_cov, limits), HoldReason::none);
 }
 
 TEST(ServoGate, TheLargestStdIsAlongTheWorstDirection) {
@@ -87,19 +87,19 @@ TEST(ServoGate, SettledNeedsBothPositionAndOrientation) {
 TEST(CycleGate, TheControllersLimitsOnT) {
   const vvs::server::CycleLimits limits{0.001, 0.200};
   double t = 0.040;
-  EXPECT_EQ(vvs::server::cycle_gate(t, limits), HoldReason::kNone);
+  EXPECT_EQ(vvs::server::cycle_gate(t, limits), HoldReason::none);
   EXPECT_DOUBLE_EQ(t, 0.040);
   t = 0.200;  // the limit itself is taken (the controller refuses above it)
-  EXPECT_EQ(vvs::server::cycle_gate(t, limits), HoldReason::kNone);
+  EXPECT_EQ(vvs::server::cycle_gate(t, limits), HoldReason::none);
   t = 0.201;  // a slow machine's T: the controller would refuse the SERVO
-  EXPECT_EQ(vvs::server::cycle_gate(t, limits), HoldReason::kCycleTooLong);
+  EXPECT_EQ(vvs::server::cycle_gate(t, limits), HoldReason::cycle_too_long);
   EXPECT_DOUBLE_EQ(t, 0.201) << "a held frame's T stays as measured";
   t = 0.0004;  // faster than the minimum: sent as the minimum
-  EXPECT_EQ(vvs::server::cycle_gate(t, limits), HoldReason::kNone);
+  EXPECT_EQ(vvs::server::cycle_gate(t, limits), HoldReason::none);
   EXPECT_DOUBLE_EQ(t, 0.001);
   t = std::nan("");
-  EXPECT_EQ(vvs::server::cycle_gate(t, limits), HoldReason::kCycleTooLong);
-  EXPECT_STREQ(vvs::server::to_string(HoldReason::kCycleTooLong), "image cycle too long");
+  EXPECT_EQ(vvs::server::cycle_gate(t, limits), HoldReason::cycle_too_long);
+  EXPECT_STREQ(vvs::server::to_string(HoldReason::cycle_too_long), "image cycle too long");
 }
 
 // Frame by frame as the pipeline does it: T the moving average of the cycles,
@@ -117,7 +117,7 @@ TEST(CycleGate, FramesHoldWhileTIsTooLongAndServoOnceItIsBack) {
     cycle.tick(now_ns);
     double t = cycle.seconds();
     const HoldReason hold = vvs::server::cycle_gate(t, limits);
-    if (hold == HoldReason::kNone) {
+    if (hold == HoldReason::none) {
       EXPECT_GE(t, limits.min_s);
       EXPECT_LE(t, limits.max_s);
       modes += 'S';
@@ -133,12 +133,12 @@ TEST(CycleGate, FramesHoldWhileTIsTooLongAndServoOnceItIsBack) {
   for (int i = 0; i < 6; ++i) frame(0.040);  // and comes back
   // T: 40 | 130 220 310 400 400 400 | 310 220 130 40 40 40 ms.
   EXPECT_EQ(modes, "SSSSS|SHHHHH|HHSSSS");
-  EXPECT_EQ(holds[HoldReason::kCycleTooLong], 7);
+  EXPECT_EQ(holds[HoldReason::cycle_too_long], 7);
   // Faster than the minimum: still servoing, at the minimum.
   vvs::host::CycleAverage fast(4, 0.040);
   for (int i = 0; i < 5; ++i) fast.tick(i * 200'000);  // 0.2 ms cycles
   double t = fast.seconds();
-  EXPECT_EQ(vvs::server::cycle_gate(t, limits), HoldReason::kNone);
+  EXPECT_EQ(vvs::server::cycle_gate(t, limits), HoldReason::none);
   EXPECT_DOUBLE_EQ(t, 0.001);
 }
 

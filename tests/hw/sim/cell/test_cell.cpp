@@ -125,7 +125,7 @@ TEST(CellCameras, PublishesWhatTheArmHoldsWithItsTruth) {
   std::array<double, 7> q = vvs::cell::start_joints(cell, robot);
   q[0] += 2 * kDeg;
   const vvs::cell::CellTruth truth = cams.shoot(q, 0.0, {});
-  ASSERT_EQ(reader.wait_next(1000, f), vvs::camera::ShmReadStatus::kFrame);
+  ASSERT_EQ(reader.wait_next(1000, f), vvs::camera::ShmReadStatus::frame);
   EXPECT_EQ(f.index, truth.frame);
   EXPECT_EQ(f.capture_ns[0], truth.capture_ns);
   EXPECT_TRUE(truth.left_T_m.isApprox(
@@ -137,7 +137,7 @@ TEST(CellCameras, PublishesWhatTheArmHoldsWithItsTruth) {
   std::array<double, 7> away = q;
   away[0] += 25 * kDeg;
   cams.shoot(away, 0.04, {});
-  ASSERT_EQ(reader.wait_next(1000, f), vvs::camera::ShmReadStatus::kFrame);
+  ASSERT_EQ(reader.wait_next(1000, f), vvs::camera::ShmReadStatus::frame);
   const cv::Mat second(f.height, f.width, CV_8UC1, const_cast<std::uint8_t*>(f.left()), f.stride);
   const Eigen::Vector2d uv = cams.rig().left.project(truth.left_T_m.translation());
   const cv::Rect around(static_cast<int>(uv.x()) - 8, static_cast<int>(uv.y()) - 8, 16, 16);
@@ -251,7 +251,7 @@ events:
 )"));
   ASSERT_EQ(script.drive.size(), 2u);
   ASSERT_EQ(script.camera.size(), 3u);
-  EXPECT_EQ(script.drive[0].kind, vvs::cell::CellEvent::Kind::kDriveSilent);
+  EXPECT_EQ(script.drive[0].kind, vvs::cell::CellEvent::Kind::drive_silent);
   EXPECT_EQ(script.drive[0].joint, 2);
   EXPECT_EQ(script.drive[1].code, 0x7305);
   EXPECT_EQ(script.drive[1].joint, 4);
@@ -259,8 +259,8 @@ events:
   EXPECT_EQ(script.camera[2].motion, "leave-view");
   auto events = script.camera;
   EXPECT_EQ(vvs::cell::next_due(events, 0.9), nullptr);
-  EXPECT_EQ(vvs::cell::next_due(events, 3.5)->kind, vvs::cell::CellEvent::Kind::kOcclusion);
-  EXPECT_EQ(vvs::cell::next_due(events, 3.5)->kind, vvs::cell::CellEvent::Kind::kCameraDropout);
+  EXPECT_EQ(vvs::cell::next_due(events, 3.5)->kind, vvs::cell::CellEvent::Kind::occlusion);
+  EXPECT_EQ(vvs::cell::next_due(events, 3.5)->kind, vvs::cell::CellEvent::Kind::camera_dropout);
   EXPECT_EQ(vvs::cell::next_due(events, 3.5), nullptr);
 
   const struct {
