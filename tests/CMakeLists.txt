@@ -25,8 +25,8 @@ if(VVS_BUILD_CONTROLLER)
   vvs_add_gtest(test_controller LABEL controller
     SOURCES controller/test_controller_config.cpp controller/test_command_check.cpp
             controller/otg/test_otg.cpp controller/test_command_semantics.cpp
-            controller/test_servo_core.cpp common/rt/test_rt.cpp
-    LIBS vvs_controller_config vvs_otg)
+            controller/test_servo_core.cpp controller/test_control_loop.cpp common/rt/test_rt.cpp
+    LIBS vvs_controller_config vvs_controller vvs_otg)
   add_test(NAME vvs_otg_trace_cli
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/otg_trace_test.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY})
   set_tests_properties(vvs_otg_trace_cli PROPERTIES LABELS controller)
