@@ -51,7 +51,7 @@ install(PROGRAMS ${PROJECT_SOURCE_DIR}/bringup/can-setup DESTINATION ${CMAKE_INS
 vvs_packaged_config(${PROJECT_SOURCE_DIR}/bringup/config/servo-controller.yaml
   ${gen}/servo-controller.yaml
   "(example for the simulated cell on one machine)" "(installed by vvs-controller; edit for the cell)"
-  "robot: ../../hw/robots/iiwa14.yaml  # .yaml (DH) or .urdf; relative to this file"
+  "robot: ../../hw/models/robots/iiwa14.yaml  # .yaml (DH) or .urdf; relative to this file"
   "robot: robots/iiwa14.yaml  # .yaml (DH) or .urdf; relative to this file"
   "socketcand://127.0.0.1:29536/can0   # or socketcan:can0 on a CAN interface"
   "socketcan:can0   # or socketcand://HOST:PORT/can0 (fakecan-hub, HIL)"
@@ -59,7 +59,7 @@ vvs_packaged_config(${PROJECT_SOURCE_DIR}/bringup/config/servo-controller.yaml
   "  mode: paper                 # paper:" "  mode: project               # paper:")
 install(FILES ${gen}/servo-controller.yaml DESTINATION /etc/vvs
         COMPONENT controller)
-install(FILES ${PROJECT_SOURCE_DIR}/hw/robots/iiwa14.yaml
+install(FILES ${PROJECT_SOURCE_DIR}/hw/models/robots/iiwa14.yaml
         DESTINATION /etc/vvs/robots COMPONENT controller)
 install(FILES ${PROJECT_SOURCE_DIR}/bringup/systemd/servo-controller.service
         DESTINATION ${VVS_UNITS} COMPONENT controller)
@@ -73,9 +73,9 @@ if(VVS_BUILD_HOST)
 vvs_install_programs(vision vision-server vvs-calibrate vvs-track vvs-render vvs-gl-info vvs-synth)
 vvs_packaged_config(${PROJECT_SOURCE_DIR}/bringup/config/vision-server-cameras.yaml
   ${gen}/vision-server.yaml
-  "calibration: ../../hw/cameras/paper-stereo.yaml  # stereo calibration (vvs-calibrate stereo)"
+  "calibration: ../../hw/models/cameras/paper-stereo.yaml  # stereo calibration (vvs-calibrate stereo)"
   "calibration: /usr/share/vvs/cameras/paper-stereo.yaml  # yours: vvs-calibrate stereo"
-  "../../hw/parts/" "/usr/share/vvs/parts/"
+  "../../hw/models/parts/" "/usr/share/vvs/parts/"
   # What the run writes goes to the unit's state directory (/etc is read-only to it).
   "taught_pose: taught.yaml" "taught_pose: /var/lib/vvs/taught.yaml"
   "frames_csv: frames.csv" "frames_csv: /var/lib/vvs/frames.csv"
@@ -84,9 +84,9 @@ vvs_packaged_config(${PROJECT_SOURCE_DIR}/bringup/config/vision-server-cameras.y
   "  path: overlay               #" "  # path: /var/lib/vvs/overlay #")
 install(FILES ${gen}/vision-server.yaml DESTINATION /etc/vvs
         COMPONENT vision)
-install(DIRECTORY ${PROJECT_SOURCE_DIR}/hw/parts DESTINATION ${VVS_SHARE} COMPONENT vision
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/hw/models/parts DESTINATION ${VVS_SHARE} COMPONENT vision
         FILES_MATCHING PATTERN "*.yaml" PATTERN "*.obj" PATTERN "*.mtl" PATTERN "*.png")
-install(FILES ${PROJECT_SOURCE_DIR}/hw/cameras/paper-stereo.yaml
+install(FILES ${PROJECT_SOURCE_DIR}/hw/models/cameras/paper-stereo.yaml
         DESTINATION ${VVS_SHARE}/cameras COMPONENT vision)
 install(FILES ${PROJECT_SOURCE_DIR}/bringup/systemd/vision-server.service
         DESTINATION ${VVS_UNITS} COMPONENT vision)
@@ -94,12 +94,12 @@ install(FILES ${PROJECT_SOURCE_DIR}/docs/operator-guide.md ${PROJECT_SOURCE_DIR}
         DESTINATION ${CMAKE_INSTALL_DATAROOTDIR}/doc/vvs-vision COMPONENT vision)
 
 # --- vvs-tools: the simulators and the paper's cell layout beside the data it
-# names (../robots, ../cameras, ../parts as in hw/).
+# names (../robots, ../cameras, ../parts as in hw/models/).
 vvs_install_programs(tools fakecan-hub fakecan-fault sim-drives sim-modbus-drives cell-sim
                      vvs-shm-play)
-install(FILES ${PROJECT_SOURCE_DIR}/hw/cells/paper-cell.yaml DESTINATION ${VVS_SHARE}/cells
+install(FILES ${PROJECT_SOURCE_DIR}/hw/models/cells/paper-cell.yaml DESTINATION ${VVS_SHARE}/cells
         COMPONENT tools)
-install(FILES ${PROJECT_SOURCE_DIR}/hw/robots/iiwa14.yaml DESTINATION ${VVS_SHARE}/robots
+install(FILES ${PROJECT_SOURCE_DIR}/hw/models/robots/iiwa14.yaml DESTINATION ${VVS_SHARE}/robots
         COMPONENT tools)
 endif()
 

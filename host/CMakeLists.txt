@@ -59,7 +59,7 @@ target_link_libraries(vvs_synth PUBLIC vvs_sequence vvs_part_renderer vvs_camera
                                 PRIVATE vvs_common OpenCV::imgcodecs OpenCV::imgproc vvs_warnings)
 
 add_executable(vvs-synth synth/vvs_synth_main.cpp)
-target_compile_definitions(vvs-synth PRIVATE VVS_SOURCE_HW="${PROJECT_SOURCE_DIR}/hw")
+target_compile_definitions(vvs-synth PRIVATE VVS_SOURCE_MODELS="${PROJECT_SOURCE_DIR}/hw/models")
 target_link_libraries(vvs-synth PRIVATE vvs_synth CLI11::CLI11 vvs_warnings)
 
 # Pose estimation: the paper's estimators, ours, and their reports.

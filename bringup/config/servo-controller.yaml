@@ -7,7 +7,7 @@ link:
   peer_port: 47002            # [1, 65535]
   key_file: link.key          # relative to this file; mode 0600 (make it: vvs-keygen)
   max_datagram_bytes: 1400    # [122, 65507]; 1400 avoids IP fragmentation
-robot: ../../hw/robots/iiwa14.yaml  # .yaml (DH) or .urdf; relative to this file
+robot: ../../hw/models/robots/iiwa14.yaml  # .yaml (DH) or .urdf; relative to this file
 control:
   period_ms: 1.0              # control cycle Δt, [0.125, 10]
   max_step_mm: 20             # largest displacement per packet, [0.01, 100]

@@ -8,7 +8,7 @@ link:
   peer_address: 127.0.0.1     # the servo controller
   peer_port: 47001            # [1, 65535]
   key_file: link.key          # mode 0600 (make it: vvs-keygen)
-calibration: ../../hw/cameras/paper-stereo.yaml  # stereo calibration (vvs-calibrate stereo)
+calibration: ../../hw/models/cameras/paper-stereo.yaml  # stereo calibration (vvs-calibrate stereo)
 # Σ_L in the robot base frame: R_L of the PBVS law. Inline, or instead the file
 # `vvs-calibrate hand-eye` writes:  camera_to_base_file: camera_to_base.yaml
 camera_to_base: {position_mm: [600, 0, 1000], rpy_deg: [180, 0, 90]}
@@ -28,10 +28,10 @@ cameras:
 parts:                        # initial: pose (position_mm, rpy_deg in Σ_L) | base_pose (the
                               #   same in the base frame, e.g. a fixture) | hand (M only:
   M:                          #   from the controller's hand pose and hand_T_m) |
-    description: ../../hw/parts/plug.yaml  # sequence_truth (sequence sources)
+    description: ../../hw/models/parts/plug.yaml  # sequence_truth (sequence sources)
     initial: hand
   F:
-    description: ../../hw/parts/jack.yaml
+    description: ../../hw/models/parts/jack.yaml
     initial: base_pose        # the fixture, in the base frame
     position_mm: [454.4, 17.7, 255.1]
     rpy_deg: [-30.09, 4.33, 177.50]

@@ -55,7 +55,7 @@ class RobotModelError : public std::runtime_error {
 // upper-arm and forearm lengths, limits inside (-180, 180] deg, positive speeds.
 void check_srs(const RobotModel& model);
 
-// hw/robots/*.yaml (strict; see hw/robots/iiwa14.yaml) or a URDF (by extension).
+// hw/models/robots/*.yaml (strict; see hw/models/robots/iiwa14.yaml) or a URDF (by extension).
 // Throws vvs::ConfigError or RobotModelError naming the file and the problem.
 RobotModel load_robot(const std::filesystem::path& file);
 RobotModel load_robot_yaml(const std::filesystem::path& file);

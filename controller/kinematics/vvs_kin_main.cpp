@@ -1,6 +1,6 @@
 // vvs-kin: forward and inverse kinematics of the arm for operators and scripts.
-//   vvs-kin --robot hw/robots/iiwa14.yaml fk 0 30 0 -60 0 45 0
-//   vvs-kin --robot hw/robots/iiwa14.yaml ik 500 0 600 180 0 0 --psi 30
+//   vvs-kin --robot hw/models/robots/iiwa14.yaml fk 0 30 0 -60 0 45 0
+//   vvs-kin --robot hw/models/robots/iiwa14.yaml ik 500 0 600 180 0 0 --psi 30
 // Joints in degrees, positions in mm, orientations as roll/pitch/yaw in degrees
 // (URDF convention: Rz(yaw)·Ry(pitch)·Rx(roll)); --csv for machine-readable output.
 #include <cstdio>

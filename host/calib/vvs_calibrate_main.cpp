@@ -3,7 +3,7 @@
 //   vvs-calibrate stereo --board chessboard:9x6:25 --pairs /data/rig --out rig.yaml
 //   vvs-calibrate hand-eye --board chessboard:9x6:25 --rig rig.yaml
 //                 --poses /data/he/poses.csv --images /data/he --out camera_to_base.yaml
-//   vvs-calibrate synth --board chessboard:9x6:25 --rig hw/cameras/paper-stereo.yaml
+//   vvs-calibrate synth --board chessboard:9x6:25 --rig hw/models/cameras/paper-stereo.yaml
 //                 --k1 -0.1 --out /tmp/calib-demo     (images with known ground truth)
 //   vvs-calibrate print --board charuco:8x6:30:18:DICT_4X4_50 --out board.png
 // Prints each view's reprojection errors and the overall RMS. Refusals (too few

@@ -27,7 +27,7 @@ class SequenceError : public std::runtime_error {
 
 struct SequencePart {
   std::string name;                   // as in poses.csv
-  std::filesystem::path description;  // hw/parts/*.yaml
+  std::filesystem::path description;  // hw/models/parts/*.yaml
   std::string role;                   // "M" (held by the hand), "F" (free) or ""
 };
 

@@ -1,7 +1,7 @@
 #pragma once
 // A part the estimator tracks: its mesh (STL, OBJ or PLY through assimp, with
 // vertex colours or one diffuse texture), in metres in the part's own frame,
-// from a small description file (hw/parts/*.yaml: name, mesh, unit, scale).
+// from a small description file (hw/models/parts/*.yaml: name, mesh, unit, scale).
 // Set-up only (loading throws); the result is plain data the renderer uploads.
 //
 // Texture coordinates keep assimp's (OpenGL's) convention, v = 0 at the

@@ -1,7 +1,7 @@
 // vvs-render: renders a part at a pose for one camera of a stereo calibration
 // into PNG files, to check calibrations and models by eye.
-//   vvs-render --calibration hw/cameras/paper-stereo.yaml --camera left
-//              --part hw/parts/plug.yaml --pose 0,0,400,20,30,0 --out /tmp/plug
+//   vvs-render --calibration hw/models/cameras/paper-stereo.yaml --camera left
+//              --part hw/models/parts/plug.yaml --pose 0,0,400,20,30,0 --out /tmp/plug
 // The pose is the part in the LEFT camera's frame (the paper's Σ_L): x, y, z in
 // mm, then roll, pitch, yaw in degrees (R = Rz(yaw)·Ry(pitch)·Rx(roll)); for
 // the right camera it goes through the calibration's extrinsics. Writes
@@ -45,7 +45,7 @@ int main(int argc, char** argv) {
                                       platform = "auto";
   app.add_option("--calibration", calibration, "OpenCV FileStorage stereo calibration")->required();
   app.add_option("--camera", camera, "left | right")->check(CLI::IsMember({"left", "right"}));
-  app.add_option("--part", part_file, "part description (hw/parts/*.yaml)")->required();
+  app.add_option("--part", part_file, "part description (hw/models/parts/*.yaml)")->required();
   app.add_option("--pose", pose_text, "x,y,z (mm), roll,pitch,yaw (deg) in the left camera frame")
       ->required();
   app.add_option("--out", out, "output prefix: OUT-color.png, OUT-depth.png, OUT-mask.png")

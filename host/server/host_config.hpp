@@ -45,7 +45,7 @@ struct CameraConfig {
 // A part and where its tracking starts.
 struct PartConfig {
   enum class Initial { pose, base_pose, sequence_truth, hand };
-  std::filesystem::path description;  // hw/parts/*.yaml
+  std::filesystem::path description;  // hw/models/parts/*.yaml
   Initial initial = Initial::pose;
   Eigen::Isometry3d left_T_part = Eigen::Isometry3d::Identity();  // pose: in Σ_L
   Eigen::Isometry3d base_T_part = Eigen::Isometry3d::Identity();  // base_pose: a fixture's pose

@@ -11,7 +11,7 @@
 
 namespace {
 // Installed (/usr/bin/vvs-synth) the defaults are the packaged data beside it
-// (/usr/share/vvs); run from the build tree, the source tree's hw/.
+// (/usr/share/vvs); run from the build tree, the source tree's hw/models/.
 std::filesystem::path data_dir() {
   std::error_code ec;
   const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
@@ -19,7 +19,7 @@ std::filesystem::path data_dir() {
     const auto installed = exe.parent_path().parent_path() / "share" / "vvs";
     if (std::filesystem::exists(installed / "parts", ec)) return installed;
   }
-  return VVS_SOURCE_HW;
+  return VVS_SOURCE_MODELS;
 }
 }  // namespace
 

@@ -22,9 +22,9 @@ using namespace vvs;
 struct Rig {
   render::GlContext ctx{render::GlContextOptions{}};
   camera::StereoCalibration cal =
-      camera::load_stereo_calibration(VVS_SOURCE_DIR "/hw/cameras/paper-stereo.yaml");
+      camera::load_stereo_calibration(VVS_SOURCE_DIR "/hw/models/cameras/paper-stereo.yaml");
   render::PartRenderer renderer{ctx, cal.left};
-  int plug = renderer.add_part(parts::load_part(VVS_SOURCE_DIR "/hw/parts/plug.yaml").mesh);
+  int plug = renderer.add_part(parts::load_part(VVS_SOURCE_DIR "/hw/models/parts/plug.yaml").mesh);
   Eigen::Isometry3d pose = [] {
     Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
     t.linear() = Eigen::AngleAxisd(0.6, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix();

@@ -25,7 +25,7 @@ seq=pj-table2-$fps
 port=$((20000 + RANDOM % 20000))
 cat > controller.yaml <<YAML
 link: {bind_port: $port, peer_port: $((port + 1)), key_file: link.key}
-robot: $src/hw/robots/iiwa14.yaml
+robot: $src/hw/models/robots/iiwa14.yaml
 control: {period_ms: 1.0, max_step_mm: 20, max_step_deg: 5}
 telemetry: {rate_hz: 100}
 dry_run: {start_joints_deg: [0, 30, 0, -75, 0, 45, 0], lag_ms: 5}
@@ -41,8 +41,8 @@ calibration: $seq/rig.yaml
 camera_to_base: {position_mm: [600, 0, 1000], rpy_deg: [180, 0, 90]}
 cameras: {source: sequence, sequence: $seq}
 parts:
-  M: {description: $src/hw/parts/plug.yaml, initial: sequence_truth}
-  F: {description: $src/hw/parts/jack.yaml, initial: sequence_truth}
+  M: {description: $src/hw/models/parts/plug.yaml, initial: sequence_truth}
+  F: {description: $src/hw/models/parts/jack.yaml, initial: sequence_truth}
 estimator: {method: $1}
 pbvs: {gain: 0.001, taught_pose: $2, hand_T_m: {position_mm: [0, 0, 100], rpy_deg: [0, 0, 0]},
        max_hand_disagreement_mm: 0}  # the sequence's plug is in no hand

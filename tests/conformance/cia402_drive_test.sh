@@ -19,7 +19,7 @@ wait_for "$work/hub.out" "listening on" $! || exit 1
 hub_port=$(grep -o 'listening on [^,]*' "$work/hub.out" | sed 's/.*://')
 
 cat > "$work/servo-controller.yaml" <<EOF
-robot: $src/hw/robots/iiwa14.yaml
+robot: $src/hw/models/robots/iiwa14.yaml
 control: {period_ms: 1.0, max_step_mm: 20, max_step_deg: 5}
 drives:
   backend: canopen

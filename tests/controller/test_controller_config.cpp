@@ -13,7 +13,7 @@ namespace {
 const std::string kGood = std::string(R"(
 link: {bind_port: 47001, peer_port: 47002, key_file: link.key}
 robot: )") + VVS_SOURCE_DIR +
-                          R"(/hw/robots/iiwa14.yaml
+                          R"(/hw/models/robots/iiwa14.yaml
 control: {period_ms: 1.0, max_step_mm: 20, max_step_deg: 5}
 telemetry: {rate_hz: 50}
 )";
@@ -86,7 +86,7 @@ TEST(ControllerConfig, ShippedExampleIsValid) {
   std::string text((std::istreambuf_iterator<char>(in)), {});
   const auto at = text.find("robot: ");
   ASSERT_NE(at, std::string::npos);
-  text.replace(at, text.find('\n', at) - at, "robot: " VVS_SOURCE_DIR "/hw/robots/iiwa14.yaml");
+  text.replace(at, text.find('\n', at) - at, "robot: " VVS_SOURCE_DIR "/hw/models/robots/iiwa14.yaml");
   std::ofstream(copy) << text;
   const auto c = vvs::controller::load_controller_config(copy);
   EXPECT_GT(c.link.bind_port, 0);
@@ -124,7 +124,7 @@ namespace {
 TEST(ControllerConfig, CommandsKeepAMarginInsideTheRobotsJointLimits) {
   vvs::test::TempDir dir;
   vvs::test::write_key(dir.path());
-  const auto file = vvs::kin::load_robot(VVS_SOURCE_DIR "/hw/robots/iiwa14.yaml");
+  const auto file = vvs::kin::load_robot(VVS_SOURCE_DIR "/hw/models/robots/iiwa14.yaml");
   const auto c = vvs::controller::load_controller_config(dir.write("a.yaml", kGood));
   for (std::size_t i = 0; i < file.limits.size(); ++i) {
     EXPECT_NEAR(c.robot.limits[i].max_rad, file.limits[i].max_rad - M_PI / 180, 1e-12);

@@ -19,7 +19,7 @@ near() { awk -v v="$1" -v t="$2" -v e="$3" 'BEGIN { d = v - t; if (d < 0) d = -d
 # A flat grey PGM image of W x H pixels (no board in it).
 grey() { { printf 'P5\n%d %d\n255\n' "$2" "$3"; head -c $(($2 * $3)) /dev/zero | tr '\0' 'Z'; } > "$1"; }
 
-"$cal" synth --board $board --rig "$src/hw/cameras/paper-stereo.yaml" --k1 -0.1 --views 14 \
+"$cal" synth --board $board --rig "$src/hw/models/cameras/paper-stereo.yaml" --k1 -0.1 --views 14 \
   --poses 8 --out "$work/synth" > /dev/null
 
 out=$("$cal" stereo --board $board --pairs "$work/synth/stereo" --out "$work/rig.yaml")
@@ -80,7 +80,7 @@ check_error "mixed image sizes" "right/blank.pgm: 320x240 pixels, but" \
 check_error "ambiguous chessboard" "one odd and one even" \
   stereo --board chessboard:8x6:25 --pairs "$work/synth/stereo" --out "$work/x.yaml"
 
-"$cal" synth --board $board --rig "$src/hw/cameras/paper-stereo.yaml" --views 1 --poses 6 \
+"$cal" synth --board $board --rig "$src/hw/models/cameras/paper-stereo.yaml" --views 1 --poses 6 \
   --one-axis --out "$work/axis" > /dev/null
 check_error "rotations about one axis" "rotations between poses are all about one axis" \
   hand-eye --board $board --rig "$work/rig.yaml" --poses "$work/axis/hand-eye/poses.csv" \

@@ -12,7 +12,7 @@ link() { printf 'link:\n  bind_port: %s\n  peer_port: %s\n  key_file: link.key\n
 # vision-server.yaml with a 150-command test stream, and the link key.
 write_configs() {
   { link "$base" "$((base + 1))"
-    printf 'robot: %s/hw/robots/iiwa14.yaml\n' "$src"
+    printf 'robot: %s/hw/models/robots/iiwa14.yaml\n' "$src"
     # VVS_MAX_IMAGE_CYCLE_MS: a slower estimator's image cycle (the paper's on llvmpipe).
     # The joints' acceleration limit is the simulated drives' (1000 deg/s²), as a
     # cell's controller is set to what its drives can do.

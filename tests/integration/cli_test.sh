@@ -19,7 +19,7 @@ check() {  # check DESCRIPTION EXPECTED_RC PATTERN -- COMMAND...
 
 cp "$src/bringup/config/"*.yaml "$work/"
 # The example names the robot relative to bringup/config.
-sed -i "s|^robot: .*|robot: $src/hw/robots/iiwa14.yaml|" "$work/servo-controller.yaml"
+sed -i "s|^robot: .*|robot: $src/hw/models/robots/iiwa14.yaml|" "$work/servo-controller.yaml"
 check "keygen writes a key" 0 "key id" -- "$bin/vvs-keygen" "$work/link.key"
 check "keygen keeps an existing key" 1 "pass --force" -- "$bin/vvs-keygen" "$work/link.key"
 for exe in servo-controller vision-server; do

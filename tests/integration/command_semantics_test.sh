@@ -49,7 +49,7 @@ write_config() {
   sed -e "s|^\(  bind_port:\) *[0-9]*|\1 $2|" \
       -e "s|^\(  peer_port:\) *[0-9]*|\1 $3|" \
       -e "s|^\(  key_file:\) *[^ ]*|\1 $work/link.key|" \
-      -e "s|^robot: *[^ ]*|robot: $src/hw/robots/iiwa14.yaml|" \
+      -e "s|^robot: *[^ ]*|robot: $src/hw/models/robots/iiwa14.yaml|" \
       -e "s|^\(  mode:\) *[a-z]*|\1 $1|" \
       -e "s|^\(  priority:\) *[0-9]*|\1 ${VVS_RT_PRIORITY:-50}|" \
       -e "s|^\(  rate_hz:\) *[0-9]*|\1 $telemetry_hz|" \

@@ -92,8 +92,8 @@ drives:
         joints: [5, 6, 7]"
 fi
 shm="/vvs-hil-$base"
-sed "s#shared_memory: /vvs-frames-cell#shared_memory: $shm#; s#\\.\\./#$src/hw/#g" \
-  "$src/hw/cells/paper-cell.yaml" > cell.yaml
+sed "s#shared_memory: /vvs-frames-cell#shared_memory: $shm#; s#\\.\\./#$src/hw/models/#g" \
+  "$src/hw/models/cells/paper-cell.yaml" > cell.yaml
 # The tracking run holds the plug 25 mm over the socket, tilted as at the
 # Table I start: 60 mm away the jack's 81 deg turn swings it out of view, and
 # at the Table I goal itself it covers the jack in the left image and the path
@@ -130,11 +130,11 @@ echo "ok: cell-sim's drives ($backend) enabled by servo-controller; frames in $s
 # vision-server: the layout's camera-to-base, grasp and fixture pose; the plug
 # starts where the controller reports the hand.
 { link "$((base + 1))" "$base"
-  printf 'calibration: %s/hw/cameras/paper-stereo.yaml\n' "$src"
+  printf 'calibration: %s/hw/models/cameras/paper-stereo.yaml\n' "$src"
   grep '^camera_to_base:' cell.yaml
   printf 'cameras: {source: shared_memory, shared_memory: %s, timeout_ms: 1000}\n' "$shm"
-  printf 'parts:\n  M: {description: %s/hw/parts/plug.yaml, initial: hand}\n' "$src"
-  printf '  F: {description: %s/hw/parts/jack.yaml, initial: base_pose,\n' "$src"
+  printf 'parts:\n  M: {description: %s/hw/models/parts/plug.yaml, initial: hand}\n' "$src"
+  printf '  F: {description: %s/hw/models/parts/jack.yaml, initial: base_pose,\n' "$src"
   awk '/^object_f:/ { f = 1 } f && /position_mm:/ { sub(/^ */, ""); printf "      %s,\n", $0 }
        f && /rpy_deg:/ { sub(/^ */, ""); printf "      %s}\n", $0; f = 0 }' cell.yaml
   # Ours: the templates integrate each pixel as cell-sim's cameras do (cameras.supersample).

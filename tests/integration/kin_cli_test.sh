@@ -4,7 +4,7 @@
 set -uo pipefail
 bin=${1:?usage: kin_cli_test.sh BIN_DIR}
 src=$(cd "$(dirname "$0")/../.." && pwd)
-yaml="$src/hw/robots/iiwa14.yaml" urdf="$src/hw/robots/iiwa14.urdf"
+yaml="$src/hw/models/robots/iiwa14.yaml" urdf="$src/hw/models/robots/iiwa14.urdf"
 fail=0
 ok() { echo "ok: $*"; }
 bad() { echo "FAIL: $*"; fail=1; }

@@ -49,7 +49,7 @@ cd "$work"
 
 controller_config() {  # controller_config MAX_STEP_MM
   printf 'link: {bind_port: %s, peer_port: %s, key_file: link.key}\n' "$ctl_port" "$host_port"
-  printf 'robot: %s/hw/robots/iiwa14.yaml\n' "$src"
+  printf 'robot: %s/hw/models/robots/iiwa14.yaml\n' "$src"
   printf 'control: {period_ms: 1.0, max_step_mm: %s, max_step_deg: 5}\n' "$1"
   printf 'telemetry: {rate_hz: 100}\nrealtime: {priority: 0, cpu: -1, lock_memory: false}\n'
   printf 'dry_run: {start_joints_deg: [0, 30, 0, -75, 0, 45, 0], lag_ms: 5}\n'
@@ -62,8 +62,8 @@ server_config() {  # server_config TAUGHT [CAMERAS [M_START F_START]]
   printf 'calibration: seq/rig.yaml\n'
   printf 'camera_to_base: {position_mm: [600, 0, 1000], rpy_deg: [180, 0, 90]}\n'
   printf 'cameras: %s\n' "${2:-$sequence}"
-  printf 'parts:\n  M: {description: %s/hw/parts/plug.yaml, %s}\n' "$src" "${3:-$truth}"
-  printf '  F: {description: %s/hw/parts/jack.yaml, %s}\n' "$src" "${4:-$truth}"
+  printf 'parts:\n  M: {description: %s/hw/models/parts/plug.yaml, %s}\n' "$src" "${3:-$truth}"
+  printf '  F: {description: %s/hw/models/parts/jack.yaml, %s}\n' "$src" "${4:-$truth}"
   printf 'pbvs: {gain: 0.2, taught_pose: %s, max_step_mm: 5,\n' "$1"
   printf '       hand_T_m: {position_mm: [0, 0, 100], rpy_deg: [0, 0, 0]},\n'
   printf '       max_hand_disagreement_mm: 0}\n'  # the sequence's plug is in no hand

@@ -26,7 +26,7 @@ import pngio  # noqa: E402
 
 UNITS = {"mm": 1e-3, "cm": 1e-2, "m": 1.0, "inch": 0.0254}
 REPO_PARTS = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..",
-                                           "hw", "parts"))
+                                           "hw", "models", "parts"))
 
 
 def fail(msg):

@@ -30,7 +30,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import pngio  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-REPO_PARTS = os.path.normpath(os.path.join(HERE, "..", "..", "hw", "parts"))
+REPO_PARTS = os.path.normpath(os.path.join(HERE, "..", "..", "hw", "models", "parts"))
 UNIT_M = {"mm": 0.001, "cm": 0.01, "m": 1.0, "inch": 0.0254}
 
 # The look. Materials: what real connectors are made of (untextured), or the
@@ -143,7 +143,7 @@ def read_poses(path):
 
 def read_part(description, name):
     """The part's yaml -> (obj path, metres per mesh unit). Falls back to the repository's
-    hw/parts when the sequence was written on another machine."""
+    hw/models/parts when the sequence was written on another machine."""
     path = description if os.path.exists(description) else os.path.join(REPO_PARTS, name + ".yaml")
     mesh, unit = None, "mm"
     for line in open(path):

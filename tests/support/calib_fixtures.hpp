@@ -1,6 +1,6 @@
 #pragma once
 // Ground truth shared by the calibration tests: the paper's rig (its K, R, T
-// from hw/cameras/paper-stereo.yaml) given some lens distortion, and renderers
+// from hw/models/cameras/paper-stereo.yaml) given some lens distortion, and renderers
 // for it, made once per process (their ray tables take about a second each).
 
 #include <map>
@@ -16,7 +16,7 @@ namespace vvs::calib::test {
 
 inline const camera::StereoCalibration& truth_rig() {
   static const camera::StereoCalibration rig = [] {
-    auto r = camera::load_stereo_calibration(VVS_SOURCE_DIR "/hw/cameras/paper-stereo.yaml");
+    auto r = camera::load_stereo_calibration(VVS_SOURCE_DIR "/hw/models/cameras/paper-stereo.yaml");
     // Barrel distortion of an ordinary lens, a little different in each camera.
     r.left.distortion = {-0.1, 0.03, 0.0005, -0.0004, 0};
     r.right.distortion = {-0.08, 0.02, -0.0003, 0.0002, 0};

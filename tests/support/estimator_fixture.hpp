@@ -16,8 +16,8 @@ namespace vvs::estimate::testing {
 inline synth::GeneratorSpec spec(const std::string& scene, const std::string& motion,
                                  double noise_left, double noise_right, int frames) {
   synth::GeneratorSpec s;
-  s.calibration = VVS_SOURCE_DIR "/hw/cameras/paper-stereo.yaml";
-  s.parts_dir = VVS_SOURCE_DIR "/hw/parts";
+  s.calibration = VVS_SOURCE_DIR "/hw/models/cameras/paper-stereo.yaml";
+  s.parts_dir = VVS_SOURCE_DIR "/hw/models/parts";
   s.scene = scene;
   s.motion = motion;
   s.noise_left = noise_left;

@@ -17,7 +17,7 @@
 namespace vvs::test {
 
 inline kin::RobotModel cell_robot() {
-  return kin::load_robot(VVS_SOURCE_DIR "/hw/robots/iiwa14.yaml");
+  return kin::load_robot(VVS_SOURCE_DIR "/hw/models/robots/iiwa14.yaml");
 }
 
 inline std::array<drives::JointScaling, kin::kJoints> default_scaling() {

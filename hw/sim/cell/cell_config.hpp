@@ -1,5 +1,5 @@
 #pragma once
-// The simulated cell's layout and cameras (hw/cells/*.yaml): which arm, which
+// The simulated cell's layout and cameras (hw/models/cells/*.yaml): which arm, which
 // stereo rig where, the grasp that holds ObjectM, where ObjectF stands and how
 // it moves, the arm's start joints, and the cameras' rate, noise and output.
 // Read strictly (ConfigFile); set-up only.

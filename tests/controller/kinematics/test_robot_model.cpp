@@ -12,8 +12,8 @@
 namespace {
 
 using namespace vvs::kin;
-const std::string kUrdf = VVS_SOURCE_DIR "/hw/robots/iiwa14.urdf";
-const std::string kYaml = VVS_SOURCE_DIR "/hw/robots/iiwa14.yaml";
+const std::string kUrdf = VVS_SOURCE_DIR "/hw/models/robots/iiwa14.urdf";
+const std::string kYaml = VVS_SOURCE_DIR "/hw/models/robots/iiwa14.yaml";
 
 std::string slurp(const std::string& p) {
   std::ifstream in(p);

@@ -18,7 +18,7 @@
 namespace vvs::camera {
 namespace {
 
-const std::filesystem::path kPaperRig = VVS_SOURCE_DIR "/hw/cameras/paper-stereo.yaml";
+const std::filesystem::path kPaperRig = VVS_SOURCE_DIR "/hw/models/cameras/paper-stereo.yaml";
 
 TEST(StereoCalibration, ThePaperRigIsTheOrthonormalisedPaperMatrix) {
   const auto c = load_stereo_calibration(kPaperRig);

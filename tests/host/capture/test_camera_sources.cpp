@@ -22,8 +22,8 @@ class CameraSources : public ::testing::Test {
     dir_ = new vvs::test::TempDir;
     vvs::render::GlContext gl;
     vvs::synth::GeneratorSpec spec;
-    spec.calibration = VVS_SOURCE_DIR "/hw/cameras/paper-stereo.yaml";
-    spec.parts_dir = VVS_SOURCE_DIR "/hw/parts";
+    spec.calibration = VVS_SOURCE_DIR "/hw/models/cameras/paper-stereo.yaml";
+    spec.parts_dir = VVS_SOURCE_DIR "/hw/models/parts";
     spec.scene = "plug-jack";
     spec.motion = "table2";
     spec.frames = 6;

@@ -1,4 +1,4 @@
-// Part models: the shipped plug, jack and CD (made by hw/parts/make_parts.py),
+// Part models: the shipped plug, jack and CD (made by hw/models/parts/make_parts.py),
 // STL and PLY meshes with vertex colours, and clear errors for broken input.
 #include <cstdlib>
 #include <fstream>
@@ -12,7 +12,7 @@
 namespace vvs::parts {
 namespace {
 
-const std::filesystem::path kParts = VVS_SOURCE_DIR "/hw/parts";
+const std::filesystem::path kParts = VVS_SOURCE_DIR "/hw/models/parts";
 
 void expect_box(const Mesh& m, Eigen::Vector3f lo_mm, Eigen::Vector3f hi_mm) {
   EXPECT_LT((m.bounds.min() - lo_mm * 1e-3f).cwiseAbs().maxCoeff(), 1e-6f) << m.bounds.min();
@@ -52,7 +52,7 @@ TEST(Parts, ThePlugJackAndCdLoadInMetresWithTheirTextures) {
 TEST(Parts, TheShippedFilesAreWhatTheScriptMakes) {
   test::TempDir dir;
   const std::string cmd =
-      "python3 " VVS_SOURCE_DIR "/hw/parts/make_parts.py " + dir.path().string() + " > /dev/null";
+      "python3 " VVS_SOURCE_DIR "/hw/models/parts/make_parts.py " + dir.path().string() + " > /dev/null";
   if (std::system("python3 -c '' 2> /dev/null") != 0) GTEST_SKIP() << "python3 is not installed";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   for (const char* f :

@@ -43,7 +43,7 @@ parts::Mesh cube(float edge_m) {
 struct Fixture : ::testing::Test {
   GlContext ctx{GlContextOptions{}};
   camera::StereoCalibration rig =
-      camera::load_stereo_calibration(VVS_SOURCE_DIR "/hw/cameras/paper-stereo.yaml");
+      camera::load_stereo_calibration(VVS_SOURCE_DIR "/hw/models/cameras/paper-stereo.yaml");
 };
 
 Eigen::Isometry3d random_pose(std::mt19937_64& rng) {
@@ -241,7 +241,7 @@ TEST_F(Fixture, FacesNameEachTriangle) {
 }
 
 TEST_F(Fixture, TexturedPartsShowTheirTexture) {
-  const auto plug = parts::load_part(VVS_SOURCE_DIR "/hw/parts/plug.yaml");
+  const auto plug = parts::load_part(VVS_SOURCE_DIR "/hw/models/parts/plug.yaml");
   PartRenderer r(ctx, rig.left);
   const int id = r.add_part(plug.mesh);
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
@@ -260,7 +260,7 @@ TEST_F(Fixture, TexturedPartsShowTheirTexture) {
 }
 
 TEST_F(Fixture, ABatchOfSixteenEqualsSixteenSingleRendersPixelForPixel) {
-  const auto plug = parts::load_part(VVS_SOURCE_DIR "/hw/parts/plug.yaml");
+  const auto plug = parts::load_part(VVS_SOURCE_DIR "/hw/models/parts/plug.yaml");
   PartRenderer r(ctx, rig.left);
   const int id = r.add_part(plug.mesh);
   std::mt19937_64 rng(5);

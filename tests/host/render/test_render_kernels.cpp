@@ -17,14 +17,14 @@ namespace {
 struct Kernels : ::testing::Test {
   GlContext ctx{GlContextOptions{}};
   camera::StereoCalibration rig =
-      camera::load_stereo_calibration(VVS_SOURCE_DIR "/hw/cameras/paper-stereo.yaml");
+      camera::load_stereo_calibration(VVS_SOURCE_DIR "/hw/models/cameras/paper-stereo.yaml");
   PartRenderer r{ctx, rig.left};
-  int plug = r.add_part(parts::load_part(VVS_SOURCE_DIR "/hw/parts/plug.yaml").mesh);
-  int jack = r.add_part(parts::load_part(VVS_SOURCE_DIR "/hw/parts/jack.yaml").mesh);
+  int plug = r.add_part(parts::load_part(VVS_SOURCE_DIR "/hw/models/parts/plug.yaml").mesh);
+  int jack = r.add_part(parts::load_part(VVS_SOURCE_DIR "/hw/models/parts/jack.yaml").mesh);
   Eigen::Isometry3d truth = [] {
     Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
     // Turned half about x: the plug's frame runs from its tip back along the pin
-    // (hw/parts/make_parts.py); this shows the camera its grip and pin from the side.
+    // (hw/models/parts/make_parts.py); this shows the camera its grip and pin from the side.
     t.linear() = (Eigen::AngleAxisd(0.6, Eigen::Vector3d(-1, 0.4, 0.2).normalized()) *
                   Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()))
                      .toRotationMatrix();

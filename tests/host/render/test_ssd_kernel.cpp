@@ -12,9 +12,9 @@ namespace {
 
 TEST(SsdKernel, EqualsTheCpuReferenceForEveryLayer) {
   GlContext ctx{GlContextOptions{}};
-  const auto rig = camera::load_stereo_calibration(VVS_SOURCE_DIR "/hw/cameras/paper-stereo.yaml");
-  const auto plug = parts::load_part(VVS_SOURCE_DIR "/hw/parts/plug.yaml");
-  const auto jack = parts::load_part(VVS_SOURCE_DIR "/hw/parts/jack.yaml");
+  const auto rig = camera::load_stereo_calibration(VVS_SOURCE_DIR "/hw/models/cameras/paper-stereo.yaml");
+  const auto plug = parts::load_part(VVS_SOURCE_DIR "/hw/models/parts/plug.yaml");
+  const auto jack = parts::load_part(VVS_SOURCE_DIR "/hw/models/parts/jack.yaml");
   PartRenderer r(ctx, rig.left);
   const int p = r.add_part(plug.mesh);
   const int j = r.add_part(jack.mesh);

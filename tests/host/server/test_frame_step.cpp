@@ -38,8 +38,8 @@ struct FrameStepTest : ::testing::Test {
     ASSERT_NE(::mkdtemp(tmpl), nullptr);
     dir = tmpl;
     vvs::synth::GeneratorSpec spec;
-    spec.calibration = VVS_SOURCE_DIR "/hw/cameras/paper-stereo.yaml";
-    spec.parts_dir = VVS_SOURCE_DIR "/hw/parts";
+    spec.calibration = VVS_SOURCE_DIR "/hw/models/cameras/paper-stereo.yaml";
+    spec.parts_dir = VVS_SOURCE_DIR "/hw/models/parts";
     spec.scene = "plug-jack";
     spec.motion = "static";
     spec.frames = kFrames;
@@ -78,8 +78,8 @@ struct FrameStepTest : ::testing::Test {
         << "cameras: {source: sequence, sequence: " << dir / "seq"
         << ", realtime: false}\n"
         << "parts:\n"
-        << "  M: {description: " VVS_SOURCE_DIR "/hw/parts/plug.yaml, initial: sequence_truth}\n"
-        << "  F: {description: " VVS_SOURCE_DIR "/hw/parts/jack.yaml, initial: sequence_truth}\n"
+        << "  M: {description: " VVS_SOURCE_DIR "/hw/models/parts/plug.yaml, initial: sequence_truth}\n"
+        << "  F: {description: " VVS_SOURCE_DIR "/hw/models/parts/jack.yaml, initial: sequence_truth}\n"
         << "pbvs: {gain: " << kGain << ", taught_pose: " << dir / "taught.yaml"
         << ", max_step_mm: 5, hand_T_m: {position_mm: [0, 0, 100], rpy_deg: [0, 0, 0]}"
         << pbvs_extra << "}\n";

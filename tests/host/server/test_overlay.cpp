@@ -19,8 +19,8 @@ TEST(Overlay, OutlinesLieOnTheSilhouetteAndLostPartsAreRed) {
   vvs::test::TempDir dir;
   vvs::render::GlContext gl;
   vvs::synth::GeneratorSpec spec;
-  spec.calibration = VVS_SOURCE_DIR "/hw/cameras/paper-stereo.yaml";
-  spec.parts_dir = VVS_SOURCE_DIR "/hw/parts";
+  spec.calibration = VVS_SOURCE_DIR "/hw/models/cameras/paper-stereo.yaml";
+  spec.parts_dir = VVS_SOURCE_DIR "/hw/models/parts";
   spec.scene = "plug-jack";
   spec.motion = "static";
   spec.supersample = 1;

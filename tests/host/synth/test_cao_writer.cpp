@@ -16,7 +16,7 @@
 namespace vvs::synth {
 namespace {
 
-const std::filesystem::path kParts = VVS_SOURCE_DIR "/hw/parts";
+const std::filesystem::path kParts = VVS_SOURCE_DIR "/hw/models/parts";
 
 // A box as renderers want it: four corners of its own per side (own normals),
 // two triangles per side, counter-clockwise seen from outside.

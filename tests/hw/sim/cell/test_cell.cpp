@@ -15,7 +15,7 @@
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180;
-const char* const kCell = VVS_SOURCE_DIR "/hw/cells/paper-cell.yaml";
+const char* const kCell = VVS_SOURCE_DIR "/hw/models/cells/paper-cell.yaml";
 
 bool in_view(const vvs::camera::Intrinsics& c, const Eigen::Vector3d& p, double margin) {
   if (p.z() <= 0) return false;

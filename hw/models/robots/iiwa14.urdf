@@ -2,7 +2,7 @@
 <!-- KUKA LBR iiwa 14 R820, kinematics only, written from the published link
      dimensions (frames as in the maker-style ROS descriptions: every joint frame
      parallel to the base at q = 0, joint 4 turning about -y). Distances in m,
-     limits in rad and rad/s. hw/robots/iiwa14.yaml is the same arm in DH form. -->
+     limits in rad and rad/s. hw/models/robots/iiwa14.yaml is the same arm in DH form. -->
 <robot name="kuka-lbr-iiwa-14-r820">
   <link name="link_0"/>
   <link name="link_1"/>

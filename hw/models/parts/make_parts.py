@@ -4,7 +4,7 @@ printed label, as OBJ + MTL + PNG texture (small files; Python's standard
 library only). Units: millimetres (each part's .yaml says so). Deterministic:
 running it again gives the same bytes.
 
-    hw/parts/make_parts.py [OUT_DIR]
+    hw/models/parts/make_parts.py [OUT_DIR]
 
 Frames: each part's origin is where the estimator tracks it (the plug's tip
 centre, the jack's socket mouth, the CD's centre); z points out of the jack's
@@ -123,10 +123,10 @@ class Mesh:
 
     def write(self, folder, name, texture_px):
         with open(os.path.join(folder, name + ".mtl"), "w") as m:
-            m.write("# %s (hw/parts/make_parts.py)\nnewmtl %s\nKd 1 1 1\nKa 0 0 0\nKs 0.2 0.2 0.2\n"
+            m.write("# %s (hw/models/parts/make_parts.py)\nnewmtl %s\nKd 1 1 1\nKa 0 0 0\nKs 0.2 0.2 0.2\n"
                     "Ns 20\nmap_Kd %s.png\n" % (name, name, name))
         with open(os.path.join(folder, name + ".obj"), "w") as o:
-            o.write("# %s, millimetres (hw/parts/make_parts.py)\nmtllib %s.mtl\nusemtl %s\n"
+            o.write("# %s, millimetres (hw/models/parts/make_parts.py)\nmtllib %s.mtl\nusemtl %s\n"
                     % (name, name, name))
             for x, y, z in self.v:
                 o.write("v %.4f %.4f %.4f\n" % (x, y, z))
