@@ -3,11 +3,10 @@
 #include <numbers>
 
 #include "common/config_reader.hpp"
+#include "common/units.hpp"
 
 namespace vvs::controller {
-namespace {
-constexpr double kDeg = std::numbers::pi / 180.0;
-}
+namespace {}
 
 ControllerConfig load_controller_config(const std::filesystem::path& file) {
   auto doc = ConfigFile::load(file);
@@ -26,7 +25,7 @@ ControllerConfig load_controller_config(const std::filesystem::path& file) {
   // Commands stay this far inside the robot file's joint limits: a stop that
   // ends at a limit leaves the drive room to settle (a simulated one overshot
   // q6's limit by 0.02 deg), as a robot's soft limits sit inside its hard ones.
-  const double margin = control.number("joint_limit_margin_deg", 0.0, 10.0, 1.0) * kDeg;
+  const double margin = control.number("joint_limit_margin_deg", 0.0, 10.0, 1.0) * vvs::kRadPerDeg;
   for (auto& l : c.robot.limits) {
     if (l.max_rad - l.min_rad <= 2 * margin)
       control.fail("joint_limit_margin_deg",
@@ -36,7 +35,7 @@ ControllerConfig load_controller_config(const std::filesystem::path& file) {
   }
   c.core.otg.period_s = control.number("period_ms", 0.125, 10.0) * 1e-3;
   c.limits.max_step_m = control.number("max_step_mm", 0.01, 100.0) * 1e-3;
-  c.limits.max_step_rad = control.number("max_step_deg", 0.01, 30.0) * kDeg;
+  c.limits.max_step_rad = control.number("max_step_deg", 0.01, 30.0) * vvs::kRadPerDeg;
   c.limits.min_image_cycle_s = control.number("min_image_cycle_ms", 0.1, 1000.0, 1.0) * 1e-3;
   c.limits.max_image_cycle_s = control.number("max_image_cycle_ms", 1.0, 5000.0, 200.0) * 1e-3;
   if (c.limits.min_image_cycle_s >= c.limits.max_image_cycle_s) {
@@ -47,7 +46,7 @@ ControllerConfig load_controller_config(const std::filesystem::path& file) {
   c.core.max_step_rad = c.limits.max_step_rad;
   c.core.watchdog_cycles = control.number("watchdog_cycles", 1.0, 100.0, 3.0);
   c.core.joint_deceleration_rad_s2 =
-      control.number("joint_deceleration_deg_s2", 1.0, 100'000.0, 300.0) * kDeg;
+      control.number("joint_deceleration_deg_s2", 1.0, 100'000.0, 300.0) * vvs::kRadPerDeg;
   if (auto w = control.optional_section("workspace")) {
     const auto lo = w->numbers<3>("min_mm", -10'000, 10'000);
     const auto hi = w->numbers<3>("max_mm", -10'000, 10'000);
@@ -63,7 +62,7 @@ ControllerConfig load_controller_config(const std::filesystem::path& file) {
   // The generator's limits, with the same defaults whether or not the file has an
   // otg: section (both modes and every stop keep them).
   auto& l = c.core.otg.limits;
-  l = {0.250, 5.0, 50.0, 60 * kDeg, 450 * kDeg, 11'000 * kDeg};
+  l = {0.250, 5.0, 50.0, 60 * vvs::kRadPerDeg, 450 * vvs::kRadPerDeg, 11'000 * vvs::kRadPerDeg};
   if (auto otg = root.optional_section("otg")) {
     c.core.otg.mode = otg->choice("mode", {"paper", "project"}, "paper") == "paper"
                           ? otg::OtgMode::paper
@@ -71,17 +70,18 @@ ControllerConfig load_controller_config(const std::filesystem::path& file) {
     l.max_velocity_m_s = otg->number("max_velocity_mm_s", 1, 5000, 250) * 1e-3;
     l.max_acceleration_m_s2 = otg->number("max_acceleration_mm_s2", 1, 100'000, 5000) * 1e-3;
     l.max_jerk_m_s3 = otg->number("max_jerk_mm_s3", 1, 10'000'000, 50'000) * 1e-3;
-    l.max_angular_velocity_rad_s = otg->number("max_angular_velocity_deg_s", 1, 1000, 60) * kDeg;
+    l.max_angular_velocity_rad_s =
+        otg->number("max_angular_velocity_deg_s", 1, 1000, 60) * vvs::kRadPerDeg;
     l.max_angular_acceleration_rad_s2 =
-        otg->number("max_angular_acceleration_deg_s2", 1, 100'000, 450) * kDeg;
+        otg->number("max_angular_acceleration_deg_s2", 1, 100'000, 450) * vvs::kRadPerDeg;
     l.max_angular_jerk_rad_s3 =
-        otg->number("max_angular_jerk_deg_s3", 1, 10'000'000, 11'000) * kDeg;
+        otg->number("max_angular_jerk_deg_s3", 1, 10'000'000, 11'000) * vvs::kRadPerDeg;
   }
   c.core.max_image_cycle_s = c.limits.max_image_cycle_s;
   // Joints accelerating past 3000 deg/s² mean a singularity or a joint limit: the
   // generator plans within a share of it, and the tick stops the arm beyond it.
   c.core.max_joint_acceleration_rad_s2 =
-      control.number("max_joint_acceleration_deg_s2", 0.0, 100'000.0, 3000.0) * kDeg;
+      control.number("max_joint_acceleration_deg_s2", 0.0, 100'000.0, 3000.0) * vvs::kRadPerDeg;
 
   if (auto r = root.optional_section("realtime")) {
     c.realtime.priority = static_cast<int>(r->integer("priority", 0, 99, 80));
@@ -91,7 +91,7 @@ ControllerConfig load_controller_config(const std::filesystem::path& file) {
   if (auto d = root.optional_section("dry_run")) {
     const auto deg = d->numbers<7>("start_joints_deg", -180, 180);
     for (int i = 0; i < kin::kJoints; ++i)
-      c.dry_run.start_rad[i] = deg[static_cast<std::size_t>(i)] * kDeg;
+      c.dry_run.start_rad[i] = deg[static_cast<std::size_t>(i)] * vvs::kRadPerDeg;
     if (!c.robot.within_limits(c.dry_run.start_rad)) {
       d->fail("start_joints_deg", "outside the joint limits of " + c.robot_file.string());
     }

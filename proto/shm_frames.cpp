@@ -24,7 +24,7 @@
 
 #include "common/clock.hpp"
 
-namespace vvs::camera {
+namespace vvs::proto {
 
 namespace L = shm_layout;
 
@@ -621,4 +621,4 @@ ShmReadStatus ShmFrameReader::wait_next(int timeout_ms, ShmFrame& out) {
   }
 }
 
-}  // namespace vvs::camera
+}  // namespace vvs::proto

@@ -62,7 +62,7 @@
 #include <string_view>
 #include <vector>
 
-namespace vvs::camera {
+namespace vvs::proto {
 
 // ---------------------------------------------------------------------------------------
 // The shared-memory layout (a protocol between processes, so it is spelled out here).
@@ -296,4 +296,4 @@ class ShmFrameReader {
   std::uint64_t torn_retries_ = 0;
 };
 
-}  // namespace vvs::camera
+}  // namespace vvs::proto

@@ -6,19 +6,20 @@
 #include <sstream>
 
 #include "common/config_reader.hpp"
+#include "common/units.hpp"
 #include "controller/kinematics/urdf_robot.hpp"
 
 namespace vvs::kin {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr std::array<double, kJoints> kSrsAlphaDeg = {-90, 90, 90, -90, -90, 90, 0};
 
 Eigen::Isometry3d read_frame(ConfigSection s) {
   const auto xyz = s.numbers<3>("xyz_mm", -10'000, 10'000);
   const auto rpy = s.numbers<3>("rpy_deg", -360, 360);
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() = rotation_from_rpy(rpy[0] * kDeg, rpy[1] * kDeg, rpy[2] * kDeg);
+  t.linear() = rotation_from_rpy(rpy[0] * vvs::kRadPerDeg, rpy[1] * vvs::kRadPerDeg,
+                                 rpy[2] * vvs::kRadPerDeg);
   t.translation() = Eigen::Vector3d(xyz[0], xyz[1], xyz[2]) * 1e-3;
   return t;
 }
@@ -54,9 +55,9 @@ void check_srs(const RobotModel& m) {
     if ((i == 1 || i == 3 || i == 5) && std::abs(m.d_m[i]) > 1e-9) {
       why << "joint " << j << ": d must be 0 (the axes must intersect); ";
     }
-    if (std::abs(m.alpha_rad[i] - kSrsAlphaDeg[i] * kDeg) > 1e-9) {
+    if (std::abs(m.alpha_rad[i] - kSrsAlphaDeg[i] * vvs::kRadPerDeg) > 1e-9) {
       why << "joint " << j << ": alpha must be " << kSrsAlphaDeg[i] << " deg, is "
-          << m.alpha_rad[i] / kDeg << "; ";
+          << m.alpha_rad[i] / vvs::kRadPerDeg << "; ";
     }
     const auto& l = m.limits[i];
     if (!(l.min_rad < l.max_rad) || l.min_rad <= -std::numbers::pi - 1e-12 ||
@@ -88,14 +89,14 @@ RobotModel load_robot_yaml(const std::filesystem::path& file) {
     auto j = joints[i];
     m.d_m[i] = j.number("d_mm", -10'000, 10'000) * 1e-3;
     m.a_m[i] = j.number("a_mm", -10'000, 10'000, 0.0) * 1e-3;
-    m.alpha_rad[i] = j.number("alpha_deg", -180, 180) * kDeg;
+    m.alpha_rad[i] = j.number("alpha_deg", -180, 180) * vvs::kRadPerDeg;
     m.direction[i] = static_cast<int>(j.integer("direction", -1, 1, 1));
     if (m.direction[i] == 0) j.fail("direction", "expected 1 or -1, got 0");
     auto& l = m.limits[i];
-    l.min_rad = j.number("min_deg", -180, 180) * kDeg;
-    l.max_rad = j.number("max_deg", -180, 180) * kDeg;
+    l.min_rad = j.number("min_deg", -180, 180) * vvs::kRadPerDeg;
+    l.max_rad = j.number("max_deg", -180, 180) * vvs::kRadPerDeg;
     if (l.min_rad >= l.max_rad) j.fail("min_deg", "must be below max_deg");
-    l.max_velocity_rad_s = j.number("max_velocity_deg_s", 0.1, 10'000) * kDeg;
+    l.max_velocity_rad_s = j.number("max_velocity_deg_s", 0.1, 10'000) * vvs::kRadPerDeg;
   }
   if (auto f = root.optional_section("flange")) m.dh7_T_flange = read_frame(*f);
   if (auto t = root.optional_section("tool")) m.flange_T_tool = read_frame(*t);

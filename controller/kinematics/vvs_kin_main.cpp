@@ -10,6 +10,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/units.hpp"
 #include "controller/kinematics/forward_kinematics.hpp"
 #include "controller/kinematics/robot_model.hpp"
 #include "controller/kinematics/srs_ik.hpp"
@@ -17,7 +18,6 @@
 namespace {
 
 using namespace vvs::kin;
-constexpr double kDeg = std::numbers::pi / 180.0;
 
 std::string branch_name(Branch b) {
   std::string s;
@@ -34,39 +34,42 @@ std::string intervals_text(const PsiIntervals& iv, const char* sep) {
   char buf[64];
   for (int i = 0; i < iv.count; ++i) {
     const auto& it = iv.items[static_cast<std::size_t>(i)];
-    std::snprintf(buf, sizeof buf, "%s[%.3f, %.3f]", i ? sep : "", it.lo / kDeg, it.hi / kDeg);
+    std::snprintf(buf, sizeof buf, "%s[%.3f, %.3f]", i ? sep : "", it.lo / vvs::kRadPerDeg,
+                  it.hi / vvs::kRadPerDeg);
     s += buf;
   }
   return s;
 }
 
 void print_pose(const char* label, const Eigen::Isometry3d& t) {
-  const Eigen::Vector3d p = t.translation() * 1e3, rpy = rpy_from_rotation(t.linear()) / kDeg;
+  const Eigen::Vector3d p = t.translation() * 1e3,
+                        rpy = rpy_from_rotation(t.linear()) / vvs::kRadPerDeg;
   std::printf("%-14s xyz_mm [%.4f, %.4f, %.4f]  rpy_deg [%.4f, %.4f, %.4f]\n", label, p.x(), p.y(),
               p.z(), rpy.x(), rpy.y(), rpy.z());
 }
 
 int run_fk(const RobotModel& m, const std::vector<double>& deg, bool csv) {
   Joints q;
-  for (int i = 0; i < kJoints; ++i) q[i] = deg[static_cast<std::size_t>(i)] * kDeg;
+  for (int i = 0; i < kJoints; ++i) q[i] = deg[static_cast<std::size_t>(i)] * vvs::kRadPerDeg;
   const auto flange = fk_flange(m, q), tool = fk_tool(m, q);
   const double psi = arm_angle(m, q);
   const Branch b = branch_of(m, q);
   const double w = manipulability(jacobian_tool(m, q));
   const bool inside = m.within_limits(q);
   if (csv) {
-    const Eigen::Vector3d p = tool.translation() * 1e3, r = rpy_from_rotation(tool.linear()) / kDeg;
+    const Eigen::Vector3d p = tool.translation() * 1e3,
+                          r = rpy_from_rotation(tool.linear()) / vvs::kRadPerDeg;
     std::printf(
         "x_mm,y_mm,z_mm,roll_deg,pitch_deg,yaw_deg,psi_deg,branch,manipulability,within_limits\n");
     std::printf("%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%s,%.6g,%d\n", p.x(), p.y(), p.z(), r.x(),
-                r.y(), r.z(), psi / kDeg, branch_name(b).c_str(), w, inside ? 1 : 0);
+                r.y(), r.z(), psi / vvs::kRadPerDeg, branch_name(b).c_str(), w, inside ? 1 : 0);
     return 0;
   }
   std::printf("robot %s\n", m.name.c_str());
   print_pose("flange", flange);
   print_pose("tool", tool);
-  std::printf("arm angle      %.4f deg, branch %s (signs of DH theta2 theta4 theta6)\n", psi / kDeg,
-              branch_name(b).c_str());
+  std::printf("arm angle      %.4f deg, branch %s (signs of DH theta2 theta4 theta6)\n",
+              psi / vvs::kRadPerDeg, branch_name(b).c_str());
   std::printf("manipulability %.6g\n", w);
   if (!inside) std::printf("warning: the joints are outside the limits\n");
   return 0;
@@ -75,8 +78,9 @@ int run_fk(const RobotModel& m, const std::vector<double>& deg, bool csv) {
 int run_ik(const RobotModel& m, const std::vector<double>& pose, double psi_deg, bool csv) {
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
   t.translation() = Eigen::Vector3d(pose[0], pose[1], pose[2]) * 1e-3;
-  t.linear() = rotation_from_rpy(pose[3] * kDeg, pose[4] * kDeg, pose[5] * kDeg);
-  const auto all = solve_ik_all(m, t, psi_deg * kDeg);
+  t.linear() = rotation_from_rpy(pose[3] * vvs::kRadPerDeg, pose[4] * vvs::kRadPerDeg,
+                                 pose[5] * vvs::kRadPerDeg);
+  const auto all = solve_ik_all(m, t, psi_deg * vvs::kRadPerDeg);
   if (csv) {
     std::printf(
         "branch,status,psi_deg,q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,q7_deg,feasible_psi_"
@@ -92,10 +96,10 @@ int run_ik(const RobotModel& m, const std::vector<double>& pose, double psi_deg,
     solved += has ? 1 : 0;
     if (csv) {
       std::printf("%s,%s,%.6f", branch_name(s.branch).c_str(),
-                  std::string(to_string(s.status)).c_str(), s.psi / kDeg);
+                  std::string(to_string(s.status)).c_str(), s.psi / vvs::kRadPerDeg);
       for (int i = 0; i < kJoints; ++i) {
         if (has)
-          std::printf(",%.6f", s.q[i] / kDeg);
+          std::printf(",%.6f", s.q[i] / vvs::kRadPerDeg);
         else
           std::printf(",");
       }
@@ -106,7 +110,8 @@ int run_ik(const RobotModel& m, const std::vector<double>& pose, double psi_deg,
                 std::string(to_string(s.status)).c_str());
     if (has) {
       std::printf(" q_deg [");
-      for (int i = 0; i < kJoints; ++i) std::printf("%s%.3f", i ? ", " : "", s.q[i] / kDeg);
+      for (int i = 0; i < kJoints; ++i)
+        std::printf("%s%.3f", i ? ", " : "", s.q[i] / vvs::kRadPerDeg);
       std::printf("]");
     }
     std::printf("\n    feasible psi_deg: %s\n", intervals_text(iv, " ").c_str());

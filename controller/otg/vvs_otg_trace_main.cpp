@@ -11,11 +11,10 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/units.hpp"
 #include "controller/otg/otg.hpp"
 
 namespace {
-
-constexpr double kDeg = std::numbers::pi / 180.0;
 
 Eigen::Vector3d parse3(const std::string& text, const char* what) {
   std::stringstream in(text);
@@ -83,11 +82,15 @@ int main(int argc, char** argv) {
     vvs::otg::OtgConfig cfg;
     cfg.mode = mode == "paper" ? vvs::otg::OtgMode::paper : vvs::otg::OtgMode::project;
     cfg.period_s = dt_ms * 1e-3;
-    cfg.limits = {v_max * 1e-3, a_max * 1e-3,  j_max * 1e-3,
-                  w_max * kDeg, al_max * kDeg, jw_max * kDeg};
+    cfg.limits = {v_max * 1e-3,
+                  a_max * 1e-3,
+                  j_max * 1e-3,
+                  w_max * vvs::kRadPerDeg,
+                  al_max * vvs::kRadPerDeg,
+                  jw_max * vvs::kRadPerDeg};
     vvs::otg::Otg otg(cfg);
     otg.reset(Eigen::Isometry3d::Identity(), parse3(v0, "--v0-mm-s") * 1e-3,
-              parse3(w0, "--w0-deg-s") * kDeg);
+              parse3(w0, "--w0-deg-s") * vvs::kRadPerDeg);
     const double end_s = duration_ms >= 0 ? duration_ms * 1e-3 : times.back() + 3 * cycle_ms * 1e-3;
     std::printf(
         "t_ms,x_mm,y_mm,z_mm,rx_deg,ry_deg,rz_deg,vx_mm_s,vy_mm_s,vz_mm_s,wx_deg_s,wy_deg_s,wz_deg_"
@@ -104,16 +107,16 @@ int main(int argc, char** argv) {
             (per_dp.empty() ? parse3(dp, "--dp-mm") : parse3(per_dp[next], "--packets-mm")) * 1e-3;
         p.delta_rotation_rad =
             (per_do.empty() ? parse3(dor, "--do-deg") : parse3(per_do[next], "--packets-deg")) *
-            kDeg;
+            vvs::kRadPerDeg;
         p.image_cycle_s = cycle_ms * 1e-3;
         otg.command(p, t - cfg.period_s);
         ++next;
       }
       const auto& s = k == 0 ? otg.state() : otg.step();
       const Eigen::AngleAxisd aa(s.rotation);
-      const Eigen::Vector3d rv = aa.axis() * aa.angle() / kDeg;
+      const Eigen::Vector3d rv = aa.axis() * aa.angle() / vvs::kRadPerDeg;
       const Eigen::Vector3d p = s.position_m * 1e3, v = s.velocity_m_s * 1e3,
-                            w = s.angular_velocity_rad_s / kDeg;
+                            w = s.angular_velocity_rad_s / vvs::kRadPerDeg;
       std::printf("%.3f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f\n", t * 1e3,
                   p.x(), p.y(), p.z(), rv.x(), rv.y(), rv.z(), v.x(), v.y(), v.z(), w.x(), w.y(),
                   w.z());

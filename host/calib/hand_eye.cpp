@@ -9,12 +9,11 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 
+#include "common/units.hpp"
 #include "host/calib/calib_error.hpp"
 
 namespace vvs::calib {
 namespace {
-
-constexpr double kDeg = 180 / std::numbers::pi;
 
 Eigen::Isometry3d from_cv(const cv::Mat& rvec, const cv::Mat& tvec) {
   cv::Mat r;
@@ -46,7 +45,7 @@ Eigen::Isometry3d moved(const Eigen::Isometry3d& x, const double* d) {
 }
 
 double angle_deg(const Eigen::Matrix3d& r) {
-  return Eigen::AngleAxisd(r).angle() * kDeg;
+  return Eigen::AngleAxisd(r).angle() * vvs::kDegPerRad;
 }
 
 std::string vector_text(const Eigen::Vector3d& v) {
@@ -193,7 +192,7 @@ void check_hand_eye_motion(const std::vector<Eigen::Isometry3d>& base_T_hand,
     for (std::size_t j = i + 1; j < n; ++j) {
       const Eigen::AngleAxisd a(base_T_hand[i].linear().transpose() * base_T_hand[j].linear());
       w.row(k++) = (a.angle() * a.axis()).transpose();
-      largest = std::max(largest, a.angle() * kDeg);
+      largest = std::max(largest, a.angle() * vvs::kDegPerRad);
     }
   if (largest < o.min_rotation_deg)
     throw CalibError(
@@ -204,7 +203,8 @@ void check_hand_eye_motion(const std::vector<Eigen::Isometry3d>& base_T_hand,
   // All about one axis: the stacked rotation vectors are rank one; the second
   // singular value (as an RMS angle) says how far the set departs from that.
   const Eigen::JacobiSVD<Eigen::MatrixXd> svd(w, Eigen::ComputeThinV);
-  const double second = svd.singularValues()[1] / std::sqrt(static_cast<double>(w.rows())) * kDeg;
+  const double second =
+      svd.singularValues()[1] / std::sqrt(static_cast<double>(w.rows())) * vvs::kDegPerRad;
   if (second < o.min_second_axis_deg)
     throw CalibError(
         "hand-eye: degenerate motion: the rotations between poses are all about "
@@ -287,7 +287,8 @@ HandEyeResult calibrate_hand_eye(const Board& board, const camera::Intrinsics& l
     double sum = 0;
     for (const auto& v : result.views) sum += v.pnp_rms_px * v.pnp_rms_px;
     const double px = std::max(0.02, std::sqrt(sum / static_cast<double>(result.views.size())));
-    refine(chain, {px, o.robot_rotation_deg / kDeg, o.robot_translation_mm * 1e-3}, x, z);
+    refine(chain, {px, o.robot_rotation_deg / vvs::kDegPerRad, o.robot_translation_mm * 1e-3}, x,
+           z);
   }
   Eigen::VectorXd r;
   chain.residuals(x, z, r);

@@ -4,13 +4,12 @@
 #include <numbers>
 #include <random>
 
+#include "common/units.hpp"
 #include "host/calib/board_renderer.hpp"
 #include "host/calib/calib_error.hpp"
 
 namespace vvs::calib {
 namespace {
-
-constexpr double kDeg = std::numbers::pi / 180;
 
 // Uniform in [-1, 1) from the engine's raw output (portable across libraries).
 struct Uniform {
@@ -44,7 +43,7 @@ Eigen::Matrix3d tilt(const Eigen::Vector3d& angles) {
 bool faces(const Eigen::Isometry3d& frame_T_board, const Board& b,
            const Eigen::Vector3d& camera_centre, double max_deg) {
   const Eigen::Vector3d to_board = (frame_T_board * board_centre(b) - camera_centre).normalized();
-  return to_board.dot(frame_T_board.linear().col(2)) > std::cos(max_deg * kDeg);
+  return to_board.dot(frame_T_board.linear().col(2)) > std::cos(max_deg * vvs::kRadPerDeg);
 }
 
 }  // namespace
@@ -82,7 +81,8 @@ std::vector<Eigen::Isometry3d> stereo_board_poses(const Board& board,
     // Strong tilts pin down the focal length and principal point (with tilts
     // of 35 instead of 45 degrees, the stereo rotation came out about twice as
     // far off in tests/host/calib).
-    x.linear() = facing * tilt(u.scaled(25 * kDeg, 45 * kDeg, 45 * kDeg));
+    x.linear() =
+        facing * tilt(u.scaled(25 * vvs::kRadPerDeg, 45 * vvs::kRadPerDeg, 45 * vvs::kRadPerDeg));
     x.translation() = fix + facing * offset - x.linear() * board_centre(board);
     const Eigen::Isometry3d right_T_board = rig.right_T_left * x;
     if (!faces(x, board, c_l, 60) || !faces(x, board, c_r, 60)) continue;
@@ -122,13 +122,14 @@ HandEyeScene hand_eye_scene(const Board& board, const camera::Intrinsics& left, 
     Eigen::Isometry3d base_T_hand;
     if (one_axis && !s.base_T_hand.empty()) {
       Eigen::Isometry3d step = Eigen::Isometry3d::Identity();
-      step.linear() =
-          Eigen::AngleAxisd(35 * kDeg * u(), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      step.linear() = Eigen::AngleAxisd(35 * vvs::kRadPerDeg * u(), Eigen::Vector3d::UnitZ())
+                          .toRotationMatrix();
       step.translation() = u.scaled(0.04, 0.04, 0.04);
       base_T_hand = s.base_T_hand.front() * step;
       cam_T_board = cam_T_base * base_T_hand * s.hand_T_board;
     } else {
-      cam_T_board.linear() = tilt(u.scaled(40 * kDeg, 30 * kDeg, 30 * kDeg));
+      cam_T_board.linear() =
+          tilt(u.scaled(40 * vvs::kRadPerDeg, 30 * vvs::kRadPerDeg, 30 * vvs::kRadPerDeg));
       cam_T_board.translation() = Eigen::Vector3d(0, 0, 0.5) + u.scaled(0.04, 0.03, 0.08) -
                                   cam_T_board.linear() * board_centre(board);
       base_T_hand = s.base_T_camL * cam_T_board * board_T_hand;

@@ -22,6 +22,7 @@
 #include <CLI/CLI.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "common/units.hpp"
 #include "host/calib/board.hpp"
 #include "host/calib/board_renderer.hpp"
 #include "host/calib/calib_error.hpp"
@@ -36,7 +37,6 @@ namespace {
 
 namespace calib = vvs::calib;
 namespace fs = std::filesystem;
-constexpr double kDeg = 180 / std::numbers::pi;
 
 void print_warnings(std::vector<std::string>& warnings) {
   for (const auto& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
@@ -64,7 +64,8 @@ std::string camera_text(const vvs::camera::Intrinsics& c) {
 // pbvs::from_rpy, which the vision server's config uses).
 Eigen::Vector3d rpy_deg(const Eigen::Matrix3d& r) {
   const double pitch = std::asin(std::clamp(-r(2, 0), -1.0, 1.0));
-  return Eigen::Vector3d(std::atan2(r(2, 1), r(2, 2)), pitch, std::atan2(r(1, 0), r(0, 0))) * kDeg;
+  return Eigen::Vector3d(std::atan2(r(2, 1), r(2, 2)), pitch, std::atan2(r(1, 0), r(0, 0))) *
+         vvs::kDegPerRad;
 }
 
 // Translation in mm and roll, pitch, yaw in degrees.

@@ -9,7 +9,7 @@
 #include "common/atomic_file.hpp"
 #include "common/config_reader.hpp"
 
-namespace vvs::synth {
+namespace vvs::capture {
 
 std::filesystem::path frame_path(const std::filesystem::path& dir, const char* camera, int frame) {
   char name[32];
@@ -131,4 +131,4 @@ bool SequenceReader::truth(int frame, FrameTruth& out) const {
   return true;
 }
 
-}  // namespace vvs::synth
+}  // namespace vvs::capture

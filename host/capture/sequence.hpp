@@ -18,7 +18,7 @@
 
 #include "host/camera/stereo_calibration.hpp"
 
-namespace vvs::synth {
+namespace vvs::capture {
 
 class SequenceError : public std::runtime_error {
  public:
@@ -74,4 +74,4 @@ void write_sequence_yaml(const std::filesystem::path& dir, const SequenceInfo& i
 std::string poses_csv_header();
 std::string poses_csv_lines(const SequenceInfo& info, const FrameTruth& truth);
 
-}  // namespace vvs::synth
+}  // namespace vvs::capture

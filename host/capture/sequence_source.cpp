@@ -9,8 +9,8 @@
 namespace vvs::capture {
 
 namespace {
-double frame_time_s(const synth::SequenceReader& r, int frame) {
-  synth::FrameTruth t;
+double frame_time_s(const capture::SequenceReader& r, int frame) {
+  capture::FrameTruth t;
   return r.truth(frame, t) ? t.time_s : frame / r.info().fps;
 }
 }  // namespace
@@ -18,9 +18,9 @@ double frame_time_s(const synth::SequenceReader& r, int frame) {
 SequenceSource::SequenceSource(const SequenceSourceOptions& options)
     : options_(options), reader_(options.dir), next_(options.first) {
   if (options.first < 0 || options.first >= reader_.frames())
-    throw synth::SequenceError(options.dir.string() + ": first frame " +
-                               std::to_string(options.first) + " is outside 0.." +
-                               std::to_string(reader_.frames() - 1));
+    throw capture::SequenceError(options.dir.string() + ": first frame " +
+                                 std::to_string(options.first) + " is outside 0.." +
+                                 std::to_string(reader_.frames() - 1));
   last_ = options.frames > 0 ? std::min(reader_.frames(), options.first + options.frames)
                              : reader_.frames();
   first_time_s_ = frame_time_s(reader_, options.first);

@@ -29,11 +29,11 @@ class SequenceSource final : public CameraSource {
   ReadStatus read(StereoFrame& out, int timeout_ms) override;
   SourceCounters counters() const override { return counters_; }
   std::string error() const override { return error_; }
-  const synth::SequenceReader& sequence() const { return reader_; }
+  const capture::SequenceReader& sequence() const { return reader_; }
 
  private:
   SequenceSourceOptions options_;
-  synth::SequenceReader reader_;
+  capture::SequenceReader reader_;
   int next_, last_;
   double first_time_s_ = 0;
   std::int64_t start_wall_ns_ = 0, start_mono_ns_ = 0;

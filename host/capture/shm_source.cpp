@@ -9,7 +9,7 @@
 namespace vvs::capture {
 
 ShmSource::ShmSource(const std::string& name, int width, int height, int stale_timeout_ms)
-    : name_(camera::normalize_shm_name(name)),
+    : name_(proto::normalize_shm_name(name)),
       width_(width),
       height_(height),
       stale_timeout_ms_(stale_timeout_ms) {}
@@ -23,10 +23,10 @@ bool ShmSource::try_open(int timeout_ms) {
   const std::int64_t deadline = monotonic_ns() + static_cast<std::int64_t>(timeout_ms) * 1'000'000;
   for (;;) {
     try {
-      reader_.emplace(camera::ShmFrameReader::open(name_, {stale_timeout_ms_}));
+      reader_.emplace(proto::ShmFrameReader::open(name_, {stale_timeout_ms_}));
       break;
-    } catch (const camera::ShmOpenError& e) {
-      if (e.reason() == camera::ShmOpenError::Reason::incompatible) {
+    } catch (const proto::ShmOpenError& e) {
+      if (e.reason() == proto::ShmOpenError::Reason::incompatible) {
         error_ = e.what();
         return false;
       }
@@ -60,17 +60,17 @@ ReadStatus ShmSource::read(StereoFrame& out, int timeout_ms) {
     return ReadStatus::timeout;
   }
   switch (reader_->wait_next(timeout_ms, frame_)) {
-    case camera::ShmReadStatus::frame:
+    case proto::ShmReadStatus::frame:
       break;
-    case camera::ShmReadStatus::timeout:
+    case proto::ShmReadStatus::timeout:
       return ReadStatus::timeout;
-    case camera::ShmReadStatus::writer_stale:
+    case proto::ShmReadStatus::writer_stale:
       // Killed: the camera is lost for now (the reader answers at once, so wait
       // here rather than spin). A new writer flags this object replaced, which
       // a later read sees as writer_closed.
       std::this_thread::sleep_for(std::chrono::milliseconds(std::min(timeout_ms, 20)));
       return ReadStatus::timeout;
-    case camera::ShmReadStatus::writer_closed:
+    case proto::ShmReadStatus::writer_closed:
       // Replaced by a new writer (the next reads open it), or ended (they end).
       closed_session_ = reader_->session_id();
       closed_at_ns_ = monotonic_ns();

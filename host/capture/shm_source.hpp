@@ -33,8 +33,8 @@ class ShmSource final : public CameraSource {
 
   std::string name_;
   int width_, height_, stale_timeout_ms_;
-  std::optional<camera::ShmFrameReader> reader_;
-  camera::ShmFrame frame_;
+  std::optional<proto::ShmFrameReader> reader_;
+  proto::ShmFrame frame_;
   std::uint64_t closed_session_ = 0;  // the session that closed (0: none)
   std::int64_t closed_at_ns_ = 0;
   SourceCounters counters_;

@@ -34,11 +34,11 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   vvs::install_stop_signals();
   try {
-    const vvs::synth::SequenceReader seq(sequence);
+    const vvs::capture::SequenceReader seq(sequence);
     const int last = frames > 0 ? std::min(seq.frames(), first + frames) : seq.frames();
     if (first >= last) throw std::runtime_error("no frames to play");
     auto writer =
-        vvs::camera::ShmFrameWriter::create(name, seq.rig().left.width, seq.rig().left.height);
+        vvs::proto::ShmFrameWriter::create(name, seq.rig().left.width, seq.rig().left.height);
     std::printf("vvs-shm-play: %s -> %s (%d frames at %.1f frames/s)\n", sequence.c_str(),
                 writer.name().c_str(), last - first, seq.info().fps);
     std::fflush(stdout);

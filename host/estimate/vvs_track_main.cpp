@@ -39,7 +39,7 @@ int main(int argc, char** argv) {
   app.add_option("--platform", platform, "EGL platform: auto | device | surfaceless");
   CLI11_PARSE(app, argc, argv);
   try {
-    const vvs::synth::SequenceReader seq(sequence);
+    const vvs::capture::SequenceReader seq(sequence);
     std::vector<vvs::parts::Mesh> meshes;
     for (const auto& p : seq.info().parts)
       meshes.push_back(vvs::parts::load_part(p.description).mesh);
@@ -48,7 +48,7 @@ int main(int argc, char** argv) {
     vvs::render::GlContext ctx{options};
     auto estimator = vvs::estimate::make_estimator(
         vvs::estimate::estimator_config(method, settings), ctx, seq.rig(), meshes);
-    vvs::synth::FrameTruth truth;
+    vvs::capture::FrameTruth truth;
     if (!seq.truth(first, truth))
       throw std::runtime_error("frame " + std::to_string(first) +
                                " has no ground truth to start from");

@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <vector>
 
-namespace vvs::host {
+namespace vvs::server {
 
 class CycleAverage {
  public:
@@ -41,4 +41,4 @@ class CycleAverage {
   bool has_last_ = false;
 };
 
-}  // namespace vvs::host
+}  // namespace vvs::server

@@ -5,13 +5,12 @@
 #include <numbers>
 #include <stdexcept>
 
+#include "common/units.hpp"
 #include "host/pbvs/pbvs_law.hpp"
 
 namespace vvs::server {
 
-namespace {
-constexpr double kDeg = 180.0 / std::numbers::pi;
-}
+namespace {}
 
 FrameLog::FrameLog(const std::filesystem::path& file) {
   if (file.empty()) return;
@@ -50,19 +49,21 @@ void FrameLog::write(const FrameRecord& r) {
       continue;
     }
     const Eigen::Vector3d p = e->camera_T_part.translation() * 1e3;
-    const Eigen::Vector3d a = pbvs::rpy(e->camera_T_part.linear()) * kDeg;
+    const Eigen::Vector3d a = pbvs::rpy(e->camera_T_part.linear()) * vvs::kDegPerRad;
     std::fprintf(file_, ",%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d,%d,%.5f,%.5f", p.x(), p.y(), p.z(),
                  a.x(), a.y(), a.z(), e->tracked ? 1 : 0, e->iterations, e->position_std() * 1e3,
-                 e->rotation_std() * kDeg);
+                 e->rotation_std() * vvs::kDegPerRad);
   }
   std::fprintf(file_, ",%.4f,%.4f,%.4f,%.4f,%.4f,%.4f", r.error[0] * 1e3, r.error[1] * 1e3,
-               r.error[2] * 1e3, r.error[3] * kDeg, r.error[4] * kDeg, r.error[5] * kDeg);
+               r.error[2] * 1e3, r.error[3] * vvs::kDegPerRad, r.error[4] * vvs::kDegPerRad,
+               r.error[5] * vvs::kDegPerRad);
   std::fprintf(file_, ",%.5f,%.5f,%.5f,%.5f,%.5f,%.5f", r.dp.x() * 1e3, r.dp.y() * 1e3,
-               r.dp.z() * 1e3, r.dw.x() * kDeg, r.dw.y() * kDeg, r.dw.z() * kDeg);
+               r.dp.z() * 1e3, r.dw.x() * vvs::kDegPerRad, r.dw.y() * vvs::kDegPerRad,
+               r.dw.z() * vvs::kDegPerRad);
   for (const auto& t : r.truth_error) {
     if (t)
       std::fprintf(file_, ",%.4f,%.4f", t->translation_m.norm() * 1e3,
-                   t->rotation_rad.norm() * kDeg);
+                   t->rotation_rad.norm() * vvs::kDegPerRad);
     else
       std::fputs(",,", file_);
   }

@@ -71,7 +71,7 @@ double FrameStep::image_cycle_s() const {
 void FrameStep::camera_gap() {
   ++tally_.camera_timeouts;
   ++tally_.holds[HoldReason::camera_lost];
-  cycle_ = host::CycleAverage(static_cast<std::size_t>(v_.pbvs.cycle_window), cycle_.seconds());
+  cycle_ = server::CycleAverage(static_cast<std::size_t>(v_.pbvs.cycle_window), cycle_.seconds());
   f_velocity_.reset();
 }
 
@@ -212,7 +212,7 @@ void FrameStep::update_settle_window() {
 }
 
 void FrameStep::record_truth(int sequence_frame) {
-  synth::FrameTruth truth;
+  capture::FrameTruth truth;
   if (!setup_.sequence || sequence_frame < 0 || !setup_.sequence->truth(sequence_frame, truth))
     return;
   for (std::size_t i = 0; i < 2; ++i) {

@@ -96,7 +96,7 @@ class FrameStep {
   const CycleLimits cycle_limits_;
   const bool held_by_hand_, feed_forward_;
 
-  host::CycleAverage cycle_;
+  server::CycleAverage cycle_;
   bool cycle_holding_ = false;
   HoldReason cycle_hold_ = HoldReason::none;
   HandAgreement hand_agreement_;

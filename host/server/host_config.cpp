@@ -4,14 +4,13 @@
 
 #include "common/config_reader.hpp"
 #include "common/pose_config.hpp"
+#include "common/units.hpp"
 #include "host/calib/camera_to_base.hpp"
 #include "host/capture/device_name.hpp"
 
 namespace vvs::host {
 
 namespace {
-
-constexpr double kDeg = std::numbers::pi / 180.0;
 
 CameraConfig read_cameras(ConfigSection s) {
   CameraConfig c;
@@ -83,7 +82,7 @@ PbvsConfig read_pbvs(ConfigSection root) {
   if (p.law.fine_gain > p.law.gain)
     s.fail("fine_gain", "must not exceed gain (it is the gain at the goal, gain the one away)");
   p.law.fine_m = s.number("fine_mm", 0.001, 100.0, 1.0) * 1e-3;
-  p.law.fine_rad = s.number("fine_deg", 0.001, 30.0, 0.5) * kDeg;
+  p.law.fine_rad = s.number("fine_deg", 0.001, 30.0, 0.5) * vvs::kRadPerDeg;
   p.law.orientation = s.choice("orientation_error", {"so3", "paper"}, "so3") == "paper"
                           ? pbvs::OrientationError::paper
                           : pbvs::OrientationError::so3;
@@ -101,11 +100,11 @@ PbvsConfig read_pbvs(ConfigSection root) {
   // R_L of (1)-(2) maps base-frame vectors into Σ_L.
   p.law.base_to_left = p.base_T_left.linear().transpose();
   p.max_step_m = s.number("max_step_mm", 0.001, 100.0, 5.0) * 1e-3;
-  p.max_step_rad = s.number("max_step_deg", 0.001, 30.0, 1.0) * kDeg;
+  p.max_step_rad = s.number("max_step_deg", 0.001, 30.0, 1.0) * vvs::kRadPerDeg;
   p.max_position_std_m = s.number("max_position_std_mm", 0.0001, 100.0, 1.0) * 1e-3;
-  p.max_rotation_std_rad = s.number("max_rotation_std_deg", 0.0001, 30.0, 0.5) * kDeg;
+  p.max_rotation_std_rad = s.number("max_rotation_std_deg", 0.0001, 30.0, 0.5) * vvs::kRadPerDeg;
   p.settle_m = s.number("settle_mm", 0.0, 100.0, 0.1) * 1e-3;
-  p.settle_rad = s.number("settle_deg", 0.0, 30.0, 0.05) * kDeg;
+  p.settle_rad = s.number("settle_deg", 0.0, 30.0, 0.05) * vvs::kRadPerDeg;
   p.cycle_window = static_cast<int>(s.integer("cycle_window", 1, 1000, 10));
   // The controller's ranges and defaults (control.min/max_image_cycle_ms).
   p.min_image_cycle_s = s.number("min_image_cycle_ms", 0.1, 1000.0, 1.0) * 1e-3;
@@ -115,7 +114,7 @@ PbvsConfig read_pbvs(ConfigSection root) {
   p.max_hand_disagreement_m = s.number("max_hand_disagreement_mm", 0.0, 1000.0, 5.0) * 1e-3;
   p.feed_forward_tau_s = s.number("feed_forward_tau_ms", 0.0, 10'000.0, 0.0) * 1e-3;
   p.feed_forward_min_m_s = s.number("feed_forward_min_mm_s", 0.0, 1000.0, 1.0) * 1e-3;
-  p.feed_forward_min_rad_s = s.number("feed_forward_min_deg_s", 0.0, 360.0, 0.5) * kDeg;
+  p.feed_forward_min_rad_s = s.number("feed_forward_min_deg_s", 0.0, 360.0, 0.5) * vvs::kRadPerDeg;
   return p;
 }
 

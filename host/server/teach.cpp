@@ -8,6 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "common/atomic_file.hpp"
+#include "common/units.hpp"
 #include "host/estimate/track_report.hpp"
 #include "host/parts/part_model.hpp"
 #include "host/pbvs/pbvs_law.hpp"
@@ -24,8 +25,6 @@ using host::PartConfig;
 using host::VisionConfig;
 
 namespace {
-
-constexpr double kDeg = 180.0 / std::numbers::pi;
 
 std::string utc_now() {
   const std::time_t t = std::time(nullptr);
@@ -63,7 +62,7 @@ int teach(const host::HostConfig& config, const proto::Link* link, const TeachOp
     t.object_m = parts::load_part(v.m.description).name;
     t.object_f = parts::load_part(v.f.description).name;
     t.f_T_m.translation() = Eigen::Vector3d(g[0], g[1], g[2]) * 1e-3;
-    t.f_T_m.linear() = pbvs::from_rpy(Eigen::Vector3d(g[3], g[4], g[5]) / kDeg);
+    t.f_T_m.linear() = pbvs::from_rpy(Eigen::Vector3d(g[3], g[4], g[5]) / vvs::kDegPerRad);
     t.taught_at = utc_now();
     const std::filesystem::path out = options.out.empty() ? v.pbvs.taught_pose : options.out;
     pbvs::save_taught_pose(out, t);
@@ -128,14 +127,14 @@ int teach(const host::HostConfig& config, const proto::Link* link, const TeachOp
   pbvs::save_taught_pose(out, t);
 
   const Eigen::Vector3d p = t.f_T_m.translation() * 1e3;
-  const Eigen::Vector3d a = pbvs::rpy(t.f_T_m.linear()) * kDeg;
+  const Eigen::Vector3d a = pbvs::rpy(t.f_T_m.linear()) * vvs::kDegPerRad;
   std::printf(
       "vision-server teach: stored %s: %s in %s's frame: position_mm=[%.3f, %.3f, %.3f] "
       "rpy_deg=[%.3f, %.3f, %.3f] std_mm=[%.4f, %.4f] std_deg=[%.4f, %.4f]",
       out.c_str(), t.object_m.c_str(), t.object_f.c_str(), p.x(), p.y(), p.z(), a.x(), a.y(), a.z(),
-      est[0].position_std() * 1e3, est[1].position_std() * 1e3, est[0].rotation_std() * kDeg,
-      est[1].rotation_std() * kDeg);
-  synth::FrameTruth truth;
+      est[0].position_std() * 1e3, est[1].position_std() * 1e3,
+      est[0].rotation_std() * vvs::kDegPerRad, est[1].rotation_std() * vvs::kDegPerRad);
+  capture::FrameTruth truth;
   if (!from_files && setup.sequence && frame.sequence_frame >= 0 &&
       setup.sequence->truth(frame.sequence_frame, truth)) {
     const auto& x = truth.camera_T_part;
@@ -143,7 +142,7 @@ int teach(const host::HostConfig& config, const proto::Link* link, const TeachOp
     const auto f = static_cast<std::size_t>(setup.sequence->part_index(t.object_f));
     const auto err = estimate::pose_error(t.f_T_m, x[f].inverse() * x[m]);
     std::printf(" truth_error_mm=%.4f truth_error_deg=%.4f", err.translation_m.norm() * 1e3,
-                err.rotation_rad.norm() * kDeg);
+                err.rotation_rad.norm() * vvs::kDegPerRad);
   }
   std::printf("\n");
   return 0;

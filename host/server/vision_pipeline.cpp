@@ -10,6 +10,7 @@
 
 #include "common/clock.hpp"
 #include "common/process.hpp"
+#include "common/units.hpp"
 #include "host/capture/video_capture_source.hpp"
 #include "host/pbvs/taught_pose.hpp"
 #include "host/server/controller_link.hpp"
@@ -29,8 +30,6 @@ using host::PartConfig;
 using host::VisionConfig;
 
 namespace {
-
-constexpr double kDeg = 180.0 / std::numbers::pi;
 
 double median(std::vector<double> v) {
   if (v.empty()) return 0;
@@ -131,7 +130,7 @@ LoopEnd frame_loop(const host::VisionConfig& v, const RunOptions& options, Frame
                       "frame %llu  %s%s%s  |e| %.2f mm %.2f deg  T %.1f ms",
                       static_cast<unsigned long long>(rec.frame), rec.mode, moves ? "" : ": ",
                       moves ? "" : to_string(rec.hold), rec.error.head<3>().norm() * 1e3,
-                      rec.error.tail<3>().norm() * kDeg, rec.cycle_s * 1e3);
+                      rec.error.tail<3>().norm() * vvs::kDegPerRad, rec.cycle_s * 1e3);
         overlay->draw(rec.frame, step.left(), step.right(), step.estimates(), caption);
       }
       if (options.max_frames > 0 && rec.frame >= static_cast<std::uint64_t>(options.max_frames))
@@ -178,9 +177,10 @@ void print_summary(const StepTally& t, const ControllerLink& ctl, const Controll
       n(cs.latest.commands_accepted()), n(cs.latest.commands_refused()),
       vvs::v1::SupervisorState_Name(cs.latest.state()).c_str(), cs.fault.c_str(), hand.x(),
       hand.y(), hand.z(), t.commanded.x() * 1e3, t.commanded.y() * 1e3, t.commanded.z() * 1e3,
-      e[0] * 1e3, e[1] * 1e3, e[2] * 1e3, e[3] * kDeg, e[4] * kDeg, e[5] * kDeg,
-      median(t.estimate_ms), median(t.cycle_ms), median(t.latency_ms), median(motion_ms),
-      percentile(motion_ms, 0.99), motion_ms.size(), ctl.reject_summary().c_str());
+      e[0] * 1e3, e[1] * 1e3, e[2] * 1e3, e[3] * vvs::kDegPerRad, e[4] * vvs::kDegPerRad,
+      e[5] * vvs::kDegPerRad, median(t.estimate_ms), median(t.cycle_ms), median(t.latency_ms),
+      median(motion_ms), percentile(motion_ms, 0.99), motion_ms.size(),
+      ctl.reject_summary().c_str());
   std::fflush(stdout);
 }
 

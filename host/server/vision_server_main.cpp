@@ -125,7 +125,7 @@ int run_test_stream(const TestStreamConfig& s, const vvs::proto::Link& link) {
 
   std::mt19937_64 rng(std::random_device{}());
   std::uniform_real_distribution<double> jitter(-s.jitter, s.jitter);
-  vvs::host::CycleAverage cycle(10, s.cycle_s);
+  vvs::server::CycleAverage cycle(10, s.cycle_s);
   ControllerView view;
   vvs::v1::Envelope env;
   std::uint64_t sent = 0;
@@ -147,7 +147,7 @@ int run_test_stream(const TestStreamConfig& s, const vvs::proto::Link& link) {
     if (seq == 1) {
       if (!wait_enabled(*endpoint, s.ack_timeout_s, view)) break;
       // The stream's clock starts once the controller is enabled (no burst to catch up).
-      cycle = vvs::host::CycleAverage(10, s.cycle_s);
+      cycle = vvs::server::CycleAverage(10, s.cycle_s);
       next_ns = vvs::monotonic_ns() + static_cast<std::int64_t>(s.cycle_s * 1e9);
     }
   }

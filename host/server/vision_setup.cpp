@@ -79,7 +79,7 @@ Eigen::Isometry3d initial_pose(const host::VisionConfig& config, const VisionSet
     case PartConfig::Initial::base_pose:
       return config.pbvs.base_T_left.inverse() * p.base_T_part;
     case PartConfig::Initial::sequence_truth: {
-      synth::FrameTruth truth;
+      capture::FrameTruth truth;
       if (!setup.sequence || !setup.sequence->truth(config.cameras.first, truth))
         throw std::runtime_error("frame " + std::to_string(config.cameras.first) +
                                  " of the sequence has no ground truth to start from");

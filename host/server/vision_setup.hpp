@@ -28,8 +28,8 @@ struct VisionSetup {
   std::unique_ptr<render::GlContext> gl;
   std::unique_ptr<estimate::StereoEstimator> estimator;
   std::unique_ptr<camera::Undistorter> undistort[2];
-  std::unique_ptr<capture::CameraSource> source;  // null when the caller brings images
-  std::optional<synth::SequenceReader> sequence;  // ground truth, for a sequence source
+  std::unique_ptr<capture::CameraSource> source;    // null when the caller brings images
+  std::optional<capture::SequenceReader> sequence;  // ground truth, for a sequence source
 };
 
 // `open_source` false: no camera source (teach from image files).

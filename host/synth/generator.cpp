@@ -89,8 +89,8 @@ Generator::Generator(render::GlContext& ctx, const GeneratorSpec& spec) : spec_(
 
 Generator::~Generator() = default;
 
-FrameTruth Generator::truth(int k) const {
-  FrameTruth t;
+capture::FrameTruth Generator::truth(int k) const {
+  capture::FrameTruth t;
   t.frame = k;
   t.time_s = k / info_.fps;
   for (std::size_t i = 0; i < impl_->base.size(); ++i)
@@ -139,21 +139,21 @@ void write_sequence(render::GlContext& ctx, const GeneratorSpec& spec,
   for (const auto& part : g.info().parts)
     write_cao(parts::load_part(part.description).mesh, dir / "models" / (part.name + ".cao"),
               part.name);
-  SequenceInfo info = g.info();
+  capture::SequenceInfo info = g.info();
   info.calibration = "rig.yaml";
-  std::string csv = poses_csv_header();
+  std::string csv = capture::poses_csv_header();
   StereoFrame f;
   for (int k = 0; k < info.frames; ++k) {
     g.frame(k, f);
-    if (!cv::imwrite(frame_path(dir, "left", k).string(), f.left) ||
-        !cv::imwrite(frame_path(dir, "right", k).string(), f.right))
+    if (!cv::imwrite(capture::frame_path(dir, "left", k).string(), f.left) ||
+        !cv::imwrite(capture::frame_path(dir, "right", k).string(), f.right))
       throw std::runtime_error("cannot write the images of frame " + std::to_string(k) + " in " +
                                dir.string());
-    csv += poses_csv_lines(info, f.truth);
+    csv += capture::poses_csv_lines(info, f.truth);
     if (progress) progress(k, info.frames);
   }
   write_file_atomically(dir / "poses.csv", csv);
-  write_sequence_yaml(dir, info);  // last: a sequence.yaml means a complete sequence
+  capture::write_sequence_yaml(dir, info);  // last: a sequence.yaml means a complete sequence
 }
 
 }  // namespace vvs::synth

@@ -44,7 +44,7 @@ struct GeneratorSpec {
 };
 
 struct StereoFrame {
-  FrameTruth truth;
+  capture::FrameTruth truth;
   cv::Mat left, right;  // CV_8UC1
 };
 
@@ -52,17 +52,17 @@ class Generator {
  public:
   Generator(render::GlContext& context, const GeneratorSpec& spec);  // throws
   ~Generator();
-  const SequenceInfo& info() const { return info_; }
+  const capture::SequenceInfo& info() const { return info_; }
   const camera::StereoCalibration& rig() const { return rig_; }
   // Renders frame k (0 .. frames-1).
   void frame(int k, StereoFrame& out);
   // The ground truth alone (no rendering).
-  FrameTruth truth(int k) const;
+  capture::FrameTruth truth(int k) const;
 
  private:
   struct Impl;
   GeneratorSpec spec_;
-  SequenceInfo info_;
+  capture::SequenceInfo info_;
   camera::StereoCalibration rig_;
   std::unique_ptr<Impl> impl_;
 };

@@ -17,10 +17,10 @@
 
 namespace {
 
-using vvs::camera::ShmFrame;
-using vvs::camera::ShmFrameReader;
-using vvs::camera::ShmFrameWriter;
-using vvs::camera::ShmReadStatus;
+using vvs::proto::ShmFrame;
+using vvs::proto::ShmFrameReader;
+using vvs::proto::ShmFrameWriter;
+using vvs::proto::ShmReadStatus;
 
 std::string bench_name() {
   return "/vvs-frames-bench-" + std::to_string(::getpid());

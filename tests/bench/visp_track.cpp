@@ -222,7 +222,7 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   try {
-    const vvs::synth::SequenceReader seq(dir);
+    const vvs::capture::SequenceReader seq(dir);
     const int n = frames > 0 ? std::min(frames, seq.frames()) : seq.frames();
     std::vector<PartRun> runs;
     for (const auto& p : seq.info().parts) {
@@ -255,7 +255,7 @@ int main(int argc, char** argv) {
     std::string csv = vvs::estimate::track_csv_header();
     cv::Mat left, right;
     vpImage<unsigned char> I1, I2;
-    vvs::synth::FrameTruth truth;
+    vvs::capture::FrameTruth truth;
     for (int k = 0; k < n; ++k) {
       seq.images(k, left, right);
       to_visp(left, I1);

@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include "common/units.hpp"
 #include "controller/servo_core.hpp"
 #include "support/core_fixture.hpp"
 
@@ -21,20 +22,20 @@ using vvs::controller::Fault;
 using vvs::controller::Mode;
 using vvs::controller::State;
 using vvs::otg::OtgMode;
-constexpr double kDeg = M_PI / 180.0;
 
 // The shipped configuration's limits (bringup/config/servo-controller.yaml).
 CoreConfig shipped(OtgMode mode) {
   CoreConfig c;
   c.otg.mode = mode;
   c.otg.period_s = 0.001;
-  c.otg.limits = {0.25, 2.0, 50.0, 60 * kDeg, 450 * kDeg, 11'000 * kDeg};
+  c.otg.limits = {
+      0.25, 2.0, 50.0, 60 * vvs::kRadPerDeg, 450 * vvs::kRadPerDeg, 11'000 * vvs::kRadPerDeg};
   c.max_step_m = 0.020;
-  c.max_step_rad = 5 * kDeg;
+  c.max_step_rad = 5 * vvs::kRadPerDeg;
   c.watchdog_cycles = 3;
   c.max_image_cycle_s = 0.2;
-  c.joint_deceleration_rad_s2 = 300 * kDeg;
-  c.max_joint_acceleration_rad_s2 = 3000 * kDeg;
+  c.joint_deceleration_rad_s2 = 300 * vvs::kRadPerDeg;
+  c.max_joint_acceleration_rad_s2 = 3000 * vvs::kRadPerDeg;
   return c;
 }
 
@@ -206,7 +207,7 @@ Figures run_session(unsigned seed, OtgMode mode, bool trace = false) {
   const bool big = u01(rng) < 0.2;  // a few steps up to the per-packet limit
   const int n = big ? 1 + static_cast<int>(rng() % 3) : 1 + static_cast<int>(rng() % 30);
   const double step = big ? c.max_step_m : std::min(0.002, 0.06 / n);
-  const double turn = big ? c.max_step_rad : std::min(0.5 * kDeg, 0.25 / n);
+  const double turn = big ? c.max_step_rad : std::min(0.5 * vvs::kRadPerDeg, 0.25 / n);
   std::vector<Arrival> plan;
   long t = 0;
   int silences = 0;

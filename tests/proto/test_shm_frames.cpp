@@ -24,7 +24,7 @@
 
 #include "proto/shm_frames.hpp"
 
-namespace vvs::camera {
+namespace vvs::proto {
 namespace {
 
 namespace L = shm_layout;
@@ -680,4 +680,4 @@ TEST(ShmFrames, MovedObjectsKeepWorking) {
 }
 
 }  // namespace
-}  // namespace vvs::camera
+}  // namespace vvs::proto

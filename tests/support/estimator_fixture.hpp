@@ -26,7 +26,7 @@ inline synth::GeneratorSpec spec(const std::string& scene, const std::string& mo
   return s;
 }
 
-inline std::vector<parts::Mesh> meshes(const synth::SequenceInfo& info) {
+inline std::vector<parts::Mesh> meshes(const capture::SequenceInfo& info) {
   std::vector<parts::Mesh> m;
   for (const auto& p : info.parts) m.push_back(parts::load_part(p.description).mesh);
   return m;

@@ -23,13 +23,13 @@
 #include "common/config_reader.hpp"
 #include "common/process.hpp"
 #include "common/rt/rt_loop.hpp"
+#include "common/units.hpp"
 #include "controller/drives_config.hpp"
 #include "controller/kinematics/robot_model.hpp"
 #include "hw/sim/canopen/sim_drive_rack.hpp"
 
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180;
 std::atomic<bool> armed_by_signal{false};
 void on_usr1(int) {
   armed_by_signal = true;
@@ -77,8 +77,9 @@ int main(int argc, char** argv) {
       throw std::invalid_argument("--start-deg: expected 7 angles");
     vvs::canopen::SimRackParams params;
     for (int j = 0; j < vvs::kin::kJoints; ++j)
-      params.start_rad[static_cast<std::size_t>(j)] = start_deg[static_cast<std::size_t>(j)] * kDeg;
-    params.max_acceleration_rad_s2 = accel_deg_s2 * kDeg;
+      params.start_rad[static_cast<std::size_t>(j)] =
+          start_deg[static_cast<std::size_t>(j)] * vvs::kRadPerDeg;
+    params.max_acceleration_rad_s2 = accel_deg_s2 * vvs::kRadPerDeg;
     params.lag_s = lag_ms / 1e3;
     // The command line whole before any bus is opened.
     struct Timed {
@@ -137,14 +138,14 @@ int main(int argc, char** argv) {
     std::string joints;
     for (std::size_t j = 0; j < q.size(); ++j) {
       char b[32];
-      std::snprintf(b, sizeof b, "%s%.4f", j ? ", " : "", q[j] / kDeg);
+      std::snprintf(b, sizeof b, "%s%.4f", j ? ", " : "", q[j] / vvs::kRadPerDeg);
       joints += b;
     }
     std::printf(
         "sim-drives: summary final_joints_deg=[%s] max_following_error_deg=%.4f "
         "power_offs_while_moving=%d states=%s\n",
-        joints.c_str(), rack.max_following_error_rad() / kDeg, rack.power_offs_while_moving(),
-        rack.states().c_str());
+        joints.c_str(), rack.max_following_error_rad() / vvs::kRadPerDeg,
+        rack.power_offs_while_moving(), rack.states().c_str());
     return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "sim-drives: %s\n", e.what());

@@ -26,8 +26,8 @@ CellCameras::CellCameras(const CellConfig& config, const kin::RobotModel& robot,
     : config_(config),
       robot_(robot),
       scene_(gl, camera::load_stereo_calibration(config.stereo), look_of(config)),
-      writer_(camera::ShmFrameWriter::create(config.shared_memory, scene_.rig().left.width,
-                                             scene_.rig().left.height)),
+      writer_(proto::ShmFrameWriter::create(config.shared_memory, scene_.rig().left.width,
+                                            scene_.rig().left.height)),
       left_T_f0_(config.base_T_left.inverse() * config.base_T_f) {
   if (scene_.rig().left.width != scene_.rig().right.width ||
       scene_.rig().left.height != scene_.rig().right.height)

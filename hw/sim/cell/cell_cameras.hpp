@@ -60,7 +60,7 @@ class CellCameras {
   CellConfig config_;
   const kin::RobotModel& robot_;
   synth::StereoScene scene_;
-  camera::ShmFrameWriter writer_;
+  proto::ShmFrameWriter writer_;
   Eigen::Isometry3d left_T_f0_;
   cv::Mat left_, right_;
   std::vector<Eigen::Isometry3d> poses_;

@@ -3,14 +3,13 @@
 #include <numbers>
 
 #include "common/pose_config.hpp"
+#include "common/units.hpp"
 #include "controller/kinematics/srs_ik.hpp"
 #include "host/synth/motion.hpp"
 
 namespace vvs::cell {
 
-namespace {
-constexpr double kDeg = std::numbers::pi / 180;
-}
+namespace {}
 
 CellConfig load_cell_config(const std::filesystem::path& file) {
   auto doc = ConfigFile::load(file);
@@ -32,7 +31,7 @@ CellConfig load_cell_config(const std::filesystem::path& file) {
   }
   c.motion_start_s = f.number("motion_start_s", 0.0, 3600.0, 0.0);
   const auto q = root.numbers<7>("start_joints_deg", -180.0, 180.0);
-  for (std::size_t i = 0; i < 7; ++i) c.start_joints_rad[i] = q[i] * kDeg;
+  for (std::size_t i = 0; i < 7; ++i) c.start_joints_rad[i] = q[i] * vvs::kRadPerDeg;
   if (root.has("start_m_in_f"))
     c.start_m_in_f = read_pose_mm_deg(root.section("start_m_in_f"), 2000.0);
   auto cams = root.section("cameras");

@@ -31,6 +31,7 @@
 #include "common/config_reader.hpp"
 #include "common/process.hpp"
 #include "common/rt/rt_loop.hpp"
+#include "common/units.hpp"
 #include "controller/drives_config.hpp"
 #include "controller/kinematics/robot_model.hpp"
 #include "hw/modbus/modbus_config.hpp"
@@ -45,7 +46,6 @@ namespace {
 
 using vvs::cell::CellEvent;
 
-constexpr double kDeg = std::numbers::pi / 180;
 std::atomic<bool> g_armed{false};
 extern "C" void on_usr1(int) {
   g_armed.store(true, std::memory_order_relaxed);
@@ -291,8 +291,9 @@ void print_summary(const CellDrives& d, const vvs::controller::DrivesConfig& dri
       "final_joints_deg=[%.4f, %.4f, %.4f, %.4f, %.4f, %.4f, %.4f] "
       "max_following_error_deg=%.4f power_offs_while_moving=%d states=%s\n",
       static_cast<unsigned long long>(n.frames), static_cast<unsigned long long>(n.dark_frames),
-      drive_events, q[0] / kDeg, q[1] / kDeg, q[2] / kDeg, q[3] / kDeg, q[4] / kDeg, q[5] / kDeg,
-      q[6] / kDeg, following / kDeg, power_offs, states.c_str());
+      drive_events, q[0] / vvs::kRadPerDeg, q[1] / vvs::kRadPerDeg, q[2] / vvs::kRadPerDeg,
+      q[3] / vvs::kRadPerDeg, q[4] / vvs::kRadPerDeg, q[5] / vvs::kRadPerDeg,
+      q[6] / vvs::kRadPerDeg, following / vvs::kRadPerDeg, power_offs, states.c_str());
 }
 
 int run(const Options& o) {

@@ -5,10 +5,11 @@
 #include <numbers>
 #include <stdexcept>
 
+#include "common/units.hpp"
+
 namespace vvs::cell {
 
 namespace {
-constexpr double kDeg = 180.0 / std::numbers::pi;
 
 void pose(std::FILE* f, const Eigen::Isometry3d& x) {
   const Eigen::Vector3d p = x.translation() * 1e3;
@@ -39,14 +40,14 @@ void TruthLog::write(const CellTruth& t) {
   if (file_ == nullptr) return;
   std::fprintf(file_, "%llu,%lld,%.6f", static_cast<unsigned long long>(t.frame),
                static_cast<long long>(t.capture_ns), t.scene_time_s);
-  for (double q : t.joints_rad) std::fprintf(file_, ",%.5f", q * kDeg);
+  for (double q : t.joints_rad) std::fprintf(file_, ",%.5f", q * vvs::kDegPerRad);
   const Eigen::Vector3d h = t.base_T_hand.translation() * 1e3;
   std::fprintf(file_, ",%.4f,%.4f,%.4f", h.x(), h.y(), h.z());
   pose(file_, t.left_T_m);
   pose(file_, t.left_T_f);
   const Eigen::Isometry3d r = t.f_T_m();
   const Eigen::Vector3d p = r.translation() * 1e3;
-  const Eigen::Vector3d a = kin::rpy_from_rotation(r.linear()) * kDeg;
+  const Eigen::Vector3d a = kin::rpy_from_rotation(r.linear()) * vvs::kDegPerRad;
   std::fprintf(file_, ",%.4f,%.4f,%.4f,%.5f,%.5f,%.5f\n", p.x(), p.y(), p.z(), a.x(), a.y(), a.z());
   std::fflush(file_);
 }

@@ -30,6 +30,7 @@
 #include <string>
 #include <vector>
 
+#include "common/units.hpp"
 #include "hw/drives/joint_scaling.hpp"
 #include "hw/modbus/register_map.hpp"
 #include "hw/sim/axis/joint_snapshot.hpp"
@@ -58,12 +59,11 @@ struct SimGatewayParams {
   // Every axis's angle <-> counts (sim-modbus-drives: direction +1, offset 0).
   drives::JointScaling scaling;
   std::vector<double> start_rad;  // one per axis; empty: all at 0
-  static constexpr double kDegree = std::numbers::pi / 180;
   // One per axis (at least `axes`); the default: the iiwa's joints, the 8th as the 7th.
-  std::vector<double> max_velocity_rad_s = {85 * kDegree,  85 * kDegree,  100 * kDegree,
-                                            75 * kDegree,  130 * kDegree, 135 * kDegree,
-                                            135 * kDegree, 135 * kDegree};
-  double max_acceleration_rad_s2 = 500 * kDegree;
+  std::vector<double> max_velocity_rad_s = {
+      85 * vvs::kRadPerDeg,  85 * vvs::kRadPerDeg,  100 * vvs::kRadPerDeg, 75 * vvs::kRadPerDeg,
+      130 * vvs::kRadPerDeg, 135 * vvs::kRadPerDeg, 135 * vvs::kRadPerDeg, 135 * vvs::kRadPerDeg};
+  double max_acceleration_rad_s2 = 500 * vvs::kRadPerDeg;
   double lag_s = 0.004;             // position-loop time constant
   double following_window_rad = 0;  // 0: no supervision
 };

@@ -12,6 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "common/config_reader.hpp"
+#include "common/units.hpp"
 #include "host/calib/calib_error.hpp"
 #include "host/calib/camera_to_base.hpp"
 #include "host/calib/hand_eye.hpp"
@@ -24,8 +25,6 @@
 
 namespace vvs::calib {
 namespace {
-
-constexpr double kDeg = 180 / std::numbers::pi;
 
 // Stereo pairs per board. The stereo rotation trades off against the principal
 // points, which each view pins down only a little: over eight pose seeds, 15
@@ -43,7 +42,7 @@ constexpr double kHandEyeToleranceMm = 1.0;
 constexpr double kHandEyeToleranceDeg = 0.1;
 
 double angle_deg(const Eigen::Matrix3d& r) {
-  return Eigen::AngleAxisd(r).angle() * kDeg;
+  return Eigen::AngleAxisd(r).angle() * vvs::kDegPerRad;
 }
 
 std::vector<StereoView> rendered_pairs(const std::string& spec, int count, std::uint64_t seed) {
@@ -222,9 +221,9 @@ std::vector<HandEyeView> rendered_hand_eye(const std::string& spec, const HandEy
     Eigen::Isometry3d reported = s.base_T_hand[k];
     const double ax = n(rng), ay = n(rng), az = n(rng), tx = n(rng), ty = n(rng), tz = n(rng);
     reported.linear() =
-        reported.linear() *
-        Eigen::AngleAxisd(robot_noise_deg / kDeg, Eigen::Vector3d(ax, ay, az).normalized())
-            .matrix();
+        reported.linear() * Eigen::AngleAxisd(robot_noise_deg / vvs::kDegPerRad,
+                                              Eigen::Vector3d(ax, ay, az).normalized())
+                                .matrix();
     reported.translation() += Eigen::Vector3d(tx, ty, tz) * robot_noise_mm * 1e-3;
     views.push_back({"pose-" + std::to_string(k), reported, std::move(*d)});
   }

@@ -46,7 +46,7 @@ vvs::test::TempDir* CameraSources::dir_ = nullptr;
 
 TEST_F(CameraSources, SequenceDeliversEveryFrameInOrderThenEnds) {
   vvs::capture::SequenceSource src({seq(), false, 0, 0});
-  const vvs::synth::SequenceReader reader(seq());
+  const vvs::capture::SequenceReader reader(seq());
   StereoFrame f;
   cv::Mat l, r;
   for (int k = 0; k < 6; ++k) {
@@ -70,7 +70,7 @@ TEST_F(CameraSources, RealtimeSequenceStampsItsOwnFrameTimes) {
   // The stamps follow the sequence's clock (25 frames/s), whatever the machine did.
   EXPECT_EQ(stamps[1] - stamps[0], 40'000'000);
   EXPECT_EQ(stamps[2] - stamps[1], 40'000'000);
-  EXPECT_THROW(vvs::capture::SequenceSource({seq(), true, 6, 0}), vvs::synth::SequenceError);
+  EXPECT_THROW(vvs::capture::SequenceSource({seq(), true, 6, 0}), vvs::capture::SequenceError);
 }
 
 TEST_F(CameraSources, ImagePatternsReadAsRecordedVideo) {
@@ -83,7 +83,7 @@ TEST_F(CameraSources, ImagePatternsReadAsRecordedVideo) {
   o.realtime = false;
   EXPECT_FALSE(vvs::capture::is_live_device(o.left));
   vvs::capture::VideoCaptureSource src(o);
-  const vvs::synth::SequenceReader reader(seq());
+  const vvs::capture::SequenceReader reader(seq());
   StereoFrame f;
   cv::Mat l, r;
   std::int64_t first = 0;
@@ -116,7 +116,7 @@ TEST_F(CameraSources, ACameraThatStopsEarlyFailsTheSource) {
   const auto cut = dir().path() / "cut";
   for (const char* cam : {"left", "right"}) std::filesystem::create_directories(cut / cam);
   for (int k = 0; k < 4; ++k) {
-    const auto name = vvs::synth::frame_path(seq(), "left", k).filename();
+    const auto name = vvs::capture::frame_path(seq(), "left", k).filename();
     std::filesystem::copy_file(seq() / "left" / name, cut / "left" / name);
     if (k < 2) std::filesystem::copy_file(seq() / "right" / name, cut / "right" / name);
   }
@@ -172,7 +172,7 @@ TEST(ShmSource, FollowsItsWriterAndNeverRepeatsAFrame) {
   std::vector<std::uint8_t> l(32), r(32);
   std::vector<std::uint64_t> seen;
   {
-    auto w = vvs::camera::ShmFrameWriter::create(name, 8, 4);
+    auto w = vvs::proto::ShmFrameWriter::create(name, 8, 4);
     for (int k = 0; k < 3; ++k) {
       std::fill(l.begin(), l.end(), static_cast<std::uint8_t>(k));
       std::fill(r.begin(), r.end(), static_cast<std::uint8_t>(k + 100));
@@ -186,7 +186,7 @@ TEST(ShmSource, FollowsItsWriterAndNeverRepeatsAFrame) {
     }
     EXPECT_EQ(src.read(f, 10), ReadStatus::timeout) << "nothing new: no repeat";
     // A new writer takes the name over: the source follows it.
-    auto w2 = vvs::camera::ShmFrameWriter::create(name, 8, 4);
+    auto w2 = vvs::proto::ShmFrameWriter::create(name, 8, 4);
     w2.publish(l.data(), r.data(), 8, 5000, 5000);
     ReadStatus st = ReadStatus::timeout;
     for (int i = 0; i < 50 && st != ReadStatus::frame; ++i) st = src.read(f, 20);
@@ -203,7 +203,7 @@ TEST(ShmSource, FollowsItsWriterAndNeverRepeatsAFrame) {
 
 TEST(ShmSource, AWriterOfAnotherSizeFailsTheSource) {
   const std::string name = "/vvs-test-shm-size-" + std::to_string(::getpid());
-  auto w = vvs::camera::ShmFrameWriter::create(name, 16, 4);
+  auto w = vvs::proto::ShmFrameWriter::create(name, 16, 4);
   vvs::capture::ShmSource src(name, 8, 4);
   StereoFrame f;
   EXPECT_EQ(src.read(f, 10), ReadStatus::failed);

@@ -7,7 +7,7 @@
 namespace {
 
 TEST(CycleAverage, InitialValueUntilTwoFrames) {
-  vvs::host::CycleAverage avg(10, 0.01);
+  vvs::server::CycleAverage avg(10, 0.01);
   EXPECT_DOUBLE_EQ(avg.seconds(), 0.01);
   avg.tick(1'000'000'000);
   EXPECT_DOUBLE_EQ(avg.seconds(), 0.01);
@@ -16,7 +16,7 @@ TEST(CycleAverage, InitialValueUntilTwoFrames) {
 }
 
 TEST(CycleAverage, AveragesTheLastWindowOfJitteredFrames) {
-  vvs::host::CycleAverage avg(8, 0.01);
+  vvs::server::CycleAverage avg(8, 0.01);
   std::mt19937 rng(3);
   std::uniform_int_distribution<std::int64_t> jitter(-5'000'000, 5'000'000);  // ±50 % of 10 ms
   std::int64_t t = 0;

@@ -48,8 +48,8 @@ struct FrameStepTest : ::testing::Test {
       vvs::render::GlContext ctx{vvs::render::GlContextOptions{}};
       vvs::synth::write_sequence(ctx, spec, dir / "seq");
     }
-    const vvs::synth::SequenceReader seq(dir / "seq");
-    vvs::synth::FrameTruth truth;
+    const vvs::capture::SequenceReader seq(dir / "seq");
+    vvs::capture::FrameTruth truth;
     ASSERT_TRUE(seq.truth(0, truth));
     const auto& left_T_m = truth.camera_T_part[static_cast<std::size_t>(seq.part_index("plug"))];
     const auto& left_T_f = truth.camera_T_part[static_cast<std::size_t>(seq.part_index("jack"))];
@@ -78,8 +78,10 @@ struct FrameStepTest : ::testing::Test {
         << "cameras: {source: sequence, sequence: " << dir / "seq"
         << ", realtime: false}\n"
         << "parts:\n"
-        << "  M: {description: " VVS_SOURCE_DIR "/hw/models/parts/plug.yaml, initial: sequence_truth}\n"
-        << "  F: {description: " VVS_SOURCE_DIR "/hw/models/parts/jack.yaml, initial: sequence_truth}\n"
+        << "  M: {description: " VVS_SOURCE_DIR
+           "/hw/models/parts/plug.yaml, initial: sequence_truth}\n"
+        << "  F: {description: " VVS_SOURCE_DIR
+           "/hw/models/parts/jack.yaml, initial: sequence_truth}\n"
         << "pbvs: {gain: " << kGain << ", taught_pose: " << dir / "taught.yaml"
         << ", max_step_mm: 5, hand_T_m: {position_mm: [0, 0, 100], rpy_deg: [0, 0, 0]}"
         << pbvs_extra << "}\n";

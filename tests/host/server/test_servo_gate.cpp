@@ -108,7 +108,7 @@ TEST(CycleGate, TheControllersLimitsOnT) {
 // no SERVO ever carries a T the controller would refuse.
 TEST(CycleGate, FramesHoldWhileTIsTooLongAndServoOnceItIsBack) {
   const vvs::server::CycleLimits limits{0.001, 0.200};
-  vvs::host::CycleAverage cycle(4, 0.040);
+  vvs::server::CycleAverage cycle(4, 0.040);
   std::map<HoldReason, int> holds;
   std::string modes;  // S: SERVO, H: HOLD, per frame
   std::int64_t now_ns = 0;
@@ -135,7 +135,7 @@ TEST(CycleGate, FramesHoldWhileTIsTooLongAndServoOnceItIsBack) {
   EXPECT_EQ(modes, "SSSSS|SHHHHH|HHSSSS");
   EXPECT_EQ(holds[HoldReason::cycle_too_long], 7);
   // Faster than the minimum: still servoing, at the minimum.
-  vvs::host::CycleAverage fast(4, 0.040);
+  vvs::server::CycleAverage fast(4, 0.040);
   for (int i = 0; i < 5; ++i) fast.tick(i * 200'000);  // 0.2 ms cycles
   double t = fast.seconds();
   EXPECT_EQ(vvs::server::cycle_gate(t, limits), HoldReason::none);

@@ -11,6 +11,7 @@
 
 #include <gtest/gtest.h>
 
+#include "common/units.hpp"
 #include "hw/drives/cia402.hpp"
 #include "support/modbus_rig.hpp"
 #include "support/sim_modbus_process.hpp"
@@ -23,8 +24,6 @@ using cia402::State;
 using vvs::drives::DriveFeedback;
 using vvs::drives::DriveStatus;
 using vvs::test::SimModbusProcess;
-
-constexpr double kDeg = std::numbers::pi / 180;
 
 bool all_in(const std::array<State, 7>& s, std::initializer_list<State> allowed) {
   return std::all_of(s.begin(), s.end(), [&](State x) {
@@ -192,14 +191,16 @@ TEST(ModbusDrives, EnablesSevenAxesFollowsAPathAndPowersDown) {
   DriveFeedback fb;
   EXPECT_EQ(d.read(fb), DriveStatus::not_active);
   const double start[] = {10, -20, 30, -40, 50, -60, 70};
-  for (int j = 0; j < 7; ++j) EXPECT_NEAR(fb.position_rad[j], start[j] * kDeg, 1e-6) << j;
+  for (int j = 0; j < 7; ++j)
+    EXPECT_NEAR(fb.position_rad[j], start[j] * vvs::kRadPerDeg, 1e-6) << j;
   EXPECT_EQ(d.write(fb.position_rad), DriveStatus::not_active);  // nothing is sent
   EXPECT_TRUE(all_in(d.axis_states(), {State::switch_on_disabled})) << states_text(d.axis_states());
 
   d.activate();
   EXPECT_EQ(d.read(fb), DriveStatus::ok);
   EXPECT_TRUE(all_in(d.axis_states(), {State::operation_enabled})) << states_text(d.axis_states());
-  for (int j = 0; j < 7; ++j) EXPECT_NEAR(fb.position_rad[j], start[j] * kDeg, 1e-6) << j;
+  for (int j = 0; j < 7; ++j)
+    EXPECT_NEAR(fb.position_rad[j], start[j] * vvs::kRadPerDeg, 1e-6) << j;
   EXPECT_EQ(d.fault_text(), "");
 
   expect_followed(follow_path(d, fb.position_rad, 0.2, 3.0, 0.002), 0.2, "TCP, 2 ms");
@@ -209,7 +210,8 @@ TEST(ModbusDrives, EnablesSevenAxesFollowsAPathAndPowersDown) {
   EXPECT_TRUE(all_in(d.axis_states(), {State::ready_to_switch_on})) << states_text(d.axis_states());
   EXPECT_EQ(d.write(fb.position_rad), DriveStatus::not_active);
   // Powered down where it stopped: the path ended where it began.
-  for (int j = 0; j < 7; ++j) EXPECT_NEAR(fb.position_rad[j], start[j] * kDeg, 1e-3) << j;
+  for (int j = 0; j < 7; ++j)
+    EXPECT_NEAR(fb.position_rad[j], start[j] * vvs::kRadPerDeg, 1e-3) << j;
   EXPECT_GT(d.counters().cycles, 100u);
 }
 

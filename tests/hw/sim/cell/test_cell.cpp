@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "common/config_reader.hpp"
+#include "common/units.hpp"
 #include "controller/kinematics/forward_kinematics.hpp"
 #include "host/estimate/estimator_config.hpp"
 #include "host/pbvs/pbvs_law.hpp"
@@ -14,7 +15,6 @@
 
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180;
 const char* const kCell = VVS_SOURCE_DIR "/hw/models/cells/paper-cell.yaml";
 
 bool in_view(const vvs::camera::Intrinsics& c, const Eigen::Vector3d& p, double margin) {
@@ -56,7 +56,7 @@ TEST(CellLayout, BothPartsAreInViewOfBothCamerasAtTheStartAndTheGoal) {
   const Eigen::Vector3d to_right =
       (rig.right_T_left.inverse().translation() - left_T_f.translation()).normalized();
   for (const auto& v : {to_left, to_right}) {
-    const double angle = std::acos(axis.dot(v)) / kDeg;
+    const double angle = std::acos(axis.dot(v)) / vvs::kRadPerDeg;
     EXPECT_GT(angle, 30);
     EXPECT_LT(angle, 50);
   }
@@ -120,12 +120,12 @@ TEST(CellCameras, PublishesWhatTheArmHoldsWithItsTruth) {
   vvs::render::GlContext gl;
   const auto robot = vvs::kin::load_robot(cell.robot);
   vvs::cell::CellCameras cams(cell, robot, gl);
-  auto reader = vvs::camera::ShmFrameReader::open(cell.shared_memory);
-  vvs::camera::ShmFrame f;
+  auto reader = vvs::proto::ShmFrameReader::open(cell.shared_memory);
+  vvs::proto::ShmFrame f;
   std::array<double, 7> q = vvs::cell::start_joints(cell, robot);
-  q[0] += 2 * kDeg;
+  q[0] += 2 * vvs::kRadPerDeg;
   const vvs::cell::CellTruth truth = cams.shoot(q, 0.0, {});
-  ASSERT_EQ(reader.wait_next(1000, f), vvs::camera::ShmReadStatus::frame);
+  ASSERT_EQ(reader.wait_next(1000, f), vvs::proto::ShmReadStatus::frame);
   EXPECT_EQ(f.index, truth.frame);
   EXPECT_EQ(f.capture_ns[0], truth.capture_ns);
   EXPECT_TRUE(truth.left_T_m.isApprox(
@@ -135,9 +135,9 @@ TEST(CellCameras, PublishesWhatTheArmHoldsWithItsTruth) {
   const cv::Mat with(f.height, f.width, CV_8UC1, const_cast<std::uint8_t*>(f.left()), f.stride);
   const cv::Mat first = with.clone();
   std::array<double, 7> away = q;
-  away[0] += 25 * kDeg;
+  away[0] += 25 * vvs::kRadPerDeg;
   cams.shoot(away, 0.04, {});
-  ASSERT_EQ(reader.wait_next(1000, f), vvs::camera::ShmReadStatus::frame);
+  ASSERT_EQ(reader.wait_next(1000, f), vvs::proto::ShmReadStatus::frame);
   const cv::Mat second(f.height, f.width, CV_8UC1, const_cast<std::uint8_t*>(f.left()), f.stride);
   const Eigen::Vector2d uv = cams.rig().left.project(truth.left_T_m.translation());
   const cv::Rect around(static_cast<int>(uv.x()) - 8, static_cast<int>(uv.y()) - 8, 16, 16);
@@ -192,7 +192,7 @@ GoalHold hold_at_goal(vvs::render::GlContext& gl, double noise, std::uint64_t se
         goal.inverse() * out[1].camera_T_part.inverse() * out[0].camera_T_part;
     if (k < skip) continue;
     h.mean_mm += err.translation() * 1e3 / (frames - skip);
-    h.mean_deg += vvs::pbvs::rotation_vector(err.linear()) / kDeg / (frames - skip);
+    h.mean_deg += vvs::pbvs::rotation_vector(err.linear()) / vvs::kRadPerDeg / (frames - skip);
   }
   return h;
 }
