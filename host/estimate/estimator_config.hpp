@@ -5,11 +5,11 @@
 // configuration's section:
 //
 //   estimator:
-//     method: ours                     # ours (alias gn) | paper-wls | paper-hybrid |
-//     paper-hybrid-lsq settings: {levels: 2, estimate_light: false, light_direction: [0.18, 0.31,
-//     -0.93]}
+//     method: ours   # ours (alias gn), paper-wls, paper-hybrid, paper-hybrid-lsq
+//     settings: {levels: 2, estimate_light: false, light_direction: [0, 0, -1]}
 //
-// Command lines give the same settings as key=value, read by the same reader.
+// Command lines give the same settings as key=value (levels=2,
+// light_direction=0,0,-1), read by the same reader.
 // Set-up only; throws vvs::ConfigError naming the file (or "--set") and key.
 
 #include <memory>

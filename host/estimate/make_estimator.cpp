@@ -1,3 +1,5 @@
+#include <algorithm>
+#include <cctype>
 #include <utility>
 
 #include "host/estimate/estimator_config.hpp"
@@ -94,17 +96,31 @@ EstimatorConfig read_estimator_config(ConfigSection& section) {
   return c;
 }
 
+// The characters a method, a setting's name and its value may have on a
+// command line: nothing that YAML reads as structure (no ':', '#', quotes,
+// braces or line breaks), so the text is exactly one key and one value.
+bool plain(std::string_view text, std::string_view allowed) {
+  return !text.empty() && std::all_of(text.begin(), text.end(), [&](char ch) {
+    return std::isalnum(static_cast<unsigned char>(ch)) ||
+           allowed.find(ch) != std::string_view::npos;
+  });
+}
+
 EstimatorConfig estimator_config(std::string_view method,
                                  const std::vector<std::string>& key_values) {
-  std::string yaml = "method: \"" + std::string(method) + "\"\nsettings:\n";
+  if (!plain(method, "-"))
+    throw ConfigError("--set: method '" + std::string(method) + "': letters, digits and '-' only");
+  std::string yaml = "method: " + std::string(method) + "\nsettings:\n";
   if (key_values.empty()) yaml += "  {}\n";
   for (const auto& kv : key_values) {
     const auto eq = kv.find('=');
-    if (eq == 0 || eq == std::string::npos || eq + 1 == kv.size())
-      throw ConfigError("--set: '" + kv + "' is not key=value");
-    std::string value = kv.substr(eq + 1);
+    const std::string key = eq == std::string::npos ? kv : kv.substr(0, eq);
+    std::string value = eq == std::string::npos ? "" : kv.substr(eq + 1);
+    if (!plain(key, "_") || !plain(value, "_.+-,[] "))
+      throw ConfigError("--set: '" + kv +
+                        "' is not key=value with a number, true/false or x,y,z as the value");
     if (value.find(',') != std::string::npos && value.front() != '[') value = "[" + value + "]";
-    yaml += "  " + kv.substr(0, eq) + ": " + value + "\n";
+    yaml += "  " + key + ": " + value + "\n";
   }
   ConfigFile file = ConfigFile::parse(yaml, "--set");
   ConfigSection root = file.root();

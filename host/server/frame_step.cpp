@@ -101,8 +101,8 @@ const FrameRecord& FrameStep::step(const capture::StereoFrame& frame,
   gate_frame(left_T_hand);
   apply_law();
   update_settle_window();
-  record_truth(frame.sequence_frame);
   rec_.latency_s = static_cast<double>(wall_time_ns() - rec_.capture_time_ns) * 1e-9;
+  record_truth(frame.sequence_frame);
   count();
   return rec_;
 }

@@ -80,6 +80,11 @@ TEST(EstimatorConfig, SettingsAreTypedAndRefusalsNameTheKey) {
   refused("ours", {"learn_appearance=maybe"}, "--set: settings.learn_appearance");
   refused("ours", {"light_direction=1,2"}, "--set: settings.light_direction");
   refused("ours", {"levels"}, "'levels' is not key=value");
+  // Nothing YAML reads as structure: a comment, a second key, a quote.
+  refused("ours", {"levels=2 # 3"}, "'levels=2 # 3' is not key=value");
+  refused("ours", {"levels=2\n  max_points: 20"}, "is not key=value");
+  refused("ours", {"levels: 2=2"}, "is not key=value");
+  refused("ours\"", {}, "--set: method");
 
   const EstimatorConfig ours = estimator_config(
       "ours", {"levels=2", "learn_appearance=false", "light_direction=0.18,0.31,-0.93"});
