@@ -86,7 +86,8 @@ TEST(ControllerConfig, ShippedExampleIsValid) {
   std::string text((std::istreambuf_iterator<char>(in)), {});
   const auto at = text.find("robot: ");
   ASSERT_NE(at, std::string::npos);
-  text.replace(at, text.find('\n', at) - at, "robot: " VVS_SOURCE_DIR "/hw/models/robots/iiwa14.yaml");
+  text.replace(at, text.find('\n', at) - at,
+               "robot: " VVS_SOURCE_DIR "/hw/models/robots/iiwa14.yaml");
   std::ofstream(copy) << text;
   const auto c = vvs::controller::load_controller_config(copy);
   EXPECT_GT(c.link.bind_port, 0);

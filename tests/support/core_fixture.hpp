@@ -10,7 +10,8 @@
 namespace vvs::test {
 
 inline const kin::RobotModel& core_model() {
-  static const kin::RobotModel m = kin::load_robot_yaml(VVS_SOURCE_DIR "/hw/models/robots/iiwa14.yaml");
+  static const kin::RobotModel m =
+      kin::load_robot_yaml(VVS_SOURCE_DIR "/hw/models/robots/iiwa14.yaml");
   return m;
 }
 

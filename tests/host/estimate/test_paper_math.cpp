@@ -11,7 +11,8 @@ namespace vvs::estimate {
 namespace {
 
 TEST(HybridDepth, EqualsTheGeometricDepthOnExactInputs) {
-  const auto rig = camera::load_stereo_calibration(VVS_SOURCE_DIR "/hw/models/cameras/paper-stereo.yaml");
+  const auto rig =
+      camera::load_stereo_calibration(VVS_SOURCE_DIR "/hw/models/cameras/paper-stereo.yaml");
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> u(-0.08, 0.08);
   for (int k = 0; k < 50; ++k) {

@@ -51,8 +51,8 @@ TEST(Parts, ThePlugJackAndCdLoadInMetresWithTheirTextures) {
 
 TEST(Parts, TheShippedFilesAreWhatTheScriptMakes) {
   test::TempDir dir;
-  const std::string cmd =
-      "python3 " VVS_SOURCE_DIR "/hw/models/parts/make_parts.py " + dir.path().string() + " > /dev/null";
+  const std::string cmd = "python3 " VVS_SOURCE_DIR "/hw/models/parts/make_parts.py " +
+                          dir.path().string() + " > /dev/null";
   if (std::system("python3 -c '' 2> /dev/null") != 0) GTEST_SKIP() << "python3 is not installed";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   for (const char* f :

@@ -14,7 +14,8 @@ namespace vvs::render {
 namespace {
 
 TEST(Projection, MatchesOpenCvForTheFullImageAndForSubWindows) {
-  const auto rig = camera::load_stereo_calibration(VVS_SOURCE_DIR "/hw/models/cameras/paper-stereo.yaml");
+  const auto rig =
+      camera::load_stereo_calibration(VVS_SOURCE_DIR "/hw/models/cameras/paper-stereo.yaml");
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> xy(-0.15, 0.15), z(0.3, 0.9);
   for (const auto* cam : {&rig.left, &rig.right}) {

@@ -12,7 +12,8 @@ namespace {
 
 TEST(SsdKernel, EqualsTheCpuReferenceForEveryLayer) {
   GlContext ctx{GlContextOptions{}};
-  const auto rig = camera::load_stereo_calibration(VVS_SOURCE_DIR "/hw/models/cameras/paper-stereo.yaml");
+  const auto rig =
+      camera::load_stereo_calibration(VVS_SOURCE_DIR "/hw/models/cameras/paper-stereo.yaml");
   const auto plug = parts::load_part(VVS_SOURCE_DIR "/hw/models/parts/plug.yaml");
   const auto jack = parts::load_part(VVS_SOURCE_DIR "/hw/models/parts/jack.yaml");
   PartRenderer r(ctx, rig.left);
